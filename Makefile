@@ -1,0 +1,37 @@
+# fsi: two commands set everything up.  `make demo` runs the main job, `make test` the tests.
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.fsi-installed
+export OMP_NUM_THREADS := 1
+
+.PHONY: demo test validate lint bench clean-venv
+
+$(PY):
+	@python=$$(tools/find-python) || exit 1; \
+	echo "fsi: creating $(VENV) with $$python"; \
+	"$$python" -m venv $(VENV)
+
+$(STAMP): $(PY) pyproject.toml requirements.lock
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -e .
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/fsi run demos/jeffery/coarse.toml -o results/jeffery-coarse --force
+
+test: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest -q
+
+validate: $(STAMP)
+	$(PY) -m pytest -q -m validate
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+bench: $(STAMP)
+	$(PY) benchmarks/step_cost.py
+
+clean-venv:
+	rm -rf $(VENV)

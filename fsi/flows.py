@@ -1,0 +1,69 @@
+"""Background flows: boundary data for the channel and the undisturbed analytic field.
+
+The channel window is x in [xc - L/2, xc + L/2], y in [-h, h] (h = height/2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DoubleCouette:
+    """u = (V y / h, 0), p = 0: top wall at +V, bottom wall at -V (paper Fig. 2.1)."""
+
+    wall_speed: float
+    h: float
+    viscosity: float
+
+    dirichlet_outlet = True  # all boundaries Dirichlet: pressure fixed at one point
+
+    @property
+    def shear_rate(self) -> float:
+        return self.wall_speed / self.h
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        """Undisturbed velocity at points x (2, n) -> (2, n)."""
+        return np.vstack([self.shear_rate * x[1], np.zeros_like(x[1])])
+
+    def pressure(self, x: np.ndarray, x_outlet: float) -> np.ndarray:
+        return np.zeros_like(x[0])
+
+
+@dataclass(frozen=True)
+class Poiseuille:
+    """u = (Vmax (1 - y^2/h^2), 0), p = G (x_out - x), G = 2 mu Vmax / h^2.
+
+    Parabolic inlet, no-slip walls, do-nothing outlet with p = 0 (paper Fig. 3.1).
+    """
+
+    max_speed: float
+    h: float
+    viscosity: float
+
+    dirichlet_outlet = False
+
+    @property
+    def pressure_gradient(self) -> float:
+        return 2.0 * self.viscosity * self.max_speed / self.h**2
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        return np.vstack([self.max_speed * (1.0 - (x[1] / self.h) ** 2), np.zeros_like(x[1])])
+
+    def pressure(self, x: np.ndarray, x_outlet: float) -> np.ndarray:
+        return self.pressure_gradient * (x_outlet - x[0])
+
+
+Flow = DoubleCouette | Poiseuille
+
+
+def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float) -> Flow:
+    """The background flow named in the case file."""
+    h = 0.5 * height
+    if kind == "double_couette":
+        return DoubleCouette(wall_speed, h, viscosity)
+    if kind == "poiseuille":
+        return Poiseuille(max_speed, h, viscosity)
+    raise ValueError(f"unknown flow kind {kind!r}")

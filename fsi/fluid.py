@@ -1,0 +1,280 @@
+"""Quasi-static Stokes flow, P2-P1 Taylor-Hood, MUMPS (paper §3.1, Eqs. 3.4-3.9).
+
+The bilinear form is compiled once (on an abstract P2 triangle domain) and bound
+to each new mesh with :func:`dolfinx.fem.create_form`. On each mesh the matrix is
+assembled once *without* boundary conditions (``K``), copied, and the Dirichlet
+rows and columns of the copy are eliminated (``K_bc``), which MUMPS factorises.
+Any set of Dirichlet data ``g`` is then one back-substitution:
+``K_bc x = -K g`` (with ``x = g`` on the Dirichlet dofs), and the consistent
+interface force is the momentum residual ``K x`` at the interface dofs.
+Because Stokes is linear, many right-hand sides share one factorisation.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+import basix
+import basix.ufl
+import numpy as np
+import ufl
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import dolfinx
+import dolfinx.fem.petsc
+from dolfinx.fem import IntegralType
+from fsi import remesh
+from fsi.flows import Flow
+from fsi.remesh import Timings
+
+_ids = itertools.count()
+
+
+class SolverError(RuntimeError):
+    """A linear or nonlinear solve failed."""
+
+
+def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
+    return ufl.sym(ufl.grad(u))
+
+
+@dataclass
+class InterfaceDofs:
+    """Local W dofs of one particle's interface, per velocity component.
+
+    ``dofs[c]`` are W-local dof indices, ``point[c]`` the index into the
+    particle's loop of the node each dof sits on, ``owned[c]`` marks owned dofs.
+    """
+
+    dofs: list[np.ndarray]
+    point: list[np.ndarray]
+    owned: list[np.ndarray]
+    n_points: int
+
+
+class StokesSolver:
+    """Stokes flow in the channel around the particles; one factorisation per mesh."""
+
+    def __init__(self, comm: MPI.Comm, flow: Flow, timings: Timings | None = None) -> None:
+        self.comm = comm
+        self.flow = flow
+        self.timings = timings if timings is not None else Timings()
+        self.prefix = f"fsi_stokes_{next(_ids)}_"
+        # gmsh meshes carry an equispaced P2 coordinate element
+        coord = basix.ufl.element(
+            "Lagrange", "triangle", 2, basix.LagrangeVariant.equispaced, shape=(2,)
+        )
+        self.domain = ufl.Mesh(coord)
+        P2 = basix.ufl.element("Lagrange", "triangle", 2, shape=(2,))
+        P1 = basix.ufl.element("Lagrange", "triangle", 1)
+        self.element = basix.ufl.mixed_element([P2, P1])
+        W = ufl.FunctionSpace(self.domain, self.element)
+        u, p = ufl.TrialFunctions(W)
+        v, q = ufl.TestFunctions(W)
+        self.mu = ufl.Constant(self.domain)
+        a = (
+            2 * self.mu * ufl.inner(sym_grad(u), sym_grad(v)) * ufl.dx
+            - p * ufl.div(v) * ufl.dx
+            - q * ufl.div(u) * ufl.dx
+        )
+        if not flow.dirichlet_outlet:
+            # Do-nothing outlet of the Laplace form, (mu grad u - p I) n = 0: keeps
+            # Poiseuille flow exact while the interface traction stays sigma n.
+            n = ufl.FacetNormal(self.domain)
+            ds = ufl.Measure("ds", domain=self.domain)
+            a -= self.mu * ufl.inner(ufl.dot(ufl.grad(u).T, n), v) * ds(remesh.OUTLET)
+        self.compiled = dolfinx.fem.compile_form(comm, a)
+        self.mesh: dolfinx.mesh.Mesh | None = None
+        self.ksp: PETSc.KSP | None = None
+        self.K: PETSc.Mat | None = None
+        self.K_bc: PETSc.Mat | None = None
+
+    # ------------------------------------------------------------------ per mesh
+    def set_mesh(
+        self, data: dolfinx.io.gmsh.MeshData, loops: list[np.ndarray], x_outlet: float
+    ) -> None:
+        """Bind the forms to a new mesh, assemble, eliminate BCs and factorise."""
+        t0 = time.perf_counter()
+        self.destroy()
+        mesh, ft = data.mesh, data.facet_tags
+        self.mesh, self.facet_tags = mesh, ft
+        self.x_outlet = x_outlet
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        mesh.topology.create_connectivity(tdim, tdim - 1)
+        W = dolfinx.fem.functionspace(mesh, self.element)
+        self.W = W
+        mu = dolfinx.fem.Constant(mesh, PETSc.ScalarType(self.flow.viscosity))
+        subdomains: dict = {}
+        if not self.flow.dirichlet_outlet:
+            ents = dolfinx.fem.compute_integration_domains(
+                IntegralType.exterior_facet, mesh.topology, ft.find(remesh.OUTLET)
+            )
+            subdomains = {IntegralType.exterior_facet: [(remesh.OUTLET, ents)]}
+        form = dolfinx.fem.create_form(self.compiled, [W, W], mesh, subdomains, {}, {self.mu: mu})
+        self.V_sub = [W.sub(0).sub(c).collapse()[0] for c in range(2)]
+        t1 = time.perf_counter()
+        K = dolfinx.fem.petsc.assemble_matrix(form)
+        K.assemble()
+        self.K = K
+        t2 = time.perf_counter()
+        imap = W.dofmap.index_map
+        self.n_owned = imap.size_local
+        # Dirichlet data on the channel boundary (fixed for this mesh)
+        walls = [remesh.BOTTOM, remesh.TOP, remesh.INLET]
+        if self.flow.dirichlet_outlet:
+            walls.append(remesh.OUTLET)
+        wall_dofs, wall_vals = [], []
+        for c in range(2):
+            facets = np.concatenate([ft.find(t) for t in walls])
+            dofs_w, dofs_v = dolfinx.fem.locate_dofs_topological(
+                (W.sub(0).sub(c), self.V_sub[c]), tdim - 1, facets
+            )
+            xyz = self.V_sub[c].tabulate_dof_coordinates()[dofs_v]
+            wall_dofs.append(dofs_w)
+            wall_vals.append(self.flow.velocity(xyz[:, :2].T)[c])
+        pin: list[np.ndarray] = []
+        if self.flow.dirichlet_outlet:
+            Q = W.sub(1).collapse()[0]
+            corner = np.array([x_outlet, -self.flow.h])
+            dofs_w, _ = dolfinx.fem.locate_dofs_geometrical(
+                (W.sub(1), Q), lambda x: np.isclose(x[0], corner[0]) & np.isclose(x[1], corner[1])
+            )
+            pin.append(dofs_w)
+        self.interfaces = [self._interface(k, loop) for k, loop in enumerate(loops)]
+        bc_dofs = np.unique(
+            np.concatenate(
+                wall_dofs + pin + [d for itf in self.interfaces for d in itf.dofs]
+            ).astype(np.int32)
+        )
+        self.bc_owned = bc_dofs[bc_dofs < self.n_owned]
+        self.g_wall = dolfinx.fem.Function(W)
+        for c in range(2):
+            self.g_wall.x.array[wall_dofs[c]] = wall_vals[c]
+        rows = imap.local_to_global(self.bc_owned).astype(PETSc.IntType)
+        K_bc = K.duplicate(copy=True)
+        K_bc.zeroRowsColumns(rows, 1.0)
+        self.K_bc = K_bc
+        t3 = time.perf_counter()
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOptionsPrefix(self.prefix)
+        ksp.setOperators(K_bc)
+        ksp.setType("preonly")
+        pc = ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        ksp.setFromOptions()
+        ksp.setUp()
+        info = pc.getFactorMatrix().getMumpsInfog(1)
+        if info < 0:
+            raise SolverError(f"MUMPS factorisation failed, INFOG(1) = {info}")
+        self.ksp = ksp
+        t4 = time.perf_counter()
+        self.x = dolfinx.fem.Function(W)
+        self.g = dolfinx.fem.Function(W)
+        self.b = self.K.createVecLeft()
+        self.r = self.K.createVecLeft()
+        self.timings.add("assembly", (t1 - t0) + (t2 - t1) + (t3 - t2))
+        self.timings.add("factorization", t4 - t3)
+
+    def _interface(self, k: int, loop: np.ndarray) -> InterfaceDofs:
+        """Match particle k's interface dofs to its loop points (by position)."""
+        ft = self.facet_tags
+        facets = ft.find(remesh.particle_tag(k))
+        scale = float(np.ptp(loop, axis=0).max())
+        dofs, point, owned = [], [], []
+        for c in range(2):
+            dofs_w, dofs_v = dolfinx.fem.locate_dofs_topological(
+                (self.W.sub(0).sub(c), self.V_sub[c]), 1, facets
+            )
+            xyz = self.V_sub[c].tabulate_dof_coordinates()[dofs_v][:, :2]
+            d2 = ((xyz[:, None, :] - loop[None, :, :]) ** 2).sum(-1)
+            idx = np.argmin(d2, axis=1) if len(xyz) else np.zeros(0, dtype=int)
+            if len(xyz) and np.sqrt(d2[np.arange(len(xyz)), idx].max()) > 1e-8 * scale:
+                raise SolverError(f"particle {k}: fluid interface nodes do not match its loop")
+            dofs.append(dofs_w)
+            point.append(idx)
+            owned.append(dofs_w < self.n_owned)
+        return InterfaceDofs(dofs, point, owned, len(loop))
+
+    # ------------------------------------------------------------------ solves
+    def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
+        """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
+
+        Returns the nodal forces the fluid exerts on each particle's loop points,
+        (n_points, 2), summed over ranks. ``self.x`` holds the solution.
+        ``walls=False`` sets the channel boundary data to zero (for resistance modes).
+        """
+        t0 = time.perf_counter()
+        g = self.g.x.array
+        if walls:
+            g[:] = self.g_wall.x.array
+        else:
+            g[:] = 0.0
+        for itf, vel in zip(self.interfaces, velocities, strict=True):
+            if vel is None:
+                continue
+            for c in range(2):
+                g[itf.dofs[c]] = vel[itf.point[c], c]
+        gv = self.g.x.petsc_vec
+        self.K.mult(gv, self.b)
+        self.b.scale(-1.0)
+        with self.b.localForm() as bl:
+            bl.array[self.bc_owned] = g[self.bc_owned]
+        t1 = time.perf_counter()
+        xv = self.x.x.petsc_vec
+        self.ksp.solve(self.b, xv)
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"Stokes solve failed, KSP reason {reason}")
+        info = self.ksp.getPC().getFactorMatrix().getMumpsInfog(1)
+        if info < 0:
+            raise SolverError(f"MUMPS solve failed, INFOG(1) = {info}")
+        self.x.x.scatter_forward()
+        t2 = time.perf_counter()
+        forces = self.interface_forces(xv)
+        self.timings.add("solves", t2 - t1)
+        self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
+        return forces
+
+    def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
+        """Consistent nodal forces on each particle: minus the momentum residual K x."""
+        self.K.mult(xv, self.r)
+        r = self.r.array_r
+        out = []
+        for itf in self.interfaces:
+            f = np.zeros((itf.n_points, 2))
+            for c in range(2):
+                own = itf.owned[c]
+                np.add.at(f[:, c], itf.point[c][own], -r[itf.dofs[c][own]])
+            out.append(self.comm.allreduce(f, op=MPI.SUM))
+        return out
+
+    def velocity_pressure(self) -> tuple[dolfinx.fem.Function, dolfinx.fem.Function]:
+        """Velocity and pressure of the current solution (collapsed copies)."""
+        u = self.x.sub(0).collapse()
+        p = self.x.sub(1).collapse()
+        return u, p
+
+    def destroy(self) -> None:
+        for name in ("ksp", "K", "K_bc"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.destroy()
+            setattr(self, name, None)
+        for name in ("b", "r"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.destroy()
+                setattr(self, name, None)
+
+
+def total_force_torque(
+    forces: np.ndarray, points: np.ndarray, center: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """Net force (2,) and torque about ``center`` of nodal forces at ``points``."""
+    d = points - center
+    return forces.sum(axis=0), float(np.sum(d[:, 0] * forces[:, 1] - d[:, 1] * forces[:, 0]))

@@ -1,0 +1,156 @@
+"""The conforming fluid mesh around the current particle boundaries (paper §3.3).
+
+Each particle boundary arrives as a closed loop of interface nodes, alternating
+vertex and edge midpoint (``loop[0::2]`` vertices, ``loop[1::2]`` midpoints).
+Every loop edge becomes exactly one fluid boundary edge, so the fluid interface
+vertices are the solid boundary vertices. With ``curved`` the gmsh mesh is made
+second order and each interface midside node is moved onto the loop midpoint:
+the fluid boundary is then the same quadratic curve as the solid boundary
+(no gap at the midpoints, unlike the paper's Fig. 3.3).
+
+gmsh runs on rank 0 only; one gmsh model per call, removed afterwards.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import gmsh
+import numpy as np
+from mpi4py import MPI
+
+from dolfinx.io import gmsh as gmshio
+
+BOTTOM, OUTLET, TOP, INLET = 1, 2, 3, 4
+FLUID = 1
+
+
+def particle_tag(k: int) -> int:
+    """Facet tag of particle k's interface."""
+    return 10 + k
+
+
+@dataclass(frozen=True)
+class MeshSizes:
+    near: float  # on the particle boundaries [m]
+    far: float  # far from the particles [m]
+    distance: float  # distance over which near grows to far [m]
+
+
+@dataclass
+class Timings:
+    """Wall-clock seconds spent per phase (accumulated)."""
+
+    values: dict[str, float] = field(default_factory=dict)
+
+    def add(self, key: str, seconds: float) -> None:
+        self.values[key] = self.values.get(key, 0.0) + seconds
+
+
+class Remesher:
+    """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
+
+    def __init__(self, comm: MPI.Comm, sizes: MeshSizes, curved: bool = True) -> None:
+        self.comm = comm
+        self.sizes = sizes
+        self.curved = curved
+        self.count = 0
+        self._owns_gmsh = False
+        if comm.rank == 0 and not gmsh.isInitialized():
+            gmsh.initialize(interruptible=False)
+            self._owns_gmsh = True
+        if comm.rank == 0:
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.option.setNumber("General.Verbosity", 1)
+
+    def close(self) -> None:
+        if self._owns_gmsh and gmsh.isInitialized():
+            gmsh.finalize()
+            self._owns_gmsh = False
+
+    def __enter__(self) -> Remesher:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def build(
+        self,
+        x0: float,
+        x1: float,
+        h: float,
+        loops: list[np.ndarray],
+        timings: Timings | None = None,
+    ) -> gmshio.MeshData:
+        """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
+        t0 = time.perf_counter()
+        if self.comm.rank == 0:
+            self._model(x0, x1, h, loops)
+        t1 = time.perf_counter()
+        try:
+            data = gmshio.model_to_mesh(gmsh.model, self.comm, 0, gdim=2)
+        finally:
+            if self.comm.rank == 0:
+                gmsh.model.remove()
+        self.count += 1
+        if timings is not None:
+            timings.add("meshing", t1 - t0)
+            timings.add("mesh conversion", time.perf_counter() - t1)
+        return data
+
+    def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
+        s = self.sizes
+        gmsh.model.add(f"fluid{self.count}")
+        geo = gmsh.model.geo
+        corners = [geo.addPoint(x0, -h, 0, s.far), geo.addPoint(x1, -h, 0, s.far),
+                   geo.addPoint(x1, h, 0, s.far), geo.addPoint(x0, h, 0, s.far)]
+        outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+        curve_loops = [geo.addCurveLoop(outer)]
+        particle_lines: list[list[int]] = []
+        for loop in loops:
+            verts = loop[0::2]
+            pts = [geo.addPoint(float(x), float(y), 0, s.near) for x, y in verts]
+            n = len(pts)
+            lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
+            curve_loops.append(geo.addCurveLoop(lines))
+            particle_lines.append(lines)
+        surface = geo.addPlaneSurface(curve_loops)
+        geo.synchronize()
+        all_lines = [ln for lines in particle_lines for ln in lines]
+        for ln in all_lines:
+            gmsh.model.mesh.setTransfiniteCurve(ln, 2)
+        gmsh.model.addPhysicalGroup(2, [surface], FLUID)
+        for tag, line in zip((BOTTOM, OUTLET, TOP, INLET), outer, strict=True):
+            gmsh.model.addPhysicalGroup(1, [line], tag)
+        for k, lines in enumerate(particle_lines):
+            gmsh.model.addPhysicalGroup(1, lines, particle_tag(k))
+        fld = gmsh.model.mesh.field
+        dist = fld.add("Distance")
+        fld.setNumbers(dist, "CurvesList", all_lines)
+        fld.setNumber(dist, "Sampling", 3)
+        thr = fld.add("Threshold")
+        fld.setNumber(thr, "InField", dist)
+        fld.setNumber(thr, "SizeMin", s.near)
+        fld.setNumber(thr, "SizeMax", s.far)
+        fld.setNumber(thr, "DistMin", 0.0)
+        fld.setNumber(thr, "DistMax", max(s.distance, 1e-12))
+        fld.setAsBackgroundMesh(thr)
+        opt = gmsh.option
+        opt.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+        opt.setNumber("Mesh.MeshSizeFromPoints", 0)
+        opt.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        opt.setNumber("Mesh.Algorithm", 5)
+        opt.setNumber("Mesh.SecondOrderLinear", 1)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.setOrder(2)
+        if self.curved:
+            for loop, lines in zip(loops, particle_lines, strict=True):
+                mids = loop[1::2]
+                for j, ln in enumerate(lines):
+                    _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
+                    mid = int(node_tags[0][2])
+                    gmsh.model.mesh.setNode(mid, [float(mids[j, 0]), float(mids[j, 1]), 0.0], [])
+        else:
+            # straight edges: the interface midpoints are the chord midpoints
+            pass
