@@ -31,6 +31,14 @@ def particle_tag(k: int) -> int:
     return 10 + k
 
 
+def straighten(loop: np.ndarray) -> np.ndarray:
+    """The loop with its midpoints moved to the chord midpoints (straight edges)."""
+    out = loop.copy()
+    v = loop[0::2]
+    out[1::2] = 0.5 * (v + np.roll(v, -1, axis=0))
+    return out
+
+
 @dataclass(frozen=True)
 class MeshSizes:
     near: float  # on the particle boundaries [m]
@@ -151,6 +159,3 @@ class Remesher:
                     _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
                     mid = int(node_tags[0][2])
                     gmsh.model.mesh.setNode(mid, [float(mids[j, 0]), float(mids[j, 1]), 0.0], [])
-        else:
-            # straight edges: the interface midpoints are the chord midpoints
-            pass

@@ -1,0 +1,229 @@
+"""The time loop: remesh, fluid, transfer, particles, output (paper Fig. 3.2).
+
+Per step, on the configuration at t_n:
+  1. gmsh builds the fluid mesh around every particle's current interface loop;
+  2. one factorisation of the Stokes matrix on it;
+  3. a solve with the walls moving and the flexible (svk) particles at their
+     current surface velocity, the rigid particles held still (F0), plus one
+     solve per rigid mode (the resistance A): F_rigid(v) = F0 + A v;
+  4. rigid particles advance implicitly (:mod:`fsi.rigid`); svk particles take a
+     Bathe step under the interface forces (explicit staggered scheme, paper §3.3).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from mpi4py import MPI
+
+from fsi import flows
+from fsi.case import Case
+from fsi.fluid import StokesSolver, total_force_torque
+from fsi.remesh import MeshSizes, Remesher, Timings, straighten
+from fsi.rigid import RigidIntegrator, RigidParticle
+
+
+class SimulationStopped(RuntimeError):
+    """The run cannot continue (results so far are kept)."""
+
+
+@dataclass
+class StepRecord:
+    """What one step measured, per particle (SI)."""
+
+    time: float
+    center: list[np.ndarray]
+    angle: list[float]
+    velocity: list[np.ndarray]  # (vx, vy, omega)
+    acceleration: list[np.ndarray]  # (ax, ay, alpha)
+    force: list[np.ndarray]  # (fx, fy, torque), hydrodynamic, per unit depth
+    deformation: list[float]
+
+
+def n_vertices(shape_perimeter: float, size: float) -> int:
+    """Interface vertices for a boundary element size (even, at least 16)."""
+    n = max(16, int(np.ceil(shape_perimeter / size)))
+    return n + (n % 2)
+
+
+def make_particles(case: Case, comm: MPI.Comm) -> list:
+    """The case's particles as rigid or svk models."""
+    out: list = []
+    for p in case.particles:
+        shape = p.shape_object()
+        q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
+        if p.model == "rigid":
+            n = n_vertices(shape.perimeter(), case.mesh.size_near)
+            out.append(RigidParticle(shape, p.density, n, q))
+        else:
+            from fsi.solid import SVKParticle
+
+            out.append(SVKParticle.from_case(p, case.mesh, comm))
+    return out
+
+
+class Simulation:
+    """A case being run: owns the remesher, the fluid solver and the particles."""
+
+    def __init__(self, case: Case, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+        self.case = case
+        self.comm = comm
+        self.timings = Timings()
+        fl = case.flow
+        self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
+                               fl.max_speed)
+        m = case.mesh
+        self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance),
+                                 curved=m.curved)
+        self.fluid = StokesSolver(comm, self.flow, self.timings)
+        self.particles = make_particles(case, comm)
+        self.rigid = [p for p in self.particles if p.model == "rigid"]
+        self.flexible = [p for p in self.particles if p.model != "rigid"]
+        self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
+        self.t = 0.0
+        self.step_index = 0
+        self.window_center = 0.0
+        self.dt_stable: float | None = None
+
+    def close(self) -> None:
+        self.fluid.destroy()
+        self.remesher.close()
+
+    # ------------------------------------------------------------------ geometry
+    def loops(self) -> list[np.ndarray]:
+        loops = [p.loop_points() for p in self.particles]
+        return loops if self.case.mesh.curved else [straighten(lp) for lp in loops]
+
+    def _window(self) -> tuple[float, float]:
+        if self.case.channel.follow:
+            self.window_center = float(np.mean([p.center[0] for p in self.particles]))
+        half = 0.5 * self.case.channel.length
+        return self.window_center - half, self.window_center + half
+
+    def _check_geometry(self, loops: list[np.ndarray], x0: float, x1: float) -> None:
+        h = 0.5 * self.case.channel.height
+        gap = 0.5 * self.case.mesh.size_near
+        for k, lp in enumerate(loops):
+            if lp[:, 1].max() > h - gap or lp[:, 1].min() < -h + gap:
+                raise SimulationStopped(
+                    f"t = {self.t:g} s: particle {k} reached a wall (gap < {gap:g} m)")
+            if lp[:, 0].min() < x0 + gap or lp[:, 0].max() > x1 - gap:
+                raise SimulationStopped(
+                    f"t = {self.t:g} s: particle {k} left the channel window "
+                    f"[{x0:g}, {x1:g}] m (use channel.follow = true for a long run)")
+
+    # ------------------------------------------------------------------ one step
+    def prepare(self) -> tuple[list[np.ndarray], np.ndarray | None, np.ndarray | None]:
+        """Mesh and factorise at t_n; return nodal forces and the rigid F0, A."""
+        loops = self.loops()
+        x0, x1 = self._window()
+        self._check_geometry(loops, x0, x1)
+        data = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
+                                   self.timings)
+        self.fluid.set_mesh(data, loops, x1)
+        self.loops_now = loops
+        vel = [None if p.model == "rigid" else p.loop_velocity(lp)
+               for p, lp in zip(self.particles, loops, strict=True)]
+        forces = self.fluid.solve(vel)
+        F0 = A = None
+        if self.rigid:
+            idx = [self.particles.index(p) for p in self.rigid]
+            F0 = np.concatenate([self._wrench(forces[i], i) for i in idx])
+            A = np.zeros((len(F0), len(F0)))
+            mode_forces = []
+            for j, i in enumerate(idx):
+                for c in range(3):
+                    e = np.zeros(3)
+                    e[c] = 1.0
+                    vel = [None] * len(self.particles)
+                    vel[i] = self.particles[i].mode_velocity(e, self.loops_now[i])
+                    fm = self.fluid.solve(vel, walls=False)
+                    mode_forces.append(fm)
+                    A[:, 3 * j + c] = np.concatenate([self._wrench(fm[k], k) for k in idx])
+            # nodal forces of the actual (current-velocity) flow, for the flexible ones
+            vr = np.concatenate([p.v for p in self.rigid])
+            for fm, w in zip(mode_forces, vr, strict=True):
+                for k in range(len(forces)):
+                    forces[k] = forces[k] + w * fm[k]
+        if self.dt_stable is None:
+            self.dt_stable = self._stable_dt(A)
+        return forces, F0, A
+
+    def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
+        F, T = total_force_torque(f, self.loops_now[k], self.particles[k].center)
+        return np.array([F[0], F[1], T])
+
+    def _stable_dt(self, A: np.ndarray | None) -> float:
+        """Explicit-coupling limit ~ 2 m / R (translation and rotation), min over svk."""
+        if not self.flexible:
+            return np.inf
+        best = np.inf
+        for p in self.flexible:
+            k = self.particles.index(p)
+            R = np.zeros(3)
+            for c in range(3):
+                e = np.zeros(3)
+                e[c] = 1.0
+                vel = [None] * len(self.particles)
+                vel[k] = p.mode_velocity(e, self.loops_now[k])
+                R[c] = -self._wrench(self.fluid.solve(vel, walls=False)[k], k)[c]
+            inertia = np.array([p.mass, p.mass, p.inertia])
+            best = min(best, float(np.min(2.0 * inertia / R)))
+        return best
+
+    def record(self, forces: list[np.ndarray], F0: np.ndarray | None,
+               A: np.ndarray | None) -> StepRecord:
+        """The state at t_n with the hydrodynamic loads on it."""
+        wrenches = []
+        for k, p in enumerate(self.particles):
+            wrenches.append(self._wrench(forces[k], k))
+        return StepRecord(
+            time=self.t,
+            center=[p.center for p in self.particles],
+            angle=[p.angle for p in self.particles],
+            velocity=[p.v.copy() for p in self.particles],
+            acceleration=[p.a.copy() for p in self.particles],
+            force=wrenches,
+            deformation=[p.deformation() for p in self.particles],
+        )
+
+    def advance(self, forces: list[np.ndarray], F0: np.ndarray | None,
+                A: np.ndarray | None) -> None:
+        dt = self.case.time.dt
+        t0 = time.perf_counter()
+        if self.integrator is not None:
+            self.integrator.step(F0, A, dt)
+        for p in self.flexible:
+            p.step(forces[self.particles.index(p)], dt)
+        self.timings.add("solid", time.perf_counter() - t0)
+        self.t += dt
+        self.step_index += 1
+
+    def run(
+        self,
+        on_step: Callable[[StepRecord, Simulation], None] | None = None,
+        end: float | None = None,
+    ) -> None:
+        """Step until ``end`` (default: the case's time.end); a last record at the end."""
+        end = self.case.time.end if end is None else end
+        dt = self.case.time.dt
+        first = True
+        while True:
+            forces, F0, A = self.prepare()
+            if first and self.integrator is not None and self.step_index == 0:
+                self.integrator.initial_acceleration(F0, A)
+            first = False
+            rec = self.record(forces, F0, A)
+            if on_step is not None:
+                on_step(rec, self)
+            if self.t >= end - 1e-9 * dt:
+                break
+            self.advance(forces, F0, A)
+
+    def solve_actual(self) -> None:
+        """Fluid solution for the current velocities of all particles (for output)."""
+        vel = [p.loop_velocity(lp) for p, lp in zip(self.particles, self.loops_now, strict=True)]
+        self.fluid.solve(vel)

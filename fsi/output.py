@@ -1,0 +1,129 @@
+"""Results directory, written while the run goes (a run that dies keeps what it had).
+
+- ``case.toml``: the case as run (defaults filled in) plus the software versions;
+- ``timeseries.csv``: one row per step and particle (SI units; angle unwrapped, rad);
+- ``fields/``: fluid velocity and pressure per output step (one VTK writer per mesh
+  lifetime) and ``fields/fluid.pvd``, the index ParaView opens as one time series;
+  ``fields/solid.pvd`` for svk particles (their reference mesh never changes);
+- ``figures/``: PNG figures (see :mod:`fsi.plots`).
+"""
+
+from __future__ import annotations
+
+import csv
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+import dolfinx
+from fsi import __version__
+from fsi.case import Case, to_toml
+from fsi.coupler import StepRecord
+
+COLUMNS = [
+    "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
+    "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
+]
+
+
+def versions() -> dict[str, str]:
+    """Versions of fsi and the stack it runs on."""
+    import gmsh
+    from petsc4py import PETSc
+
+    petsc = ".".join(str(v) for v in PETSc.Sys.getVersion())
+    return {
+        "fsi": __version__,
+        "dolfinx": dolfinx.__version__,
+        "petsc": petsc,
+        "gmsh": gmsh.__version__,
+        "python": platform.python_version(),
+        "mpi_ranks": str(MPI.COMM_WORLD.size),
+    }
+
+
+class ResultWriter:
+    """Writes one run's results directory; rank 0 writes the shared files."""
+
+    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm,
+                 extra: dict[str, Any] | None = None) -> None:
+        self.dir = Path(outdir)
+        self.comm = comm
+        self.root = comm.rank == 0
+        self.fields_dir = self.dir / "fields"
+        self.index: list[tuple[float, str]] = []
+        if self.root:
+            (self.dir / "figures").mkdir(parents=True, exist_ok=True)
+            self.fields_dir.mkdir(parents=True, exist_ok=True)
+            d = case.to_dict()
+            d["versions"] = versions()
+            if extra:
+                d["run"] = extra
+            (self.dir / "case.toml").write_text(
+                f"# case as run, from {case.source}\n" + to_toml(d))
+            self._csv_file = open(self.dir / "timeseries.csv", "w", newline="")  # noqa: SIM115
+            self._csv = csv.writer(self._csv_file)
+            self._csv.writerow(COLUMNS)
+        comm.barrier()
+        self.solid_writers: dict[int, dolfinx.io.VTKFile] = {}
+
+    def row(self, rec: StepRecord) -> None:
+        if not self.root:
+            return
+        for k in range(len(rec.center)):
+            v, a, f = rec.velocity[k], rec.acceleration[k], rec.force[k]
+            self._csv.writerow([
+                f"{rec.time:.10g}", k, f"{rec.center[k][0]:.12g}", f"{rec.center[k][1]:.12g}",
+                f"{rec.angle[k]:.12g}", f"{v[2]:.10g}", f"{a[2]:.10g}",
+                f"{v[0]:.10g}", f"{v[1]:.10g}", f"{a[0]:.10g}", f"{a[1]:.10g}",
+                f"{f[0]:.10g}", f"{f[1]:.10g}", f"{f[2]:.10g}", f"{rec.deformation[k]:.10g}",
+            ])
+        self._csv_file.flush()
+
+    def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,
+                     p: dolfinx.fem.Function) -> None:
+        """Velocity and pressure on this step's mesh (its own writer), then the index."""
+        mesh = u.function_space.mesh
+        P2 = dolfinx.fem.functionspace(mesh, ("Lagrange", 2))
+        p2 = dolfinx.fem.Function(P2, name="pressure")
+        p2.interpolate(p)
+        u.name = "velocity"
+        name = f"fluid_{step:06d}.pvd"
+        with dolfinx.io.VTKFile(mesh.comm, self.fields_dir / name, "w") as vtk:
+            vtk.write_function([u, p2], t)
+        self.index.append((t, f"fluid_{step:06d}000000.pvtu"))
+        self._write_index("fluid.pvd", self.index)
+
+    def solid_fields(self, k: int, t: float, u: dolfinx.fem.Function) -> None:
+        """Displacement of svk particle k on its reference mesh (one writer per run)."""
+        if k not in self.solid_writers:
+            self.solid_writers[k] = dolfinx.io.VTKFile(
+                u.function_space.mesh.comm, self.fields_dir / f"solid_{k}.pvd", "w")
+        u.name = "displacement"
+        self.solid_writers[k].write_function(u, t)
+
+    def _write_index(self, name: str, entries: list[tuple[float, str]]) -> None:
+        if not self.root:
+            return
+        lines = ['<?xml version="1.0"?>',
+                 '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
+        lines += [f'    <DataSet timestep="{t:.10g}" part="0" file="{f}"/>' for t, f in entries]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        (self.fields_dir / name).write_text("\n".join(lines))
+
+    def close(self) -> None:
+        for w in self.solid_writers.values():
+            w.close()
+        self.solid_writers.clear()
+        if self.root and not self._csv_file.closed:
+            self._csv_file.close()
+
+
+def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
+    """timeseries.csv as columns of floats."""
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    return {c: np.array([float(r[c]) for r in rows]) for c in (rows[0].keys() if rows else [])}

@@ -1,0 +1,40 @@
+"""A one-line progress bar: steps, simulated time, wall time and ETA."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class Progress:
+    """Redraws at most every ``interval`` seconds; silent when disabled."""
+
+    def __init__(self, end: float, enabled: bool = True, stream: TextIO | None = None,
+                 interval: float = 0.5) -> None:
+        self.end = end
+        self.enabled = enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.interval = interval
+        self.start = time.perf_counter()
+        self.last = -1e9
+
+    def update(self, step: int, t: float, extra: str = "", force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not force and now - self.last < self.interval:
+            return
+        self.last = now
+        frac = min(1.0, t / self.end) if self.end > 0 else 1.0
+        wall = now - self.start
+        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        self.stream.write(f"\r[{bar}] step {step}  t = {t:.4g}/{self.end:.4g} s  "
+                          f"wall {wall:.0f} s  ETA {eta:.0f} s {extra}   ")
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()

@@ -1,0 +1,116 @@
+"""Rigid particles: 3 degrees of freedom each, coupled implicitly through resistance.
+
+On one fluid mesh the hydrodynamic force and torque on the rigid particles are
+affine in their velocities, ``F(v) = F0 + A v`` (Stokes is linear): ``F0`` from
+one solve with the particles held still, the columns of ``A`` from one solve
+per unit rigid mode, all on one factorisation. Newton's law ``M dv/dt = F0 + A v``
+is integrated with the Bathe two-substep scheme (trapezoidal half step, then the
+three-point backward Euler), the velocity implicit, so the scheme is stable at
+any density and time step. ``F0`` and ``A`` depend on the configuration; at the
+substep times they are extrapolated linearly from the last two meshes, which
+keeps the scheme second order with one mesh per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import geometries
+
+
+def rotation(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass
+class RigidParticle:
+    """A rigid particle: body-frame interface loop plus state (x, y, angle)."""
+
+    shape: geometries.Shape
+    density: float
+    n_vertices: int
+    q: np.ndarray  # (x, y, angle) [m, m, rad]
+    v: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (vx, vy, omega)
+    a: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    model = "rigid"
+
+    def __post_init__(self) -> None:
+        verts, mids = self.shape.sample(self.n_vertices)
+        loop = np.empty((2 * len(verts), 2))
+        loop[0::2], loop[1::2] = verts, mids
+        self.body_loop = loop
+        self.mass = self.density * self.shape.area()
+        self.inertia = self.density * self.shape.polar_moment()
+        self.M = np.diag([self.mass, self.mass, self.inertia])
+
+    @property
+    def center(self) -> np.ndarray:
+        return self.q[:2].copy()
+
+    @property
+    def angle(self) -> float:
+        return float(self.q[2])
+
+    def loop_points(self) -> np.ndarray:
+        """Current interface nodes (2n, 2), alternating vertex / edge midpoint."""
+        return self.body_loop @ rotation(self.q[2]).T + self.q[:2]
+
+    def mode_velocity(self, mode: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
+        """Velocity (2n, 2) of the rigid motion (U, V, Omega) at ``points`` (default: loop)."""
+        d = (self.loop_points() if points is None else points) - self.q[:2]
+        return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
+
+    def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
+        return self.mode_velocity(self.v, points)
+
+    def deformation(self) -> float:
+        return 0.0
+
+
+class RigidIntegrator:
+    """Bathe two-substep integration of all rigid particles, jointly (3N dofs)."""
+
+    def __init__(self, particles: list[RigidParticle]) -> None:
+        self.particles = particles
+        n = 3 * len(particles)
+        self.M = np.zeros((n, n))
+        for i, p in enumerate(particles):
+            self.M[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = p.M
+        self.previous: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _gather(self, name: str) -> np.ndarray:
+        return np.concatenate([getattr(p, name) for p in self.particles])
+
+    def _scatter(self, name: str, values: np.ndarray) -> None:
+        for i, p in enumerate(self.particles):
+            setattr(p, name, values[3 * i : 3 * i + 3].copy())
+
+    def initial_acceleration(self, F0: np.ndarray, A: np.ndarray) -> None:
+        v = self._gather("v")
+        self._scatter("a", np.linalg.solve(self.M, F0 + A @ v))
+
+    def step(self, F0: np.ndarray, A: np.ndarray, dt: float) -> None:
+        """Advance q, v, a by dt given F(v) = F0 + A v on the current configuration."""
+        if self.previous is None:
+            F0h, Ah, F01, A1 = F0, A, F0, A
+        else:
+            F0p, Ap = self.previous
+            F0h, Ah = 1.5 * F0 - 0.5 * F0p, 1.5 * A - 0.5 * Ap
+            F01, A1 = 2.0 * F0 - F0p, 2.0 * A - Ap
+        self.previous = (F0.copy(), A.copy())
+        M = self.M
+        q0, v0 = self._gather("q"), self._gather("v")
+        # substep 1: trapezoidal rule over dt/2
+        vh = np.linalg.solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h))
+        qh = q0 + 0.25 * dt * (v0 + vh)
+        # substep 2: three-point backward Euler over the whole step
+        v1 = np.linalg.solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt)
+        q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
+        a1 = (v0 - 4.0 * vh + 3.0 * v1) / dt
+        self._scatter("q", q1)
+        self._scatter("v", v1)
+        self._scatter("a", a1)

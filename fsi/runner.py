@@ -1,0 +1,87 @@
+"""Run a validated case into a results directory, with progress and live output."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from fsi.case import Case
+from fsi.coupler import Simulation, SimulationStopped, StepRecord
+from fsi.output import ResultWriter
+from fsi.progress import Progress
+
+
+@dataclass
+class RunSummary:
+    steps: int
+    time: float
+    wall: float
+    stopped: str | None
+    dt_stable: float | None
+    timings: dict[str, float]
+
+
+def say(comm: MPI.Comm, text: str) -> None:
+    if comm.rank == 0:
+        print(text, flush=True)
+
+
+def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+             progress: bool | None = None) -> RunSummary:
+    """Run ``case``; results go to ``outdir`` as the run goes."""
+    show = case.output.progress if progress is None else progress
+    sim = Simulation(case, comm)
+    writer = ResultWriter(outdir, case, comm)
+    bar = Progress(case.time.end, enabled=show and comm.rank == 0)
+    every = case.output.every
+    start = time.perf_counter()
+    stopped: str | None = None
+
+    def on_step(rec: StepRecord, s: Simulation) -> None:
+        if s.step_index == 0 and s.flexible:
+            say(comm, f"explicit coupling: estimated stable time step 2 m/R = "
+                      f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
+            if case.time.dt > s.dt_stable:
+                say(comm, f"WARNING: dt = {case.time.dt:g} s exceeds the explicit scheme's "
+                          f"stable step {s.dt_stable:.4g} s: expect oscillation or blow-up "
+                          "(raise the density or lower dt)")
+        t0 = time.perf_counter()
+        writer.row(rec)
+        last = rec.time >= case.time.end - 1e-9 * case.time.dt
+        if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
+            s.solve_actual()
+            u, p = s.fluid.velocity_pressure()
+            writer.fluid_fields(s.step_index, rec.time, u, p)
+            for k, part in enumerate(s.particles):
+                if part.model != "rigid":
+                    writer.solid_fields(k, rec.time, part.u)
+        s.timings.add("output", time.perf_counter() - t0)
+        if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
+            raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
+        bar.update(s.step_index, rec.time, f"angle {np.degrees(rec.angle[0]):.1f} deg")
+
+    try:
+        sim.run(on_step)
+    except SimulationStopped as err:
+        stopped = str(err)
+    finally:
+        bar.done()
+        writer.close()
+        sim.close()
+    if stopped:
+        say(comm, f"stopped: {stopped} (results so far are in {outdir})")
+    if case.output.figures and comm.rank == 0:
+        from fsi import plots
+
+        try:
+            plots.draw(outdir)
+        except Exception as err:  # a figure must never lose the results
+            print(f"fsi: figures failed: {err}", file=sys.stderr)
+    comm.barrier()
+    return RunSummary(sim.step_index, sim.t, time.perf_counter() - start, stopped,
+                      sim.dt_stable, dict(sim.timings.values))
