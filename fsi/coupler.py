@@ -59,7 +59,7 @@ def make_particles(case: Case, comm: MPI.Comm) -> list:
             n = n_vertices(shape.perimeter(), case.mesh.size_near)
             out.append(RigidParticle(shape, p.density, n, q))
         else:
-            from fsi.solid import SVKParticle
+            from fsi.svk_particle import SVKParticle
 
             out.append(SVKParticle.from_case(p, case.mesh, comm))
     return out

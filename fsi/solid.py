@@ -1,0 +1,241 @@
+"""Total-Lagrangian St. Venant-Kirchhoff solid with the Bathe integrator (paper §3.2).
+
+``F = I + grad u``, ``E = (F^T F - I)/2``, ``S = lambda tr(E) I + 2 mu E``, ``P = F S``
+(plane strain unless asked for plane stress), consistent mass
+``M = int rho N^T N`` (Eq. 3.13), Rayleigh damping ``C = alpha M + beta K`` (Eq. 3.14)
+with the stiffness part acting on the rate of Green strain (objective: rigid
+motions are not damped). Time stepping: Bathe (2007) two substeps (Eq. 3.15),
+each a SNES Newton solve:
+
+  substep 1 (trapezoidal, dt/2): v_h = 4 (u_h - u_n)/dt - v_n, a_h = 4 (v_h - v_n)/dt - a_n
+  substep 2 (3-point backward):  v_1 = (u_n - 4 u_h + 3 u_1)/dt, a_1 = (v_n - 4 v_h + 3 v_1)/dt
+
+Each substep solves ``rho (A0 u + a_k) . w + C(B0 u + v_k) + P(u) : grad w = f_ext``
+for u with the constants A0, B0 and known fields a_k, v_k of that substep, so one
+compiled form serves both substeps and every step.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import dolfinx
+import dolfinx.fem.petsc
+from fsi.fluid import SolverError
+
+_ids = itertools.count()
+
+
+@dataclass(frozen=True)
+class Material:
+    """St. Venant-Kirchhoff material, SI units."""
+
+    youngs_modulus: float
+    poisson_ratio: float
+    density: float
+    plane: str = "strain"  # strain | stress
+
+    @property
+    def lame(self) -> tuple[float, float]:
+        E, nu = self.youngs_modulus, self.poisson_ratio
+        mu = E / (2.0 * (1.0 + nu))
+        lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+        if self.plane == "stress":
+            lam = 2.0 * lam * mu / (lam + 2.0 * mu)
+        return lam, mu
+
+
+class SVKSolver:
+    """SVK dynamics (or statics) on a fixed reference mesh, Q2/P2 displacement."""
+
+    def __init__(
+        self,
+        mesh: dolfinx.mesh.Mesh,
+        material: Material,
+        degree: int = 2,
+        clamp: Callable[[np.ndarray], np.ndarray] | None = None,
+        body_force: tuple[float, float] = (0.0, 0.0),
+        damping: tuple[float, float] = (0.0, 0.0),
+        length_scale: float = 1.0,
+    ) -> None:
+        self.mesh = mesh
+        self.material = material
+        self.prefix = f"fsi_svk_{next(_ids)}_"
+        V = dolfinx.fem.functionspace(mesh, ("Lagrange", degree, (2,)))
+        self.V = V
+        self.bcs = []
+        if clamp is not None:  # zero displacement where clamp(x) is true
+            dofs = dolfinx.fem.locate_dofs_geometrical(V, clamp)
+            self.bcs = [dolfinx.fem.dirichletbc(np.zeros(2), dofs, V)]
+        self.u, self.v, self.a = (dolfinx.fem.Function(V) for _ in range(3))
+        self.uk = dolfinx.fem.Function(V)  # unknown of the substep
+        self.a_known, self.v_known = dolfinx.fem.Function(V), dolfinx.fem.Function(V)
+        self.A0 = dolfinx.fem.Constant(mesh, 0.0)
+        self.B0 = dolfinx.fem.Constant(mesh, 0.0)
+        self.inertia_on = dolfinx.fem.Constant(mesh, 1.0)
+        alpha, beta = damping
+        self.alpha = dolfinx.fem.Constant(mesh, float(alpha))
+        self.beta = dolfinx.fem.Constant(mesh, float(beta))
+        self.g = dolfinx.fem.Constant(mesh, np.array(body_force, dtype=float))
+        self.length_scale = length_scale
+        lam, mu = material.lame
+        rho = material.density
+        w = ufl.TestFunction(V)
+        u = self.uk
+        I2 = ufl.Identity(2)
+        F = I2 + ufl.grad(u)
+        E = 0.5 * (F.T * F - I2)
+
+        def S(Em: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
+            return lam * ufl.tr(Em) * I2 + 2.0 * mu * Em
+
+        vel = self.B0 * u + self.v_known
+        acc = self.A0 * u + self.a_known
+        Edot = ufl.sym(F.T * ufl.grad(vel))
+        dE = ufl.sym(F.T * ufl.grad(w))
+        R = (
+            self.inertia_on * rho * ufl.inner(acc, w) * ufl.dx
+            + self.alpha * self.inertia_on * rho * ufl.inner(vel, w) * ufl.dx
+            + ufl.inner(S(E), dE) * ufl.dx
+            + self.beta * ufl.inner(S(Edot), dE) * ufl.dx
+            - rho * ufl.inner(self.g, w) * ufl.dx
+        )
+        self.R_form = dolfinx.fem.form(R)
+        self.J_form = dolfinx.fem.form(ufl.derivative(R, u, ufl.TrialFunction(V)))
+        self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * ufl.dx)
+        self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
+        self.M.assemble()
+        self.energy_form = dolfinx.fem.form(0.5 * ufl.inner(S(E), E) * ufl.dx)
+        self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * ufl.dx)
+        self.area = mesh.comm.allreduce(
+            dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
+        self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
+        self._setup_snes()
+        self.newton_iterations = 0
+
+    # ------------------------------------------------------------------ SNES
+    def _setup_snes(self) -> None:
+        self.J = dolfinx.fem.petsc.create_matrix(self.J_form)
+        self.b = dolfinx.fem.petsc.create_vector(self.V)
+        snes = PETSc.SNES().create(self.mesh.comm)
+        snes.setOptionsPrefix(self.prefix)
+        snes.setFunction(self._residual, self.b)
+        snes.setJacobian(self._jacobian, self.J)
+        snes.setType("newtonls")
+        snes.getLineSearch().setType("basic")
+        snes.setTolerances(rtol=1e-10, atol=1e-300, stol=0.0, max_it=30)
+        snes.setConvergenceTest(self._converged)
+        ksp = snes.getKSP()
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        snes.setFromOptions()
+        self.snes = snes
+        self._f0 = 0.0
+
+    def _residual(self, snes: PETSc.SNES, x: PETSc.Vec, b: PETSc.Vec) -> None:
+        x.copy(self.uk.x.petsc_vec)
+        self.uk.x.scatter_forward()
+        with b.localForm() as bl:
+            bl.set(0.0)
+        dolfinx.fem.petsc.assemble_vector(b, self.R_form)
+        b.axpy(-1.0, self.f_ext.x.petsc_vec)
+        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self.bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
+
+    def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
+        J.zeroEntries()
+        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.bcs)
+        J.assemble()
+
+    def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> int:
+        xnorm, snorm, fnorm = norms
+        if it == 0:
+            self._f0 = fnorm
+            return 0
+        if fnorm <= 1e-10 * self._f0 or fnorm == 0.0:
+            return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE)
+        if snorm <= 1e-11 * self.length_scale:
+            return int(PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE)
+        if it >= snes.getTolerances()[3]:
+            return int(PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT)
+        return 0
+
+    def _newton(self, guess: np.ndarray, what: str) -> None:
+        x = self.J.createVecRight()
+        x.array[:] = guess[: x.getLocalSize()]
+        self.snes.solve(None, x)
+        reason = self.snes.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")
+        self.newton_iterations += self.snes.getIterationNumber()
+        x.copy(self.uk.x.petsc_vec)
+        self.uk.x.scatter_forward()
+        x.destroy()
+
+    # ------------------------------------------------------------------ solves
+    def solve_static(self) -> None:
+        """Equilibrium under the body force and nodal loads (no inertia)."""
+        self.inertia_on.value = 0.0
+        self.A0.value = self.B0.value = 0.0
+        self.a_known.x.array[:] = 0.0
+        self.v_known.x.array[:] = 0.0
+        self._newton(self.u.x.array.copy(), "static solve")
+        self.u.x.array[:] = self.uk.x.array
+
+    def step(self, dt: float) -> None:
+        """One Bathe step of size dt under the current nodal loads ``f_ext``."""
+        self.inertia_on.value = 1.0
+        un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
+        # substep 1: trapezoidal rule over dt/2
+        self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
+        self.v_known.x.array[:] = -4.0 / dt * un - vn
+        self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
+        self._newton(un + 0.5 * dt * vn, "first Bathe substep")
+        uh = self.uk.x.array.copy()
+        vh = 4.0 / dt * (uh - un) - vn
+        # substep 2: three-point backward Euler
+        self.A0.value, self.B0.value = 9.0 / dt**2, 3.0 / dt
+        self.v_known.x.array[:] = (un - 4.0 * uh) / dt
+        self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
+        self._newton(uh + 0.5 * dt * vh, "second Bathe substep")
+        u1 = self.uk.x.array.copy()
+        v1 = (un - 4.0 * uh + 3.0 * u1) / dt
+        a1 = (vn - 4.0 * vh + 3.0 * v1) / dt
+        self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
+
+    def strain_energy(self) -> float:
+        self.uk.x.array[:] = self.u.x.array
+        return self.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self.energy_form), MPI.SUM)
+
+    def kinetic_energy(self) -> float:
+        mv = self.M.createVecLeft()
+        self.M.mult(self.v.x.petsc_vec, mv)
+        e = 0.5 * mv.dot(self.v.x.petsc_vec)
+        mv.destroy()
+        return e
+
+    def rms_strain(self) -> float:
+        """sqrt(mean over the reference area of E : E): a deformation measure."""
+        self.uk.x.array[:] = self.u.x.array
+        val = self.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self.strain_form), MPI.SUM)
+        return float(np.sqrt(max(val, 0.0) / self.area))
+
+    def destroy(self) -> None:
+        for obj in (self.snes, self.J, self.b, self.M):
+            obj.destroy()
+
+
+def rayleigh_coefficients(omega1: float, omega2: float, zeta: float) -> tuple[float, float]:
+    """alpha, beta giving damping ratio zeta at omega1 and omega2 (paper Eq. 3.14)."""
+    alpha = 2.0 * zeta * omega1 * omega2 / (omega1 + omega2)
+    beta = 2.0 * zeta / (omega1 + omega2)
+    return alpha, beta

@@ -1,0 +1,271 @@
+"""A deformable (svk) particle: its reference quad mesh, interface loop and kinematics.
+
+The reference mesh is a gmsh quadrilateral mesh of the shape, made second order
+(9-node quads) with the boundary midside nodes on the exact outline. The
+interface loop is the ordered list of boundary nodes (vertex, midside, ...)
+counter-clockwise; the fluid mesh uses exactly these nodes.
+
+Orientation of a deformable particle: the rotation of the best rigid fit of the
+current shape to the reference one (mass weighted), added to the initial angle
+and continued over full turns. Angular velocity is the rigid fit of the
+velocity field, ``omega = int rho x' x v' / int rho |x'|^2``.
+"""
+
+from __future__ import annotations
+
+import gmsh
+import numpy as np
+from mpi4py import MPI
+
+import dolfinx
+from dolfinx.io import gmsh as gmshio
+from fsi import case as case_mod
+from fsi.solid import Material, SVKSolver, rayleigh_coefficients
+
+
+def n_boundary(perimeter: float, size: float) -> int:
+    n = max(16, int(np.ceil(perimeter / size)))
+    return n + (n % 2)
+
+
+def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolfinx.mesh.Mesh:
+    """Second-order quadrilateral mesh of ``shape`` placed at ``center``, ``angle``."""
+    n = n_boundary(shape.perimeter(), size)
+    verts, mids = shape.sample(n)
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.array([[c, -s], [s, c]])
+    verts = verts @ R.T + center
+    mids = mids @ R.T + center
+    own = not gmsh.isInitialized()
+    if own:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("solid")
+    try:
+        geo = gmsh.model.geo
+        pts = [geo.addPoint(float(x), float(y), 0, size) for x, y in verts]
+        lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
+        surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
+        geo.synchronize()
+        for ln in lines:
+            gmsh.model.mesh.setTransfiniteCurve(ln, 2)
+        gmsh.model.addPhysicalGroup(2, [surf], 1)
+        gmsh.model.addPhysicalGroup(1, lines, 1)
+        opt = gmsh.option
+        opt.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
+        opt.setNumber("Mesh.MeshSizeMax", size)
+        opt.setNumber("Mesh.Algorithm", 8)
+        opt.setNumber("Mesh.RecombinationAlgorithm", 1)
+        opt.setNumber("Mesh.RecombineAll", 1)
+        opt.setNumber("Mesh.SecondOrderLinear", 1)
+        opt.setNumber("Mesh.SecondOrderIncomplete", 0)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.setOrder(2)
+        types, _, _ = gmsh.model.mesh.getElements(2)
+        if list(types) != [10]:
+            raise RuntimeError(f"solid mesh of {shape.name} is not all 9-node quads: {types}")
+        for j, ln in enumerate(lines):
+            _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
+            gmsh.model.mesh.setNode(int(node_tags[0][2]), [*map(float, mids[j]), 0.0], [])
+        data = gmshio.model_to_mesh(gmsh.model, MPI.COMM_SELF, 0, gdim=2)
+    finally:
+        gmsh.model.remove()
+        if own:
+            gmsh.finalize()
+    return data.mesh
+
+
+class SVKParticle:
+    """A deformable particle: SVK solid + interface loop + rigid-fit kinematics."""
+
+    model = "svk"
+
+    def __init__(self, shape, material: Material, size: float, center: np.ndarray,
+                 angle: float, damping_ratio: float = 0.0) -> None:
+        self.shape = shape
+        mesh = reference_mesh(shape, size, angle, center)
+        self.solver = SVKSolver(mesh, material, length_scale=shape.length)
+        if damping_ratio > 0.0:
+            w1, w2 = self.solver_frequencies()
+            self.solver.alpha.value, self.solver.beta.value = rayleigh_coefficients(
+                w1, w2, damping_ratio)
+        V = self.solver.V
+        self.X = V.tabulate_dof_coordinates()[:, :2].copy()
+        self.loop_nodes = self._boundary_loop(mesh, V)
+        M = self.solver.M
+        self._Mv = M.createVecLeft()
+        ones = np.zeros_like(self.X)
+        ones[:, 0] = 1.0
+        self.mass = self._mdot(ones, ones)
+        self.Xc = self._centroid(self.X)
+        self.inertia = self._polar(self.X - self.Xc)
+        self.angle0 = angle
+        self._angle = angle
+        self._fit = 0.0
+        self.f_nodal = np.zeros_like(self.X)
+
+    @classmethod
+    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm) -> SVKParticle:
+        mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane)
+        size = mesh.solid_size if mesh.solid_size > 0 else mesh.size_near
+        return cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
+                   p.damping_ratio)
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def u(self) -> dolfinx.fem.Function:
+        return self.solver.u
+
+    def _arr(self, f: dolfinx.fem.Function) -> np.ndarray:
+        return f.x.array.reshape(-1, 2)
+
+    def _mdot(self, f: np.ndarray, g: np.ndarray) -> float:
+        """int rho f . g over the reference, with the consistent mass matrix."""
+        tmp = self.solver.M.createVecRight()
+        tmp.array[:] = g.ravel()
+        self.solver.M.mult(tmp, self._Mv)
+        val = float(np.dot(f.ravel(), self._Mv.array))
+        tmp.destroy()
+        return val
+
+    def _centroid(self, x: np.ndarray) -> np.ndarray:
+        e = np.zeros_like(x)
+        out = np.zeros(2)
+        for c in range(2):
+            e[:] = 0.0
+            e[:, c] = 1.0
+            out[c] = self._mdot(e, x) / self.mass
+        return out
+
+    def _polar(self, d: np.ndarray) -> float:
+        return self._mdot(d, d)
+
+    @staticmethod
+    def _boundary_loop(mesh: dolfinx.mesh.Mesh, V: dolfinx.fem.FunctionSpace) -> np.ndarray:
+        """Boundary nodes in order (vertex, midside, vertex, ...), counter-clockwise."""
+        mesh.topology.create_connectivity(1, 2)
+        facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+        per_facet = [dolfinx.fem.locate_dofs_topological(V, 1, [f]) for f in facets]
+        counts: dict[int, int] = {}
+        for d in per_facet:
+            for n in d:
+                counts[int(n)] = counts.get(int(n), 0) + 1
+        edges = {}
+        for d in per_facet:
+            vs = [int(n) for n in d if counts[int(n)] == 2]
+            mid = [int(n) for n in d if counts[int(n)] == 1]
+            edges.setdefault(vs[0], []).append((vs[1], mid[0]))
+            edges.setdefault(vs[1], []).append((vs[0], mid[0]))
+        start = next(iter(edges))
+        loop = [start]
+        prev, cur = -1, start
+        while True:
+            nxt = [e for e in edges[cur] if e[0] != prev] if prev >= 0 else edges[cur][:1]
+            v, m = nxt[0]
+            loop.append(m)
+            if v == start:
+                break
+            loop.append(v)
+            prev, cur = cur, v
+        loop = np.array(loop)
+        x = V.tabulate_dof_coordinates()[loop[0::2], :2]
+        area = 0.5 * np.sum(x[:, 0] * np.roll(x[:, 1], -1) - np.roll(x[:, 0], -1) * x[:, 1])
+        if area < 0:
+            loop = np.concatenate([loop[:1], loop[1:][::-1]])
+        return loop
+
+    # ------------------------------------------------------------------ interface
+    def positions(self) -> np.ndarray:
+        return self.X + self._arr(self.solver.u)
+
+    def loop_points(self) -> np.ndarray:
+        return self.positions()[self.loop_nodes]
+
+    def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
+        return self._arr(self.solver.v)[self.loop_nodes].copy()
+
+    def mode_velocity(self, mode: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
+        d = (self.loop_points() if points is None else points) - self.center
+        return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
+
+    # ------------------------------------------------------------------ kinematics
+    @property
+    def center(self) -> np.ndarray:
+        return self._centroid(self.positions())
+
+    @property
+    def angle(self) -> float:
+        return self._angle
+
+    def _update_angle(self) -> None:
+        x = self.positions()
+        d = x - self._centroid(x)
+        D = self.X - self.Xc
+        J = np.column_stack([-D[:, 1], D[:, 0]])  # D turned by +90 degrees
+        fit = np.arctan2(self._mdot(J, d), self._mdot(D, d))
+        step = (fit - self._fit + np.pi) % (2 * np.pi) - np.pi
+        self._fit = fit
+        self._angle += step
+
+    def _rigid_fit(self, field: np.ndarray) -> np.ndarray:
+        x = self.positions()
+        d = x - self._centroid(x)
+        mean = self._centroid(field)
+        J = np.column_stack([-d[:, 1], d[:, 0]])
+        omega = self._mdot(J, field - mean) / self._polar(d)
+        return np.array([mean[0], mean[1], omega])
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._rigid_fit(self._arr(self.solver.v))
+
+    @property
+    def a(self) -> np.ndarray:
+        return self._rigid_fit(self._arr(self.solver.a))
+
+    def deformation(self) -> float:
+        return self.solver.rms_strain()
+
+    # ------------------------------------------------------------------ dynamics
+    def set_loads(self, loop_forces: np.ndarray) -> None:
+        """Interface nodal forces (loop order) as the solid's external loads."""
+        f = np.zeros_like(self.X)
+        np.add.at(f, self.loop_nodes, loop_forces)
+        self.solver.f_ext.x.array[:] = f.ravel()
+
+    def step(self, loop_forces: np.ndarray, dt: float) -> None:
+        """One Bathe step under the given interface forces (held over the step)."""
+        self.set_loads(loop_forces)
+        self.solver.step(dt)
+        self._update_angle()
+
+    def solver_frequencies(self) -> tuple[float, float]:
+        """The two lowest elastic natural frequencies [rad/s] (SLEPc, rigid modes skipped)."""
+        from slepc4py import SLEPc
+
+        s = self.solver
+        s.inertia_on.value = 0.0
+        s.A0.value = s.B0.value = 0.0
+        s.uk.x.array[:] = 0.0
+        K = dolfinx.fem.petsc.assemble_matrix(s.J_form)
+        K.assemble()
+        eps = SLEPc.EPS().create(MPI.COMM_SELF)
+        eps.setOperators(K, s.M)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+        eps.setDimensions(6)
+        st = eps.getST()
+        st.setType("sinvert")
+        st.getKSP().setType("preonly")
+        st.getKSP().getPC().setType("lu")
+        st.getKSP().getPC().setFactorSolverType("mumps")
+        scale = s.material.youngs_modulus / (s.material.density * self.shape.length**2)
+        eps.setTarget(-1e-3 * scale)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+        eps.solve()
+        vals = sorted(eps.getEigenvalue(i).real for i in range(eps.getConverged()))
+        elastic = [v for v in vals if v > 1e-6 * scale]
+        K.destroy()
+        eps.destroy()
+        if len(elastic) < 2:
+            raise RuntimeError("could not find two elastic natural frequencies")
+        return float(np.sqrt(elastic[0])), float(np.sqrt(elastic[1]))
