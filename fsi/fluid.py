@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import basix
@@ -58,9 +59,17 @@ class InterfaceDofs:
 class StokesSolver:
     """Stokes flow in the channel around the particles; one factorisation per mesh."""
 
-    def __init__(self, comm: MPI.Comm, flow: Flow, timings: Timings | None = None) -> None:
+    def __init__(
+        self,
+        comm: MPI.Comm,
+        flow: Flow,
+        timings: Timings | None = None,
+        body_force: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
+        """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions)."""
         self.comm = comm
         self.flow = flow
+        self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
         self.prefix = f"fsi_stokes_{next(_ids)}_"
         # gmsh meshes carry an equispaced P2 coordinate element
@@ -87,6 +96,12 @@ class StokesSolver:
             ds = ufl.Measure("ds", domain=self.domain)
             a -= self.mu * ufl.inner(ufl.dot(ufl.grad(u).T, n), v) * ds(remesh.OUTLET)
         self.compiled = dolfinx.fem.compile_form(comm, a)
+        self.compiled_L = None
+        if body_force is not None:
+            self.f_element = basix.ufl.element("Lagrange", "triangle", 3, shape=(2,))
+            self.f_coeff = ufl.Coefficient(ufl.FunctionSpace(self.domain, self.f_element))
+            self.compiled_L = dolfinx.fem.compile_form(
+                comm, ufl.inner(self.f_coeff, v) * ufl.dx)
         self.mesh: dolfinx.mesh.Mesh | None = None
         self.ksp: PETSc.KSP | None = None
         self.K: PETSc.Mat | None = None
@@ -177,6 +192,13 @@ class StokesSolver:
         self.g = dolfinx.fem.Function(W)
         self.b = self.K.createVecLeft()
         self.r = self.K.createVecLeft()
+        self.b_body = None
+        if self.compiled_L is not None:
+            f = dolfinx.fem.Function(dolfinx.fem.functionspace(mesh, self.f_element))
+            f.interpolate(self.body_force)
+            L = dolfinx.fem.create_form(self.compiled_L, [W], mesh, {}, {self.f_coeff: f}, {})
+            self.b_body = dolfinx.fem.petsc.assemble_vector(L)
+            self.b_body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         self.timings.add("assembly", (t1 - t0) + (t2 - t1) + (t3 - t2))
         self.timings.add("factorization", t4 - t3)
 
@@ -222,6 +244,8 @@ class StokesSolver:
         gv = self.g.x.petsc_vec
         self.K.mult(gv, self.b)
         self.b.scale(-1.0)
+        if self.b_body is not None:
+            self.b.axpy(1.0, self.b_body)
         with self.b.localForm() as bl:
             bl.array[self.bc_owned] = g[self.bc_owned]
         t1 = time.perf_counter()
@@ -243,6 +267,8 @@ class StokesSolver:
     def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
         """Consistent nodal forces on each particle: minus the momentum residual K x."""
         self.K.mult(xv, self.r)
+        if self.b_body is not None:
+            self.r.axpy(-1.0, self.b_body)
         r = self.r.array_r
         out = []
         for itf in self.interfaces:
@@ -265,7 +291,7 @@ class StokesSolver:
             if obj is not None:
                 obj.destroy()
             setattr(self, name, None)
-        for name in ("b", "r"):
+        for name in ("b", "r", "b_body"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()

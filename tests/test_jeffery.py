@@ -1,0 +1,50 @@
+"""Jeffery's orbit with the rigid model (paper Table 4.1, unbounded case), and a circle."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fsi import case as case_mod
+from fsi import plots, theory
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+DEMO = Path(__file__).parents[1] / "demos" / "jeffery" / "coarse.toml"
+
+
+def run(tmp_path: Path, overrides: list[str]) -> dict[str, np.ndarray]:
+    case = case_mod.load(DEMO, ["output.fields=false", "output.figures=false", *overrides])
+    summary = run_case(case, tmp_path, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is None
+    return read_timeseries(tmp_path / "timeseries.csv")
+
+
+def test_jeffery_half_turn_and_angle(tmp_path: Path):
+    ts = run(tmp_path, [])
+    r, shear = 3.0, 0.15
+    exact = theory.jeffery_half_period(r, shear)
+    got = plots.half_turn_time(ts["time"], ts["angle"])
+    err = (got - exact) / exact
+    dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], r, shear)).max())
+    print(f"half-turn {got:.4f} s vs {exact:.4f} s ({100 * err:+.3f} %), max dev {dev:.3f} deg")
+    assert abs(err) < 0.005
+    assert dev < 1.0
+    # clockwise in u = (shear y, 0), unwrapped past -pi
+    assert ts["angle"][-1] < -np.pi
+
+
+def test_circle_rotates_at_half_the_shear_rate(tmp_path: Path):
+    ts = run(tmp_path, ["particles.0.aspect_ratio=1.0", "time.end=10.0"])
+    late = ts["time"] >= 2.0
+    omega = ts["angular_velocity"][late]
+    expected = theory.circle_rate(0.15)
+    print("circle omega", omega.mean(), expected)
+    assert omega.mean() == pytest.approx(expected, rel=0.005)
+    assert np.ptp(omega) < 0.002 * abs(expected)
+    # the angle grows at the same rate
+    rate = np.polyfit(ts["time"][late], ts["angle"][late], 1)[0]
+    assert rate == pytest.approx(expected, rel=0.005)
