@@ -119,6 +119,10 @@ class SVKSolver:
         self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
         self._setup_snes()
         self.newton_iterations = 0
+        self.accelerated = False  # a(0) not yet made consistent
+        self.t = 0.0
+        # optional time-dependent body force g(t) [m/s^2], evaluated at the substep times
+        self.body_force_at: Callable[[float], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ SNES
     def _setup_snes(self) -> None:
@@ -191,12 +195,45 @@ class SVKSolver:
         self._newton(self.u.x.array.copy(), "static solve")
         self.u.x.array[:] = self.uk.x.array
 
+    def initialize_acceleration(self) -> None:
+        """Consistent a(0): M a = f_ext + body force - f_int(u) - C v (Eq. 3.15 at t = 0)."""
+        self.inertia_on.value = 0.0
+        self.A0.value = self.B0.value = 0.0
+        self.uk.x.array[:] = self.u.x.array
+        self.v_known.x.array[:] = self.v.x.array
+        self.a_known.x.array[:] = 0.0
+        b = dolfinx.fem.petsc.assemble_vector(self.R_form)
+        b.axpy(-1.0, self.f_ext.x.petsc_vec)
+        b.scale(-1.0)
+        dolfinx.fem.petsc.set_bc(b, self.bcs, alpha=0.0)
+        M = dolfinx.fem.petsc.assemble_matrix(self.M_form, bcs=self.bcs)
+        M.assemble()
+        ksp = PETSc.KSP().create(self.mesh.comm)
+        ksp.setOptionsPrefix(self.prefix + "mass_")
+        ksp.setOperators(M)
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        ksp.solve(b, self.a.x.petsc_vec)
+        if ksp.getConvergedReason() <= 0:
+            raise SolverError("mass-matrix solve for the initial acceleration failed")
+        self.a.x.scatter_forward()
+        self.accelerated = True
+        for obj in (ksp, M, b):
+            obj.destroy()
+
     def step(self, dt: float) -> None:
         """One Bathe step of size dt under the current nodal loads ``f_ext``."""
+        if self.body_force_at is not None:
+            self.g.value = self.body_force_at(self.t)
+        if not self.accelerated:
+            self.initialize_acceleration()
         self.inertia_on.value = 1.0
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
         self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
+        if self.body_force_at is not None:
+            self.g.value = self.body_force_at(self.t + 0.5 * dt)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
         self._newton(un + 0.5 * dt * vn, "first Bathe substep")
@@ -204,6 +241,8 @@ class SVKSolver:
         vh = 4.0 / dt * (uh - un) - vn
         # substep 2: three-point backward Euler
         self.A0.value, self.B0.value = 9.0 / dt**2, 3.0 / dt
+        if self.body_force_at is not None:
+            self.g.value = self.body_force_at(self.t + dt)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
         self._newton(uh + 0.5 * dt * vh, "second Bathe substep")
@@ -211,6 +250,7 @@ class SVKSolver:
         v1 = (un - 4.0 * uh + 3.0 * u1) / dt
         a1 = (vn - 4.0 * vh + 3.0 * v1) / dt
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
+        self.t += dt
 
     def strain_energy(self) -> float:
         self.uk.x.array[:] = self.u.x.array

@@ -1,0 +1,102 @@
+"""Solid verification: Turek-Hron CSM1 (static) and CSM3 (dynamic), Bathe order in time.
+
+Turek & Hron (2006): beam 0.35 m x 0.02 m clamped at the cylinder, rho = 1000,
+nu = 0.4, mu_s = 0.5e6 Pa (E = 1.4e6 Pa), gravity 2 m/s^2. Point A is the middle of
+the free end. The clamp is the straight line x = 0.2 + sqrt(0.05^2 - 0.01^2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+import dolfinx
+from fsi.solid import Material, SVKSolver
+
+X0 = 0.2 + np.sqrt(0.05**2 - 0.01**2)
+CSM1 = np.array([-7.187e-3, -66.10e-3])
+CSM3_MEAN = np.array([-14.305e-3, -63.607e-3])
+CSM3_AMP = np.array([14.305e-3, 65.160e-3])
+CSM3_FREQ = 1.0995
+
+
+def beam(nx: int, ny: int) -> tuple[SVKSolver, int]:
+    mesh = dolfinx.mesh.create_rectangle(
+        MPI.COMM_SELF, [[X0, 0.19], [0.6, 0.21]], [nx, ny], dolfinx.mesh.CellType.quadrilateral)
+    s = SVKSolver(mesh, Material(1.4e6, 0.4, 1000.0), clamp=lambda x: np.isclose(x[0], X0),
+                  body_force=(0.0, -2.0), length_scale=0.35)
+    xyz = s.V.tabulate_dof_coordinates()
+    return s, int(np.argmin(np.linalg.norm(xyz[:, :2] - [0.6, 0.2], axis=1)))
+
+
+def csm1(nx: int, ny: int) -> np.ndarray:
+    s, iA = beam(nx, ny)
+    s.solve_static()
+    return s.u.x.array.reshape(-1, 2)[iA]
+
+
+def csm3(nx: int, ny: int, dt: float, end: float) -> tuple[np.ndarray, np.ndarray, float]:
+    s, iA = beam(nx, ny)
+    n = int(round(end / dt))
+    t = np.arange(n + 1) * dt
+    uA = np.zeros((n + 1, 2))
+    for k in range(n):
+        s.step(dt)
+        uA[k + 1] = s.u.x.array.reshape(-1, 2)[iA]
+    mean = 0.5 * (uA.max(axis=0) + uA.min(axis=0))
+    amp = 0.5 * (uA.max(axis=0) - uA.min(axis=0))
+    y = uA[:, 1] - mean[1]
+    up = np.nonzero((y[1:] > 0) & (y[:-1] <= 0))[0]
+    tc = t[up] - y[up] * dt / (y[up + 1] - y[up])
+    freq = (len(tc) - 1) / (tc[-1] - tc[0])
+    return mean, amp, freq
+
+
+@pytest.mark.parametrize("nx,ny,tol", [(20, 2, 0.011), (40, 4, 0.01)])
+def test_csm1(nx, ny, tol):
+    uA = csm1(nx, ny)
+    err = np.abs(uA / CSM1 - 1)
+    print(f"CSM1 {nx}x{ny}: uA = {uA}, relative error {err}")
+    assert np.all(err < tol)
+
+
+def test_csm3_coarse():
+    """20 x 2 quadratic quads, dt = 0.01 s, 5 s: mean, amplitude, frequency within 3 %."""
+    mean, amp, freq = csm3(20, 2, 0.01, 5.0)
+    errs = np.concatenate([mean / CSM3_MEAN - 1, amp / CSM3_AMP - 1, [freq / CSM3_FREQ - 1]])
+    print("CSM3 coarse mean", mean, "amp", amp, "freq", freq, "errors", errs)
+    assert np.all(np.abs(errs) < 0.03)
+
+
+@pytest.mark.validate
+def test_csm1_fine():
+    err = np.abs(csm1(80, 8) / CSM1 - 1)
+    print("CSM1 80x8 error", err)
+    assert np.all(err < 0.01)
+
+
+@pytest.mark.validate
+def test_csm3_fine():
+    mean, amp, freq = csm3(40, 4, 0.005, 10.0)
+    errs = np.concatenate([mean / CSM3_MEAN - 1, amp / CSM3_AMP - 1, [freq / CSM3_FREQ - 1]])
+    print("CSM3 40x4 dt 0.005 errors", errs)
+    assert np.all(np.abs(errs) < 0.03)
+
+
+def test_bathe_second_order_in_time():
+    """Beam under gravity ramped smoothly, g(t) = -2 sin^2(pi t / 0.8) m/s^2, from rest:
+    tip displacement at t = 0.4 s; the error vs a dt/64 reference falls as dt^2."""
+    def tip(dt: float) -> np.ndarray:
+        s, iA = beam(10, 1)
+        s.body_force_at = lambda t: np.array([0.0, -2.0 * np.sin(np.pi * t / 0.8) ** 2])
+        for _ in range(int(round(0.4 / dt))):
+            s.step(dt)
+        return s.u.x.array.reshape(-1, 2)[iA].copy()
+
+    ref = tip(0.4 / 1024)
+    dts = [0.4 / 8, 0.4 / 16, 0.4 / 32]
+    errs = [np.linalg.norm(tip(dt) - ref) for dt in dts]
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    print("Bathe errors", errs, "rates", rates)
+    assert np.all(rates > 1.8)
