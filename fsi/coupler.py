@@ -80,8 +80,10 @@ class Simulation:
                                  curved=m.curved)
         self.fluid = StokesSolver(comm, self.flow, self.timings)
         self.particles = make_particles(case, comm)
-        self.rigid = [p for p in self.particles if p.model == "rigid"]
-        self.flexible = [p for p in self.particles if p.model != "rigid"]
+        self.rigid_idx = [k for k, p in enumerate(self.particles) if p.model == "rigid"]
+        self.flexible_idx = [k for k, p in enumerate(self.particles) if p.model != "rigid"]
+        self.rigid = [self.particles[k] for k in self.rigid_idx]
+        self.flexible = [self.particles[k] for k in self.flexible_idx]
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
         self.t = 0.0
         self.step_index = 0
@@ -130,7 +132,7 @@ class Simulation:
         forces = self.fluid.solve(vel)
         F0 = A = None
         if self.rigid:
-            idx = [self.particles.index(p) for p in self.rigid]
+            idx = self.rigid_idx
             F0 = np.concatenate([self._wrench(forces[i], i) for i in idx])
             A = np.zeros((len(F0), len(F0)))
             mode_forces = []
@@ -161,8 +163,7 @@ class Simulation:
         if not self.flexible:
             return np.inf
         best = np.inf
-        for p in self.flexible:
-            k = self.particles.index(p)
+        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
             R = np.zeros(3)
             for c in range(3):
                 e = np.zeros(3)
@@ -196,8 +197,8 @@ class Simulation:
         t0 = time.perf_counter()
         if self.integrator is not None:
             self.integrator.step(F0, A, dt)
-        for p in self.flexible:
-            p.step(forces[self.particles.index(p)], dt)
+        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+            p.step(forces[k], dt)
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1

@@ -21,7 +21,8 @@ def jeffery_reference(case: dict) -> tuple[float, float, float] | None:
     if case["flow"]["kind"] != "double_couette" or len(parts) != 1:
         return None
     p = parts[0]
-    if p["shape"] != "ellipse":
+    # Jeffery's orbit is for an unbounded fluid: ask for walls >= 20 lengths apart
+    if p["shape"] != "ellipse" or case["channel"]["height"] < 20 * p["length"]:
         return None
     shear = case["flow"]["wall_speed"] / (0.5 * case["channel"]["height"])
     return p["aspect_ratio"], shear, np.radians(p["angle"])

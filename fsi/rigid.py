@@ -25,7 +25,7 @@ def rotation(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-@dataclass
+@dataclass(eq=False)
 class RigidParticle:
     """A rigid particle: body-frame interface loop plus state (x, y, angle)."""
 

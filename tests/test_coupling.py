@@ -1,0 +1,172 @@
+"""Coupling: force transfer is exact, svk (explicit) agrees with rigid, several particles."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fsi import case as case_mod
+from fsi import plots
+from fsi.coupler import Simulation
+from fsi.fluid import total_force_torque
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+BOUNDED = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    [channel]
+    length = 0.04
+    height = 0.02
+    [[particles]]
+    shape = "ellipse"
+    length = 0.009
+    aspect_ratio = 3.0
+    density = 1.3e7
+    model = "svk"
+    [time]
+    dt = 0.5
+    end = 100.0
+    [mesh]
+    size_near = 0.0004
+    size_far = 0.002
+    solid_size = 0.0008
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+
+def load(tmp_path: Path, text: str, overrides: list[str] | None = None) -> case_mod.Case:
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    return case_mod.load(f, overrides or [])
+
+
+def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
+    case = load(tmp_path, BOUNDED, ["particles.0.angle=30"])
+    sim = Simulation(case, MPI.COMM_WORLD)
+    try:
+        forces, _, _ = sim.prepare()
+        p = sim.particles[0]
+        p.set_loads(forces[0])
+        f_ext = p.solver.f_ext.x.array.reshape(-1, 2)
+        x = p.positions()
+        c = p.center
+        F_solid = f_ext.sum(axis=0)
+        T_solid = float(np.sum((x[:, 0] - c[0]) * f_ext[:, 1] - (x[:, 1] - c[1]) * f_ext[:, 0]))
+        F_fluid, T_fluid = total_force_torque(forces[0], sim.loops_now[0], c)
+        print("fluid", F_fluid, T_fluid, "solid", F_solid, T_solid)
+        scale = abs(T_fluid) / 0.0045
+        assert np.abs(F_solid - F_fluid).max() < 1e-12 * scale
+        assert abs(T_solid - T_fluid) < 1e-12 * abs(T_fluid)
+        assert abs(T_fluid) > 0  # a torque is actually transferred
+    finally:
+        sim.close()
+
+
+def test_svk_explicit_agrees_with_rigid(tmp_path: Path):
+    """Heavy ellipse (density 1.3e7, where dt = 0.5 s < 2 m/R ~ 1 s is stable) in the
+    bounded channel: the half-turn times of the svk and rigid models agree within 1 %."""
+    times = {}
+    for model in ("svk", "rigid"):
+        case = load(tmp_path, BOUNDED, [f"particles.0.model={model}"])
+        out = tmp_path / model
+        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+        assert summary.stopped is None
+        if model == "svk":
+            assert case.time.dt < summary.dt_stable
+        ts = read_timeseries(out / "timeseries.csv")
+        times[model] = plots.half_turn_time(ts["time"], ts["angle"])
+    diff = times["svk"] / times["rigid"] - 1
+    print("half-turn times", times, f"difference {100 * diff:+.3f} %")
+    assert abs(diff) < 0.01
+
+
+TWO = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    [channel]
+    length = 0.04
+    height = 0.02
+    [[particles]]
+    shape = "square"
+    length = 0.003
+    center = [-0.002, 0.002]
+    density = 1300.0
+    model = "MODEL"
+    [[particles]]
+    shape = "square"
+    length = 0.003
+    center = [0.002, -0.002]
+    density = 1300.0
+    model = "MODEL"
+    [time]
+    dt = 0.5
+    end = 10.0
+    [mesh]
+    size_near = 0.0003
+    size_far = 0.002
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+
+def run_two(tmp_path: Path, model: str, density: float,
+            overrides: list[str] | None = None) -> dict[str, np.ndarray]:
+    text = TWO.replace("MODEL", model).replace("density = 1300.0", f"density = {density}")
+    case = load(tmp_path, text, overrides)
+    out = tmp_path / f"{model}-{density:g}"
+    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is None
+    if model == "svk":
+        assert case.time.dt < summary.dt_stable, summary.dt_stable
+    return read_timeseries(out / "timeseries.csv")
+
+
+def test_two_particles_point_symmetric(tmp_path: Path):
+    """Two squares placed point-symmetrically (paper Table 4.7 layout): the motion stays
+    point-symmetric (x2 = -x1, y2 = -y1, equal angles) and they drift apart in y."""
+    ts = run_two(tmp_path, "rigid", 1300.0)
+    a, b = ts["particle"] == 0, ts["particle"] == 1
+    L = 0.003
+    assert np.abs(ts["x"][a] + ts["x"][b]).max() < 1e-3 * L
+    assert np.abs(ts["y"][a] + ts["y"][b]).max() < 1e-3 * L
+    assert np.abs(ts["angle"][a] - ts["angle"][b]).max() < 1e-3
+    # the upper particle moves right with the top wall; both rotate clockwise
+    assert ts["x"][a][-1] > -0.002 and ts["angle"][a][-1] < -0.3
+    gap = ts["y"][a] - ts["y"][b]
+    print("vertical gap from", gap[0], "to", gap[-1])
+    assert gap[-1] > gap[0]
+
+
+def test_two_svk_particles_converge_to_rigid(tmp_path: Path):
+    """The same pair as svk particles (Eq. 3.16; heavy, so the explicit scheme is stable)
+    approaches the rigid pair as dt shrinks: the explicit scheme lags the drag by one
+    step, a first-order error (the rigid model is second order)."""
+    end = ["time.end=4.0"]
+    rig = run_two(tmp_path, "rigid", 1.3e8, ["time.dt=0.1", *end])
+    errs = []
+    for dt in (0.2, 0.1):
+        svk = run_two(tmp_path, "svk", 1.3e8, [f"time.dt={dt}", *end])
+        err = 0.0
+        for k in (0, 1):
+            s, r = svk["particle"] == k, rig["particle"] == k
+            t_s, t_r = svk["time"][s], rig["time"][r]
+            ang = np.interp(t_s, t_r, rig["angle"][r])
+            err = max(err, np.abs(svk["angle"][s] - ang).max() / np.abs(ang).max())
+        errs.append(err)
+    print("relative angle difference svk vs rigid at dt = 0.2, 0.1:", errs)
+    assert errs[1] < 0.02
+    assert errs[1] < 0.6 * errs[0]
