@@ -246,8 +246,7 @@ class StokesSolver:
         self.b.scale(-1.0)
         if self.b_body is not None:
             self.b.axpy(1.0, self.b_body)
-        with self.b.localForm() as bl:
-            bl.array[self.bc_owned] = g[self.bc_owned]
+        self.b.array[self.bc_owned] = g[self.bc_owned]
         t1 = time.perf_counter()
         xv = self.x.x.petsc_vec
         self.ksp.solve(self.b, xv)

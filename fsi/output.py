@@ -98,7 +98,11 @@ class ResultWriter:
         self._write_index("fluid.pvd", self.index)
 
     def solid_fields(self, k: int, t: float, u: dolfinx.fem.Function) -> None:
-        """Displacement of svk particle k on its reference mesh (one writer per run)."""
+        """Displacement of svk particle k on its reference mesh (one writer per run).
+
+        The solid is replicated on every rank; rank 0 writes it."""
+        if not self.root:
+            return
         if k not in self.solid_writers:
             self.solid_writers[k] = dolfinx.io.VTKFile(
                 u.function_space.mesh.comm, self.fields_dir / f"solid_{k}.pvd", "w")

@@ -1,0 +1,87 @@
+"""mpirun -n 2 gives the serial time series, to solver tolerance."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsi.output import read_timeseries
+
+BIN = Path(sys.executable).parent
+MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
+
+CASE = textwrap.dedent("""
+    [flow]
+    kind = "KIND"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    max_speed = 0.003
+    [channel]
+    length = 0.04
+    height = 0.02
+    follow = true
+    [[particles]]
+    shape = "ellipse"
+    length = 0.009
+    aspect_ratio = 3.0
+    angle = 20.0
+    center = [0.0, 0.002]
+    density = 1.3e7
+    model = "MODEL"
+    [[particles]]
+    shape = "rectangle"
+    length = 0.004
+    aspect_ratio = 2.0
+    center = [0.004, -0.005]
+    density = 1.3e7
+    model = "rigid"
+    [time]
+    dt = 0.25
+    end = 2.0
+    [mesh]
+    size_near = 0.0004
+    size_far = 0.002
+    solid_size = 0.0008
+    [output]
+    every = 4
+    figures = false
+""")
+
+
+def run(tmp_path: Path, name: str, text: str, ranks: int) -> dict[str, np.ndarray]:
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    out = tmp_path / f"{name}-{ranks}"
+    cmd = [str(BIN / "fsi"), "run", str(f), "-o", str(out), "--quiet"]
+    if ranks > 1:
+        cmd = [MPIRUN, "-n", str(ranks), *cmd]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return read_timeseries(out / "timeseries.csv")
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+@pytest.mark.parametrize("kind,model", [("poiseuille", "rigid"), ("double_couette", "svk")])
+def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
+    text = CASE.replace("KIND", kind).replace("MODEL", model)
+    serial = run(tmp_path, f"{kind}-{model}", text, 1)
+    parallel = run(tmp_path, f"{kind}-{model}", text, 2)
+    assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
+    # direct solvers everywhere; the svk Newton stops at a relative residual of 1e-10,
+    # which the stiff solid (E = 37 GPa) turns into ~1e-7 (velocity) to ~3e-6 (torque,
+    # relative to its start-up peak) run-to-run noise
+    for col, scale, tol in (("x", 0.009, 1e-8), ("y", 0.009, 1e-8), ("angle", 1.0, 1e-8),
+                            ("angular_velocity", 0.15, 1e-6), ("torque", None, 1e-5)):
+        s, p = serial[col], parallel[col]
+        ref = scale if scale is not None else np.abs(s).max()
+        err = np.abs(s - p).max() / ref
+        print(kind, model, col, err)
+        assert err < tol
