@@ -123,9 +123,9 @@ class Simulation:
         loops = self.loops()
         x0, x1 = self._window()
         self._check_geometry(loops, x0, x1)
-        data = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
+        mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
                                    self.timings)
-        self.fluid.set_mesh(data, loops, x1)
+        self.fluid.set_mesh(mesh, loops, (x0, x1))
         self.loops_now = loops
         vel = [None if p.model == "rigid" else p.loop_velocity(lp)
                for p, lp in zip(self.particles, loops, strict=True)]

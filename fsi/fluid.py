@@ -109,28 +109,33 @@ class StokesSolver:
 
     # ------------------------------------------------------------------ per mesh
     def set_mesh(
-        self, data: dolfinx.io.gmsh.MeshData, loops: list[np.ndarray], x_outlet: float
+        self, mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray], window: tuple[float, float]
     ) -> None:
-        """Bind the forms to a new mesh, assemble, eliminate BCs and factorise."""
+        """Bind the forms to a new mesh, assemble, eliminate BCs and factorise.
+
+        ``window`` = (x0, x1): inlet and outlet abscissae; walls at y = -h, +h.
+        Boundary dofs are found from their coordinates (read off the P2 geometry,
+        whose nodes are the velocity dofs), so no facet tags are needed.
+        """
         t0 = time.perf_counter()
         self.destroy()
-        mesh, ft = data.mesh, data.facet_tags
-        self.mesh, self.facet_tags = mesh, ft
-        self.x_outlet = x_outlet
+        self.mesh = mesh
+        x0, x1 = window
+        self.window = window
+        h = self.flow.h
         tdim = mesh.topology.dim
-        mesh.topology.create_connectivity(tdim - 1, tdim)
-        mesh.topology.create_connectivity(tdim, tdim - 1)
         W = dolfinx.fem.functionspace(mesh, self.element)
         self.W = W
         mu = dolfinx.fem.Constant(mesh, PETSc.ScalarType(self.flow.viscosity))
         subdomains: dict = {}
         if not self.flow.dirichlet_outlet:
+            mesh.topology.create_connectivity(tdim - 1, tdim)
+            outlet = dolfinx.mesh.locate_entities_boundary(
+                mesh, tdim - 1, lambda x: np.isclose(x[0], x1, rtol=0, atol=1e-9 * h))
             ents = dolfinx.fem.compute_integration_domains(
-                IntegralType.exterior_facet, mesh.topology, ft.find(remesh.OUTLET)
-            )
+                IntegralType.exterior_facet, mesh.topology, outlet)
             subdomains = {IntegralType.exterior_facet: [(remesh.OUTLET, ents)]}
         form = dolfinx.fem.create_form(self.compiled, [W, W], mesh, subdomains, {}, {self.mu: mu})
-        self.V_sub = [W.sub(0).sub(c).collapse()[0] for c in range(2)]
         t1 = time.perf_counter()
         K = dolfinx.fem.petsc.assemble_matrix(form)
         K.assemble()
@@ -138,27 +143,34 @@ class StokesSolver:
         t2 = time.perf_counter()
         imap = W.dofmap.index_map
         self.n_owned = imap.size_local
-        # Dirichlet data on the channel boundary (fixed for this mesh)
-        walls = [remesh.BOTTOM, remesh.TOP, remesh.INLET]
-        if self.flow.dirichlet_outlet:
-            walls.append(remesh.OUTLET)
+        n_local = self.n_owned + imap.num_ghosts
+        # coordinates of every local W dof of the velocity components
+        gx = mesh.geometry.x[:, :2]
+        gdm = mesh.geometry.dofmap
+        self.vel_dofs, self.vel_xy = [], []
+        for c in range(2):
+            cd = W.sub(0).sub(c).dofmap.list
+            xy = np.full((n_local, 2), np.nan)
+            xy[cd.ravel()] = gx[gdm.ravel()]
+            dofs = np.unique(cd.ravel())
+            self.vel_dofs.append(dofs)
+            self.vel_xy.append(xy[dofs])
+        tol = 1e-9 * h
         wall_dofs, wall_vals = [], []
         for c in range(2):
-            facets = np.concatenate([ft.find(t) for t in walls])
-            dofs_w, dofs_v = dolfinx.fem.locate_dofs_topological(
-                (W.sub(0).sub(c), self.V_sub[c]), tdim - 1, facets
-            )
-            xyz = self.V_sub[c].tabulate_dof_coordinates()[dofs_v]
-            wall_dofs.append(dofs_w)
-            wall_vals.append(self.flow.velocity(xyz[:, :2].T)[c])
+            xy = self.vel_xy[c]
+            on = (np.abs(np.abs(xy[:, 1]) - h) < tol) | (np.abs(xy[:, 0] - x0) < tol)
+            if self.flow.dirichlet_outlet:
+                on |= np.abs(xy[:, 0] - x1) < tol
+            wall_dofs.append(self.vel_dofs[c][on])
+            wall_vals.append(self.flow.velocity(xy[on].T)[c])
         pin: list[np.ndarray] = []
         if self.flow.dirichlet_outlet:
-            Q = W.sub(1).collapse()[0]
-            corner = np.array([x_outlet, -self.flow.h])
-            dofs_w, _ = dolfinx.fem.locate_dofs_geometrical(
-                (W.sub(1), Q), lambda x: np.isclose(x[0], corner[0]) & np.isclose(x[1], corner[1])
-            )
-            pin.append(dofs_w)
+            # all-Dirichlet: fix the pressure at the corner (x1, -h)
+            pd = W.sub(1).dofmap.list
+            corner = np.nonzero((np.abs(gx[gdm[:, :3].ravel(), 0] - x1) < tol)
+                                & (np.abs(gx[gdm[:, :3].ravel(), 1] + h) < tol))[0]
+            pin.append(np.unique(pd.ravel()[corner]))
         self.interfaces = [self._interface(k, loop) for k, loop in enumerate(loops)]
         bc_dofs = np.unique(
             np.concatenate(
@@ -203,23 +215,30 @@ class StokesSolver:
         self.timings.add("factorization", t4 - t3)
 
     def _interface(self, k: int, loop: np.ndarray) -> InterfaceDofs:
-        """Match particle k's interface dofs to its loop points (by position)."""
-        ft = self.facet_tags
-        facets = ft.find(remesh.particle_tag(k))
-        scale = float(np.ptp(loop, axis=0).max())
+        """Particle k's interface dofs: the velocity dofs that sit on its loop points.
+
+        The fluid mesh nodes on the interface are the loop points themselves (the
+        same doubles handed to gmsh), so the match is exact: a sorted lookup.
+        """
+        key = loop[:, 0] + 1j * loop[:, 1]
+        order = np.argsort(key)
+        sorted_key = key[order]
+        lo, hi = loop.min(axis=0), loop.max(axis=0)
         dofs, point, owned = [], [], []
         for c in range(2):
-            dofs_w, dofs_v = dolfinx.fem.locate_dofs_topological(
-                (self.W.sub(0).sub(c), self.V_sub[c]), 1, facets
-            )
-            xyz = self.V_sub[c].tabulate_dof_coordinates()[dofs_v][:, :2]
-            d2 = ((xyz[:, None, :] - loop[None, :, :]) ** 2).sum(-1)
-            idx = np.argmin(d2, axis=1) if len(xyz) else np.zeros(0, dtype=int)
-            if len(xyz) and np.sqrt(d2[np.arange(len(xyz)), idx].max()) > 1e-8 * scale:
-                raise SolverError(f"particle {k}: fluid interface nodes do not match its loop")
+            xy = self.vel_xy[c]
+            near = np.nonzero(np.all((xy >= lo) & (xy <= hi), axis=1))[0]
+            q = xy[near, 0] + 1j * xy[near, 1]
+            pos = np.clip(np.searchsorted(sorted_key, q), 0, len(key) - 1)
+            hit = sorted_key[pos] == q
+            dofs_w = self.vel_dofs[c][near[hit]]
             dofs.append(dofs_w)
-            point.append(idx)
+            point.append(order[pos[hit]])
             owned.append(dofs_w < self.n_owned)
+        n_found = self.comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
+        if n_found != len(loop):
+            raise SolverError(
+                f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
         return InterfaceDofs(dofs, point, owned, len(loop))
 
     # ------------------------------------------------------------------ solves

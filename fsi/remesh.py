@@ -20,6 +20,7 @@ import gmsh
 import numpy as np
 from mpi4py import MPI
 
+import dolfinx
 from dolfinx.io import gmsh as gmshio
 
 BOTTOM, OUTLET, TOP, INLET = 1, 2, 3, 4
@@ -63,6 +64,8 @@ class Remesher:
         self.comm = comm
         self.sizes = sizes
         self.curved = curved
+        self.algorithm = 5  # gmsh 2D algorithm: Delaunay
+        self.distance_from = "points"  # size field from the interface vertices (or "curves")
         self.count = 0
         self._owns_gmsh = False
         if comm.rank == 0 and not gmsh.isInitialized():
@@ -90,7 +93,7 @@ class Remesher:
         h: float,
         loops: list[np.ndarray],
         timings: Timings | None = None,
-    ) -> gmshio.MeshData:
+    ) -> dolfinx.mesh.Mesh:
         """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
         t0 = time.perf_counter()
         if self.comm.rank == 0:
@@ -105,7 +108,7 @@ class Remesher:
         if timings is not None:
             timings.add("meshing", t1 - t0)
             timings.add("mesh conversion", time.perf_counter() - t1)
-        return data
+        return data.mesh
 
     def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
         s = self.sizes
@@ -116,6 +119,7 @@ class Remesher:
         outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
         curve_loops = [geo.addCurveLoop(outer)]
         particle_lines: list[list[int]] = []
+        particle_points: list[list[int]] = []
         for loop in loops:
             verts = loop[0::2]
             pts = [geo.addPoint(float(x), float(y), 0, s.near) for x, y in verts]
@@ -123,20 +127,22 @@ class Remesher:
             lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
             curve_loops.append(geo.addCurveLoop(lines))
             particle_lines.append(lines)
+            particle_points.append(pts)
         surface = geo.addPlaneSurface(curve_loops)
         geo.synchronize()
         all_lines = [ln for lines in particle_lines for ln in lines]
         for ln in all_lines:
             gmsh.model.mesh.setTransfiniteCurve(ln, 2)
+        # only the surface is a physical group: boundary dofs are found from their
+        # coordinates (fsi.fluid), which avoids extracting hundreds of tiny curves
         gmsh.model.addPhysicalGroup(2, [surface], FLUID)
-        for tag, line in zip((BOTTOM, OUTLET, TOP, INLET), outer, strict=True):
-            gmsh.model.addPhysicalGroup(1, [line], tag)
-        for k, lines in enumerate(particle_lines):
-            gmsh.model.addPhysicalGroup(1, lines, particle_tag(k))
         fld = gmsh.model.mesh.field
         dist = fld.add("Distance")
-        fld.setNumbers(dist, "CurvesList", all_lines)
-        fld.setNumber(dist, "Sampling", 3)
+        if self.distance_from == "points":
+            fld.setNumbers(dist, "PointsList", [p for pts in particle_points for p in pts])
+        else:
+            fld.setNumbers(dist, "CurvesList", all_lines)
+            fld.setNumber(dist, "Sampling", 3)
         thr = fld.add("Threshold")
         fld.setNumber(thr, "InField", dist)
         fld.setNumber(thr, "SizeMin", s.near)
@@ -148,7 +154,7 @@ class Remesher:
         opt.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
         opt.setNumber("Mesh.MeshSizeFromPoints", 0)
         opt.setNumber("Mesh.MeshSizeFromCurvature", 0)
-        opt.setNumber("Mesh.Algorithm", 5)
+        opt.setNumber("Mesh.Algorithm", self.algorithm)
         opt.setNumber("Mesh.RecombineAll", 0)
         opt.setNumber("Mesh.MeshSizeMin", 0.0)
         opt.setNumber("Mesh.MeshSizeMax", 1e22)
@@ -162,3 +168,25 @@ class Remesher:
                     _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
                     mid = int(node_tags[0][2])
                     gmsh.model.mesh.setNode(mid, [float(mids[j, 0]), float(mids[j, 1]), 0.0], [])
+
+
+def particle_facets(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> dolfinx.mesh.MeshTags:
+    """Facet tags ``particle_tag(k)`` on each particle's interface (for surface integrals).
+
+    Exterior facets off the channel walls belong to the particle with the nearest loop.
+    """
+    tdim = mesh.topology.dim
+    mesh.topology.create_connectivity(tdim - 1, tdim)
+    facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    mid = dolfinx.mesh.compute_midpoints(mesh, tdim - 1, facets)[:, :2]
+    x = mesh.geometry.x
+    lo, hi = x[:, :2].min(axis=0), x[:, :2].max(axis=0)
+    tol = 1e-9 * float((hi - lo).max())
+    wall = np.any((np.abs(mid - lo) < tol) | (np.abs(mid - hi) < tol), axis=1)
+    facets, mid = facets[~wall], mid[~wall]
+    dist = np.array([np.sqrt(((mid[:, None, :] - lp[None]) ** 2).sum(-1)).min(axis=1)
+                     for lp in loops]).reshape(len(loops), len(facets))
+    owner = np.argmin(dist, axis=0) if len(loops) else np.zeros(0, dtype=int)
+    order = np.argsort(facets)
+    vals = np.array([particle_tag(int(k)) for k in owner], dtype=np.int32)
+    return dolfinx.mesh.meshtags(mesh, tdim - 1, facets[order].astype(np.int32), vals[order])

@@ -167,6 +167,10 @@ class SVKSolver:
             return 0
         if fnorm <= 1e-10 * self._f0 or fnorm == 0.0:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE)
+        # round-off floor of the internal forces, ~ eps E L (stiff solids reach it
+        # before the relative test): 1e-14 E L is ~50 eps E L
+        if fnorm <= 1e-14 * self.material.youngs_modulus * self.length_scale:
+            return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_ABS)
         if snorm <= 1e-11 * self.length_scale:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE)
         if it >= snes.getTolerances()[3]:

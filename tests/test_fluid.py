@@ -60,12 +60,12 @@ def errors(size: float) -> tuple[float, float, float, float]:
     with Remesher(comm, MeshSizes(size, size, 0.0)) as rm:
         data = rm.build(-0.5, 0.5, 0.5, [])
     st = StokesSolver(comm, Manufactured(), body_force=body_force)
-    st.set_mesh(data, [], 0.5)
+    st.set_mesh(data, [], (-0.5, 0.5))
     st.solve([])
     u, p = st.velocity_pressure()
-    ue, pe = ufl_exact(data.mesh)
+    ue, pe = ufl_exact(data)
 
-    dx = ufl.dx(domain=data.mesh)
+    dx = ufl.dx(domain=data)
 
     def integral(expr):
         return comm.allreduce(dolfinx.fem.assemble_scalar(dolfinx.fem.form(expr * dx)),
@@ -98,7 +98,7 @@ def test_undisturbed_flow_is_exact(kind):
     with Remesher(comm, MeshSizes(1e-3, 3e-3, 0.01)) as rm:
         data = rm.build(-0.03, 0.03, 0.01, [])
     st = StokesSolver(comm, fl)
-    st.set_mesh(data, [], 0.03)
+    st.set_mesh(data, [], (-0.03, 0.03))
     st.solve([])
     u, p = st.velocity_pressure()
     xu = u.function_space.tabulate_dof_coordinates()[:, :2].T
@@ -114,13 +114,15 @@ def test_undisturbed_flow_is_exact(kind):
     assert err_p < 1e-10
 
 
-def surface_integral(st: StokesSolver, k: int, center: np.ndarray) -> np.ndarray:
+def surface_integral(st: StokesSolver, loop: np.ndarray, k: int, center: np.ndarray
+                     ) -> np.ndarray:
     """Force and torque on particle k from int sigma n_p ds (n_p out of the particle)."""
     mesh = st.mesh
     u, p = st.velocity_pressure()
     n = -ufl.FacetNormal(mesh)
     sigma = 2 * st.flow.viscosity * ufl.sym(ufl.grad(u)) - p * ufl.Identity(2)
-    ds = ufl.Measure("ds", domain=mesh, subdomain_data=st.facet_tags)(remesh.particle_tag(k))
+    tags = remesh.particle_facets(mesh, [loop])
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=tags)(remesh.particle_tag(k))
     x = ufl.SpatialCoordinate(mesh)
     t = ufl.dot(sigma, n)
     d = x - ufl.as_vector(center)
@@ -148,7 +150,7 @@ def test_reaction_matches_surface_integral():
             with Remesher(comm, MeshSizes(size, 2e-3, 0.01)) as rm:
                 data = rm.build(-0.03, 0.03, 0.01, [loop])
             st = StokesSolver(comm, fl)
-            st.set_mesh(data, [loop], 0.03)
+            st.set_mesh(data, [loop], (-0.03, 0.03))
             f = st.solve([None])
             F, T = total_force_torque(f[0], loop, np.zeros(2))
             out[size] = (np.array([F[0], F[1], T]), surface_integral(st, 0, np.zeros(2)))

@@ -1,0 +1,118 @@
+"""Per-step cost breakdown at ~20k fluid dofs; last line: step / (factorization + one solve).
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/step_cost.py [--steps N] [--model rigid|svk]
+
+A benchmark, not a test: the machine is shared, so read the ratios, not the seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fsi import case as case_mod
+from fsi.coupler import Simulation
+from fsi.output import ResultWriter
+
+CASE = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    [channel]
+    length = 0.04
+    height = 0.02
+    [[particles]]
+    shape = "ellipse"
+    length = 0.009
+    aspect_ratio = 3.0
+    angle = 30.0
+    density = DENSITY
+    model = "MODEL"
+    [time]
+    dt = 0.1
+    end = 1000.0
+    [mesh]
+    size_near = 0.0001
+    size_far = 0.0008
+    refine_distance = 0.004
+    solid_size = 0.0003
+    [output]
+    every = 10
+""")
+
+
+def measure(model: str, steps: int) -> dict[str, float]:
+    density = "1.3e8" if model == "svk" else "1300.0"
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "case.toml"
+        f.write_text(CASE.replace("MODEL", model).replace("DENSITY", density))
+        case = case_mod.load(f)
+        sim = Simulation(case, MPI.COMM_WORLD)
+        writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
+        n_solves = 0
+        orig = sim.fluid.solve
+
+        def counted(*a, **k):
+            nonlocal n_solves
+            n_solves += 1
+            return orig(*a, **k)
+
+        sim.fluid.solve = counted
+        # warm-up step (form compilation, first factorisation)
+        forces, F0, A = sim.prepare()
+        sim.advance(forces, F0, A)
+        sim.timings.values.clear()
+        n_solves = 0
+        wall0 = time.perf_counter()
+        for k in range(steps):
+            forces, F0, A = sim.prepare()
+            rec = sim.record(forces, F0, A)
+            t0 = time.perf_counter()
+            writer.row(rec)
+            if k % case.output.every == 0:
+                sim.solve_actual()
+                u, p = sim.fluid.velocity_pressure()
+                writer.fluid_fields(k, rec.time, u, p)
+            sim.timings.add("output", time.perf_counter() - t0)
+            sim.advance(forces, F0, A)
+        wall = time.perf_counter() - wall0
+        dofs = sim.fluid.W.dofmap.index_map.size_global
+        writer.close()
+        sim.close()
+    t = {k: v / steps for k, v in sim.timings.values.items()}
+    t["_wall"] = wall / steps
+    t["_dofs"] = dofs
+    t["_solves_per_step"] = n_solves / steps
+    return t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--model", choices=["rigid", "svk", "both"], default="both")
+    args = ap.parse_args()
+    models = ["rigid", "svk"] if args.model == "both" else [args.model]
+    ratio = {}
+    for model in models:
+        t = measure(model, args.steps)
+        one_solve = t["solves"] / t["_solves_per_step"]
+        print(f"\n{model}: {t['_dofs']} fluid dofs, {t['_solves_per_step']:.0f} solves/step, "
+              f"{1e3 * t['_wall']:.1f} ms/step wall")
+        for key in ("meshing", "mesh conversion", "assembly", "factorization", "solves",
+                    "solid", "transfer", "output"):
+            v = t.get(key, 0.0)
+            print(f"  {key:16s} {1e3 * v:8.2f} ms  {100 * v / t['_wall']:5.1f} %")
+        ratio[model] = t["_wall"] / (t["factorization"] + one_solve)
+        print(f"  step / (factorization + one solve) = {ratio[model]:.2f}")
+    print(" ".join(f"{m}: {r:.2f}" for m, r in ratio.items()))
+    print(f"ratio {ratio[models[0]]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""Results directory: case as run, time series, ParaView index, figures, fsi plot."""
+
+from __future__ import annotations
+
+import re
+import textwrap
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import geometries
+from fsi.cli import main
+from fsi.output import COLUMNS, read_timeseries
+
+CASE = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    [channel]
+    length = 0.03
+    height = 0.02
+    [[particles]]
+    shape = "rectangle"
+    length = 0.006
+    aspect_ratio = 3.0
+    angle = 45.0
+    model = "svk"
+    density = 1.3e7
+    [time]
+    dt = 0.5
+    end = 2.0
+    [mesh]
+    size_near = 0.0005
+    size_far = 0.002
+    [output]
+    every = 2
+""")
+
+
+def test_results_directory(tmp_path: Path, capsys):
+    f = tmp_path / "case.toml"
+    f.write_text(CASE)
+    out = tmp_path / "r"
+    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "stable time step" in printed
+    run = tomllib.loads((out / "case.toml").read_text())
+    assert run["particles"][0]["poisson_ratio"] == 0.3  # defaults filled in
+    assert {"fsi", "dolfinx", "petsc", "gmsh"} <= set(run["versions"])
+    ts = read_timeseries(out / "timeseries.csv")
+    assert list(ts) == COLUMNS
+    assert np.allclose(ts["time"], [0.0, 0.5, 1.0, 1.5, 2.0])
+    assert np.all(ts["angle"] < np.radians(45.0))  # clockwise
+    # ParaView index: one entry per output step, every file present
+    index = (out / "fields" / "fluid.pvd").read_text()
+    files = re.findall(r'file="([^"]+)"', index)
+    times = [float(t) for t in re.findall(r'timestep="([^"]+)"', index)]
+    assert times == [0.0, 1.0, 2.0]
+    assert all((out / "fields" / name).is_file() for name in files)
+    assert (out / "fields" / "solid_0.pvd").is_file()
+    figs = {p.name for p in (out / "figures").glob("*.png")}
+    assert {"angle.png", "angular_velocity.png", "trajectory.png", "pressure.png"} <= figs
+    # fsi plot redraws from the saved results
+    for p in (out / "figures").glob("*.png"):
+        p.unlink()
+    assert main(["plot", str(out)]) == 0
+    assert {p.name for p in (out / "figures").glob("*.png")} == figs
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+
+
+def test_shapes_catalogue():
+    shapes = geometries.catalogue()
+    assert {"ellipse", "rectangle", "square"} <= set(shapes)
+    e = geometries.make("ellipse", 0.009, 3.0)
+    a, b = 0.0045, 0.0015
+    assert abs(e.area() / (np.pi * a * b) - 1) < 1e-6
+    assert abs(e.polar_moment() / (np.pi * a * b * (a * a + b * b) / 4) - 1) < 1e-6
+    r = geometries.make("rectangle", 0.009, 3.0)
+    assert abs(r.polar_moment() / (0.009 * 0.003 * (0.009**2 + 0.003**2) / 12) - 1) < 1e-12
+    v, m = r.sample(48)
+    # corners are vertices, midpoints are on the outline half-way along each edge
+    for corner in ([0.0045, 0.0015], [-0.0045, 0.0015], [-0.0045, -0.0015], [0.0045, -0.0015]):
+        assert np.min(np.linalg.norm(v - corner, axis=1)) < 1e-15
+    chord = 0.5 * (v + np.roll(v, -1, axis=0))
+    assert np.allclose(m, chord, atol=1e-15)

@@ -1,0 +1,80 @@
+"""Remeshing: conforming curved interface, element areas, no memory growth."""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from mpi4py import MPI
+
+import dolfinx
+import geometries
+from fsi import flows
+from fsi.fluid import StokesSolver
+from fsi.remesh import MeshSizes, Remesher, straighten
+
+
+def ellipse_loop(n: int, angle: float = 0.3) -> tuple[np.ndarray, float]:
+    shape = geometries.make("ellipse", 0.009, 3.0)
+    v, m = shape.sample(n)
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.array([[c, -s], [s, c]])
+    loop = np.empty((2 * n, 2))
+    loop[0::2], loop[1::2] = v @ R.T, m @ R.T
+    return loop, np.pi * 0.0045 * 0.0015
+
+
+def fluid_area(data) -> float:
+    form = dolfinx.fem.form(1.0 * ufl.dx(domain=data))
+    return MPI.COMM_WORLD.allreduce(dolfinx.fem.assemble_scalar(form), MPI.SUM)
+
+
+def test_curved_interface_follows_the_particle():
+    """Curved (P2) interface edges through the loop midpoints: the fluid area misses the
+    exact one by far less than with straight edges, and the interface nodes match."""
+    errs = {}
+    for n in (40, 80):
+        loop, particle_area = ellipse_loop(n)
+        exact = 0.06 * 0.02 - particle_area
+        with Remesher(MPI.COMM_WORLD, MeshSizes(5e-4, 2e-3, 0.01)) as rm:
+            curved = fluid_area(rm.build(-0.03, 0.03, 0.01, [loop])) - exact
+            straight = fluid_area(rm.build(-0.03, 0.03, 0.01, [straighten(loop)])) - exact
+        errs[n] = (abs(curved), abs(straight))
+    print("area errors (curved, straight) for 40 and 80 edges:", errs)
+    assert errs[40][0] < 1e-2 * errs[40][1]
+    # straight edges converge as h^2, quadratic ones as h^4
+    assert errs[40][1] / errs[80][1] > 3.5
+    assert errs[40][0] / errs[80][0] > 12.0
+    loop, _ = ellipse_loop(40)
+    # the fluid solver finds a dof at every loop point (it raises otherwise)
+    st = StokesSolver(MPI.COMM_WORLD, flows.make("double_couette", 1.0, 0.02, 1e-3, 0.0))
+    with Remesher(MPI.COMM_WORLD, MeshSizes(5e-4, 2e-3, 0.01)) as rm:
+        st.set_mesh(rm.build(-0.03, 0.03, 0.01, [loop]), [loop], (-0.03, 0.03))
+    itf = st.interfaces[0]
+    found = np.unique(np.concatenate(itf.point))
+    assert len(found) == len(loop)
+    st.destroy()
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS"):
+                return float(line.split()[1]) / 1024
+    return 0.0
+
+
+def test_no_memory_growth_over_many_remeshes():
+    """400 remesh + assemble + factorise + solve cycles: resident memory stays flat."""
+    st = StokesSolver(MPI.COMM_WORLD, flows.make("double_couette", 17.0, 0.02, 1.5e-3, 0.0))
+    rss = []
+    with Remesher(MPI.COMM_WORLD, MeshSizes(6e-4, 3e-3, 0.01)) as rm:
+        for k in range(400):
+            loop, _ = ellipse_loop(40, angle=0.01 * k)
+            st.set_mesh(rm.build(-0.03, 0.03, 0.01, [loop]), [loop], (-0.03, 0.03))
+            st.solve([None])
+            if k % 50 == 0:
+                rss.append(rss_mb())
+    st.destroy()
+    growth = rss[-1] - rss[2]
+    print("RSS [MB] every 50 remeshes:", [round(r, 1) for r in rss], "growth", growth)
+    assert growth < 10.0
