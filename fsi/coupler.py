@@ -178,9 +178,7 @@ class Simulation:
     def record(self, forces: list[np.ndarray], F0: np.ndarray | None,
                A: np.ndarray | None) -> StepRecord:
         """The state at t_n with the hydrodynamic loads on it."""
-        wrenches = []
-        for k, p in enumerate(self.particles):
-            wrenches.append(self._wrench(forces[k], k))
+        wrenches = [self._wrench(forces[k], k) for k in range(len(self.particles))]
         return StepRecord(
             time=self.t,
             center=[p.center for p in self.particles],

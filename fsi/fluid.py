@@ -19,14 +19,14 @@ from dataclasses import dataclass
 
 import basix
 import basix.ufl
+import dolfinx
+import dolfinx.fem.petsc
 import numpy as np
 import ufl
+from dolfinx.fem import IntegralType
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import dolfinx
-import dolfinx.fem.petsc
-from dolfinx.fem import IntegralType
 from fsi import remesh
 from fsi.flows import Flow
 from fsi.remesh import Timings
@@ -146,7 +146,7 @@ class StokesSolver:
         n_local = self.n_owned + imap.num_ghosts
         # coordinates of every local W dof of the velocity components
         gx = mesh.geometry.x[:, :2]
-        gdm = mesh.geometry.dofmap
+        gdm = mesh.geometry.dofmaps[0]
         self.vel_dofs, self.vel_xy = [], []
         for c in range(2):
             cd = W.sub(0).sub(c).dofmap.list

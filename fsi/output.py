@@ -15,10 +15,10 @@ import platform
 from pathlib import Path
 from typing import Any
 
+import dolfinx
 import numpy as np
 from mpi4py import MPI
 
-import dolfinx
 from fsi import __version__
 from fsi.case import Case, to_toml
 from fsi.coupler import StepRecord

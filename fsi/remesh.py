@@ -16,12 +16,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import dolfinx
 import gmsh
 import numpy as np
-from mpi4py import MPI
-
-import dolfinx
 from dolfinx.io import gmsh as gmshio
+from mpi4py import MPI
 
 BOTTOM, OUTLET, TOP, INLET = 1, 2, 3, 4
 FLUID = 1

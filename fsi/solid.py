@@ -21,13 +21,13 @@ import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import dolfinx
+import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import dolfinx
-import dolfinx.fem.petsc
 from fsi.fluid import SolverError
 
 _ids = itertools.count()

@@ -6,7 +6,6 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
-import pytest
 from mpi4py import MPI
 
 from fsi import case as case_mod

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import dolfinx
 import numpy as np
 import pytest
 import ufl
 from mpi4py import MPI
 
-import dolfinx
 import geometries
 from fsi import flows, remesh
 from fsi.fluid import StokesSolver, total_force_torque
@@ -153,7 +153,7 @@ def test_reaction_matches_surface_integral():
             st.set_mesh(data, [loop], (-0.03, 0.03))
             f = st.solve([None])
             F, T = total_force_torque(f[0], loop, np.zeros(2))
-            out[size] = (np.array([F[0], F[1], T]), surface_integral(st, 0, np.zeros(2)))
+            out[size] = (np.array([F[0], F[1], T]), surface_integral(st, loop, 0, np.zeros(2)))
             st.destroy()
         fine_r, fine_s = out[1e-4]
         coarse_r, coarse_s = out[4e-4]

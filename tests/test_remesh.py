@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import dolfinx
 import numpy as np
 import ufl
 from mpi4py import MPI
 
-import dolfinx
 import geometries
 from fsi import flows
 from fsi.fluid import StokesSolver
