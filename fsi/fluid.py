@@ -17,6 +17,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from mpi4py import MPI
+
 import basix
 import basix.ufl
 import dolfinx
@@ -24,11 +26,11 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from dolfinx.fem import IntegralType
-from mpi4py import MPI
 from petsc4py import PETSc
 
 from fsi import remesh
 from fsi.flows import Flow
+from fsi.matching import match_points
 from fsi.remesh import Timings
 
 _ids = itertools.count()
@@ -215,25 +217,13 @@ class StokesSolver:
         self.timings.add("factorization", t4 - t3)
 
     def _interface(self, k: int, loop: np.ndarray) -> InterfaceDofs:
-        """Particle k's interface dofs: the velocity dofs that sit on its loop points.
-
-        The fluid mesh nodes on the interface are the loop points themselves (the
-        same doubles handed to gmsh), so the match is exact: a sorted lookup.
-        """
-        key = loop[:, 0] + 1j * loop[:, 1]
-        order = np.argsort(key)
-        sorted_key = key[order]
-        lo, hi = loop.min(axis=0), loop.max(axis=0)
+        """Particle k's interface dofs: the velocity dofs that sit on its loop points."""
         dofs, point, owned = [], [], []
         for c in range(2):
-            xy = self.vel_xy[c]
-            near = np.nonzero(np.all((xy >= lo) & (xy <= hi), axis=1))[0]
-            q = xy[near, 0] + 1j * xy[near, 1]
-            pos = np.clip(np.searchsorted(sorted_key, q), 0, len(key) - 1)
-            hit = sorted_key[pos] == q
-            dofs_w = self.vel_dofs[c][near[hit]]
+            iq, ir = match_points(self.vel_xy[c], loop)
+            dofs_w = self.vel_dofs[c][iq]
             dofs.append(dofs_w)
-            point.append(order[pos[hit]])
+            point.append(ir)
             owned.append(dofs_w < self.n_owned)
         n_found = self.comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
         if n_found != len(loop):

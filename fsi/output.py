@@ -15,9 +15,10 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from mpi4py import MPI
+
 import dolfinx
 import numpy as np
-from mpi4py import MPI
 
 from fsi import __version__
 from fsi.case import Case, to_toml

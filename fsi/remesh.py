@@ -16,11 +16,15 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from mpi4py import MPI
+
+import basix
 import dolfinx
 import gmsh
 import numpy as np
 from dolfinx.io import gmsh as gmshio
-from mpi4py import MPI
+
+from fsi.matching import match_points
 
 BOTTOM, OUTLET, TOP, INLET = 1, 2, 3, 4
 FLUID = 1
@@ -63,6 +67,8 @@ class Remesher:
         self.comm = comm
         self.sizes = sizes
         self.curved = curved
+        self._cmap = dolfinx.fem.coordinate_element(
+            dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
         self.algorithm = 5  # gmsh 2D algorithm: Delaunay
         self.distance_from = "points"  # size field from the interface vertices (or "curves")
         self.count = 0
@@ -103,11 +109,14 @@ class Remesher:
         finally:
             if self.comm.rank == 0:
                 gmsh.model.remove()
+        # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
+        mesh = dolfinx.fem.interpolate_geometry(data.mesh, self._cmap)
+        curve_interface(mesh, loops)
         self.count += 1
         if timings is not None:
             timings.add("meshing", t1 - t0)
             timings.add("mesh conversion", time.perf_counter() - t1)
-        return data.mesh
+        return mesh
 
     def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
         s = self.sizes
@@ -157,16 +166,23 @@ class Remesher:
         opt.setNumber("Mesh.RecombineAll", 0)
         opt.setNumber("Mesh.MeshSizeMin", 0.0)
         opt.setNumber("Mesh.MeshSizeMax", 1e22)
-        opt.setNumber("Mesh.SecondOrderLinear", 1)
         gmsh.model.mesh.generate(2)
-        gmsh.model.mesh.setOrder(2)
-        if self.curved:
-            for loop, lines in zip(loops, particle_lines, strict=True):
-                mids = loop[1::2]
-                for j, ln in enumerate(lines):
-                    _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
-                    mid = int(node_tags[0][2])
-                    gmsh.model.mesh.setNode(mid, [float(mids[j, 0]), float(mids[j, 1]), 0.0], [])
+
+
+def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
+    """Move each interface edge's midside node (at the chord midpoint after
+    :func:`dolfinx.fem.interpolate_geometry`) onto the loop midpoint.
+
+    A no-op for straight loops (midpoints already at the chord midpoints).
+    """
+    x = mesh.geometry.x
+    for k, loop in enumerate(loops):
+        v = loop[0::2]
+        chord = 0.5 * (v + np.roll(v, -1, axis=0))
+        iq, ir = match_points(x[:, :2], chord)
+        x[iq, :2] = loop[1::2][ir]
+        if mesh.comm.allreduce(len(iq), op=MPI.SUM) == 0:
+            raise RuntimeError(f"particle {k}: no interface midside nodes found")
 
 
 def particle_facets(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> dolfinx.mesh.MeshTags:

@@ -7,8 +7,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from mpi4py import MPI
+
+import numpy as np
 
 from fsi.case import Case
 from fsi.coupler import Simulation, SimulationStopped, StepRecord

@@ -21,11 +21,12 @@ import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from mpi4py import MPI
+
 import dolfinx
 import dolfinx.fem.petsc
 import numpy as np
 import ufl
-from mpi4py import MPI
 from petsc4py import PETSc
 
 from fsi.fluid import SolverError

@@ -13,11 +13,12 @@ velocity field, ``omega = int rho x' x v' / int rho |x'|^2``.
 
 from __future__ import annotations
 
+from mpi4py import MPI
+
 import dolfinx
 import gmsh
 import numpy as np
 from dolfinx.io import gmsh as gmshio
-from mpi4py import MPI
 
 from fsi import case as case_mod
 from fsi.solid import Material, SVKSolver, rayleigh_coefficients

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from mpi4py import MPI
+
 import dolfinx
 import numpy as np
 import pytest
 import ufl
-from mpi4py import MPI
 
 import geometries
 from fsi import flows, remesh

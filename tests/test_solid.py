@@ -7,10 +7,11 @@ the free end. The clamp is the straight line x = 0.2 + sqrt(0.05^2 - 0.01^2).
 
 from __future__ import annotations
 
+from mpi4py import MPI
+
 import dolfinx
 import numpy as np
 import pytest
-from mpi4py import MPI
 
 from fsi.solid import Material, SVKSolver
 
