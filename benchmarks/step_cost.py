@@ -55,20 +55,26 @@ def measure(model: str, steps: int) -> dict[str, float]:
         case = case_mod.load(f)
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
-        n_solves = 0
-        orig = sim.fluid.solve
+        n_rhs = 0
+        orig = sim.fluid.solve_many
 
-        def counted(*a, **k):
-            nonlocal n_solves
-            n_solves += 1
-            return orig(*a, **k)
+        def counted(problems):
+            nonlocal n_rhs
+            n_rhs += len(problems)
+            return orig(problems)
 
-        sim.fluid.solve = counted
+        sim.fluid.solve_many = counted
         # warm-up step (form compilation, first factorisation)
         forces, F0, A = sim.prepare()
         sim.advance(forces, F0, A)
+        # "one solve": a single right-hand side on this factorisation, timed alone
+        vel = [p.loop_velocity(lp) for p, lp in zip(sim.particles, sim.loops_now, strict=True)]
+        t0 = time.perf_counter()
+        for _ in range(5):
+            orig([(vel, True)])
+        one_solve = (time.perf_counter() - t0) / 5
         sim.timings.values.clear()
-        n_solves = 0
+        n_rhs = 0
         wall0 = time.perf_counter()
         for k in range(steps):
             forces, F0, A = sim.prepare()
@@ -88,7 +94,8 @@ def measure(model: str, steps: int) -> dict[str, float]:
     t = {k: v / steps for k, v in sim.timings.values.items()}
     t["_wall"] = wall / steps
     t["_dofs"] = dofs
-    t["_solves_per_step"] = n_solves / steps
+    t["_solves_per_step"] = n_rhs / steps
+    t["_one_solve"] = one_solve
     return t
 
 
@@ -101,9 +108,10 @@ def main() -> None:
     ratio = {}
     for model in models:
         t = measure(model, args.steps)
-        one_solve = t["solves"] / t["_solves_per_step"]
-        print(f"\n{model}: {t['_dofs']} fluid dofs, {t['_solves_per_step']:.0f} solves/step, "
-              f"{1e3 * t['_wall']:.1f} ms/step wall")
+        one_solve = t["_one_solve"]
+        print(f"\n{model}: {t['_dofs']} fluid dofs, {t['_solves_per_step']:.0f} right-hand "
+              f"sides/step (one multi-RHS solve), {1e3 * t['_wall']:.1f} ms/step wall; "
+              f"one single solve {1e3 * one_solve:.2f} ms")
         for key in ("meshing", "mesh conversion", "assembly", "factorization", "solves",
                     "solid", "transfer", "output"):
             v = t.get(key, 0.0)

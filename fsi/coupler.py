@@ -96,13 +96,19 @@ class Simulation:
         self.remesher.close()
 
     # ------------------------------------------------------------------ geometry
+    def _snap(self, a: np.ndarray | float) -> np.ndarray | float:
+        """Round geometry handed to gmsh to 1e-12 of the channel height, so that
+        round-off (e.g. serial vs MPI) does not flip a Delaunay edge of the mesh."""
+        q = 1e-12 * self.case.channel.height
+        return np.round(np.asarray(a) / q) * q
+
     def loops(self) -> list[np.ndarray]:
-        loops = [p.loop_points() for p in self.particles]
+        loops = [self._snap(p.loop_points()) for p in self.particles]
         return loops if self.case.mesh.curved else [straighten(lp) for lp in loops]
 
     def _window(self) -> tuple[float, float]:
         if self.case.channel.follow:
-            self.window_center = float(np.mean([p.center[0] for p in self.particles]))
+            self.window_center = float(self._snap(np.mean([p.center[0] for p in self.particles])))
         half = 0.5 * self.case.channel.length
         return self.window_center - half, self.window_center + half
 
@@ -130,25 +136,23 @@ class Simulation:
         self.loops_now = loops
         vel = [None if p.model == "rigid" else p.loop_velocity(lp)
                for p, lp in zip(self.particles, loops, strict=True)]
-        forces = self.fluid.solve(vel)
+        problems = [(vel, True)]
+        for i in self.rigid_idx:
+            for c in range(3):
+                mode = [None] * len(self.particles)
+                mode[i] = self.particles[i].mode_velocity(np.eye(3)[c], loops[i])
+                problems.append((mode, False))
+        results = self.fluid.solve_many(problems)
+        forces = results[0]
         F0 = A = None
         if self.rigid:
             idx = self.rigid_idx
             F0 = np.concatenate([self._wrench(forces[i], i) for i in idx])
-            A = np.zeros((len(F0), len(F0)))
-            mode_forces = []
-            for j, i in enumerate(idx):
-                for c in range(3):
-                    e = np.zeros(3)
-                    e[c] = 1.0
-                    vel = [None] * len(self.particles)
-                    vel[i] = self.particles[i].mode_velocity(e, self.loops_now[i])
-                    fm = self.fluid.solve(vel, walls=False)
-                    mode_forces.append(fm)
-                    A[:, 3 * j + c] = np.concatenate([self._wrench(fm[k], k) for k in idx])
+            A = np.column_stack([np.concatenate([self._wrench(fm[k], k) for k in idx])
+                                 for fm in results[1:]])
             # nodal forces of the actual (current-velocity) flow, for the flexible ones
             vr = np.concatenate([p.v for p in self.rigid])
-            for fm, w in zip(mode_forces, vr, strict=True):
+            for fm, w in zip(results[1:], vr, strict=True):
                 for k in range(len(forces)):
                     forces[k] = forces[k] + w * fm[k]
         if self.dt_stable is None:

@@ -232,14 +232,8 @@ class StokesSolver:
         return InterfaceDofs(dofs, point, owned, len(loop))
 
     # ------------------------------------------------------------------ solves
-    def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
-        """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
-
-        Returns the nodal forces the fluid exerts on each particle's loop points,
-        (n_points, 2), summed over ranks. ``self.x`` holds the solution.
-        ``walls=False`` sets the channel boundary data to zero (for resistance modes).
-        """
-        t0 = time.perf_counter()
+    def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray) -> None:
+        """Right-hand side -K g (g on the Dirichlet dofs) into ``out`` (owned entries)."""
         g = self.g.x.array
         if walls:
             g[:] = self.g_wall.x.array
@@ -250,27 +244,70 @@ class StokesSolver:
                 continue
             for c in range(2):
                 g[itf.dofs[c]] = vel[itf.point[c], c]
-        gv = self.g.x.petsc_vec
-        self.K.mult(gv, self.b)
+        self.K.mult(self.g.x.petsc_vec, self.b)
         self.b.scale(-1.0)
         if self.b_body is not None:
             self.b.axpy(1.0, self.b_body)
         self.b.array[self.bc_owned] = g[self.bc_owned]
-        t1 = time.perf_counter()
-        xv = self.x.x.petsc_vec
-        self.ksp.solve(self.b, xv)
+        out[:] = self.b.array_r
+
+    def _check(self, what: str) -> None:
         reason = self.ksp.getConvergedReason()
         if reason <= 0:
-            raise SolverError(f"Stokes solve failed, KSP reason {reason}")
+            raise SolverError(f"Stokes {what} failed, KSP reason {reason}")
         info = self.ksp.getPC().getFactorMatrix().getMumpsInfog(1)
         if info < 0:
-            raise SolverError(f"MUMPS solve failed, INFOG(1) = {info}")
-        self.x.x.scatter_forward()
+            raise SolverError(f"MUMPS {what} failed, INFOG(1) = {info}")
+
+    def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
+        """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
+
+        Returns the nodal forces the fluid exerts on each particle's loop points,
+        (n_points, 2), summed over ranks. ``self.x`` holds the solution.
+        ``walls=False`` sets the channel boundary data to zero (for resistance modes).
+        """
+        return self.solve_many([(velocities, walls)])[0]
+
+    def solve_many(
+        self, problems: list[tuple[list[np.ndarray | None], bool]]
+    ) -> list[list[np.ndarray]]:
+        """Several solves on the one factorisation, as one multi-right-hand-side solve.
+
+        ``problems`` holds (velocities, walls) pairs as for :meth:`solve`; ``self.x``
+        ends up holding the last solution.
+        """
+        t0 = time.perf_counter()
+        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
+        m = len(problems)
+        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
+        B.setUp()
+        barr = B.getDenseArray()
+        for j, (vel, walls) in enumerate(problems):
+            self._rhs(vel, walls, barr[:, j])
+        B.assemble()
+        X = B.duplicate()
+        t1 = time.perf_counter()
+        if m == 1:
+            bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
+            self.ksp.solve(bv, xv)
+            B.restoreDenseColumnVec(0)
+            X.restoreDenseColumnVec(0)
+        else:
+            self.ksp.matSolve(B, X)
+        self._check("solve")
         t2 = time.perf_counter()
-        forces = self.interface_forces(xv)
+        xarr = X.getDenseArray()
+        xv = self.x.x.petsc_vec
+        out = []
+        for j in range(m):
+            xv.array[:] = xarr[:, j]
+            out.append(self.interface_forces(xv))
+        self.x.x.scatter_forward()
+        B.destroy()
+        X.destroy()
         self.timings.add("solves", t2 - t1)
         self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
-        return forces
+        return out
 
     def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
         """Consistent nodal forces on each particle: minus the momentum residual K x."""

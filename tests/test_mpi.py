@@ -75,11 +75,11 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     serial = run(tmp_path, f"{kind}-{model}", text, 1)
     parallel = run(tmp_path, f"{kind}-{model}", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
-    # direct solvers everywhere; the svk Newton stops at a relative residual of 1e-10,
-    # which the stiff solid (E = 37 GPa) turns into ~1e-7 (velocity) to ~3e-6 (torque,
-    # relative to its start-up peak) run-to-run noise
-    for col, scale, tol in (("x", 0.009, 1e-8), ("y", 0.009, 1e-8), ("angle", 1.0, 1e-8),
-                            ("angular_velocity", 0.15, 1e-6), ("torque", None, 1e-5)):
+    # direct solvers everywhere, and the geometry handed to gmsh is snapped to 1e-12 of
+    # the channel height so round-off cannot flip a mesh edge: measured agreement is
+    # ~1e-11 (positions) to ~4e-10 (torque, relative to its start-up peak)
+    for col, scale, tol in (("x", 0.009, 1e-9), ("y", 0.009, 1e-9), ("angle", 1.0, 1e-9),
+                            ("angular_velocity", 0.15, 1e-8), ("torque", None, 1e-7)):
         s, p = serial[col], parallel[col]
         ref = scale if scale is not None else np.abs(s).max()
         err = np.abs(s - p).max() / ref
