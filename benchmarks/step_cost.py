@@ -38,8 +38,8 @@ CASE = textwrap.dedent("""
     dt = 0.1
     end = 1000.0
     [mesh]
-    size_near = 0.0001
-    size_far = 0.0008
+    size_near = 0.00012
+    size_far = 0.0009
     refine_distance = 0.004
     solid_size = 0.0003
     [output]

@@ -22,7 +22,7 @@ import basix
 import dolfinx
 import gmsh
 import numpy as np
-from dolfinx.io import gmsh as gmshio
+import ufl
 
 from fsi.matching import match_points
 
@@ -67,6 +67,8 @@ class Remesher:
         self.comm = comm
         self.sizes = sizes
         self.curved = curved
+        self._ufl_p1 = ufl.Mesh(basix.ufl.element(
+            "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
         self._cmap = dolfinx.fem.coordinate_element(
             dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
         self.algorithm = 5  # gmsh 2D algorithm: Delaunay
@@ -105,18 +107,36 @@ class Remesher:
             self._model(x0, x1, h, loops)
         t1 = time.perf_counter()
         try:
-            data = gmshio.model_to_mesh(gmsh.model, self.comm, 0, gdim=2)
+            mesh1 = self._to_dolfinx()
         finally:
             if self.comm.rank == 0:
                 gmsh.model.remove()
         # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
-        mesh = dolfinx.fem.interpolate_geometry(data.mesh, self._cmap)
+        mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
         curve_interface(mesh, loops)
         self.count += 1
         if timings is not None:
             timings.add("meshing", t1 - t0)
             timings.add("mesh conversion", time.perf_counter() - t1)
         return mesh
+
+    def _to_dolfinx(self) -> dolfinx.mesh.Mesh:
+        """The gmsh triangles as a distributed P1 dolfinx mesh (read on rank 0).
+
+        A lean :func:`dolfinx.io.gmsh.model_to_mesh`: no physical groups or tags
+        are needed, since boundary dofs are found by their coordinates.
+        """
+        if self.comm.rank == 0:
+            tags, coords, _ = gmsh.model.mesh.getNodes()
+            lookup = np.empty(int(tags.max()) + 1, dtype=np.int64)
+            lookup[tags.astype(np.int64)] = np.arange(len(tags))
+            _, _, nodes = gmsh.model.mesh.getElements(2)
+            cells = lookup[np.asarray(nodes[0], dtype=np.int64)].reshape(-1, 3)
+            x = coords.reshape(-1, 3)[:, :2].copy()
+        else:
+            cells = np.empty((0, 3), dtype=np.int64)
+            x = np.empty((0, 2))
+        return dolfinx.mesh.create_mesh(self.comm, cells, self._ufl_p1, x)
 
     def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
         s = self.sizes
@@ -136,14 +156,11 @@ class Remesher:
             curve_loops.append(geo.addCurveLoop(lines))
             particle_lines.append(lines)
             particle_points.append(pts)
-        surface = geo.addPlaneSurface(curve_loops)
+        geo.addPlaneSurface(curve_loops)
         geo.synchronize()
         all_lines = [ln for lines in particle_lines for ln in lines]
         for ln in all_lines:
             gmsh.model.mesh.setTransfiniteCurve(ln, 2)
-        # only the surface is a physical group: boundary dofs are found from their
-        # coordinates (fsi.fluid), which avoids extracting hundreds of tiny curves
-        gmsh.model.addPhysicalGroup(2, [surface], FLUID)
         fld = gmsh.model.mesh.field
         dist = fld.add("Distance")
         if self.distance_from == "points":

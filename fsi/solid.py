@@ -97,35 +97,42 @@ class SVKSolver:
         def S(Em: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
             return lam * ufl.tr(Em) * I2 + 2.0 * mu * Em
 
+        # 3 x 3 Gauss points per quadratic quad (degree 5), the standard full
+        # integration for 9-node elements (UFL's estimate for SVK would be far higher)
+        dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 5})
         vel = self.B0 * u + self.v_known
         acc = self.A0 * u + self.a_known
         Edot = ufl.sym(F.T * ufl.grad(vel))
         dE = ufl.sym(F.T * ufl.grad(w))
         R = (
-            self.inertia_on * rho * ufl.inner(acc, w) * ufl.dx
-            + self.alpha * self.inertia_on * rho * ufl.inner(vel, w) * ufl.dx
-            + ufl.inner(S(E), dE) * ufl.dx
-            + self.beta * ufl.inner(S(Edot), dE) * ufl.dx
-            - rho * ufl.inner(self.g, w) * ufl.dx
+            self.inertia_on * rho * ufl.inner(acc, w) * dx
+            + self.alpha * self.inertia_on * rho * ufl.inner(vel, w) * dx
+            + ufl.inner(S(E), dE) * dx
+            + self.beta * ufl.inner(S(Edot), dE) * dx
+            - rho * ufl.inner(self.g, w) * dx
         )
         self.R_form = dolfinx.fem.form(R)
         self.J_form = dolfinx.fem.form(ufl.derivative(R, u, ufl.TrialFunction(V)))
-        self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * ufl.dx)
+        self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * dx)
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
-        self.energy_form = dolfinx.fem.form(0.5 * ufl.inner(S(E), E) * ufl.dx)
-        self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * ufl.dx)
+        self.energy_form = dolfinx.fem.form(0.5 * ufl.inner(S(E), E) * dx)
+        self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * dx)
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
         self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
         self._setup_snes()
         self.newton_iterations = 0
         self.accelerated = False  # a(0) not yet made consistent
+        # optional Newton start for a substep: predictor(u, v, tau) -> u guess
+        self.predictor: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None
         self.t = 0.0
         # optional time-dependent body force g(t) [m/s^2], evaluated at the substep times
         self.body_force_at: Callable[[float], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ SNES
+    lu_solver = "mumps"
+
     def _setup_snes(self) -> None:
         self.J = dolfinx.fem.petsc.create_matrix(self.J_form)
         self.b = dolfinx.fem.petsc.create_vector(self.V)
@@ -140,7 +147,7 @@ class SVKSolver:
         ksp = snes.getKSP()
         ksp.setType("preonly")
         ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("mumps")
+        ksp.getPC().setFactorSolverType(self.lu_solver)
         snes.setFromOptions()
         self.snes = snes
         self._f0 = 0.0
@@ -183,9 +190,9 @@ class SVKSolver:
         x.array[:] = guess[: x.getLocalSize()]
         self.snes.solve(None, x)
         reason = self.snes.getConvergedReason()
+        self.newton_iterations += self.snes.getIterationNumber()
         if reason <= 0:
             raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")
-        self.newton_iterations += self.snes.getIterationNumber()
         x.copy(self.uk.x.petsc_vec)
         self.uk.x.scatter_forward()
         x.destroy()
@@ -241,7 +248,9 @@ class SVKSolver:
             self.g.value = self.body_force_at(self.t + 0.5 * dt)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
-        self._newton(un + 0.5 * dt * vn, "first Bathe substep")
+        guess = (un + 0.5 * dt * vn if self.predictor is None
+                 else self.predictor(un, vn, 0.5 * dt))
+        self._newton(guess, "first Bathe substep")
         uh = self.uk.x.array.copy()
         vh = 4.0 / dt * (uh - un) - vn
         # substep 2: three-point backward Euler
@@ -250,7 +259,9 @@ class SVKSolver:
             self.g.value = self.body_force_at(self.t + dt)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
-        self._newton(uh + 0.5 * dt * vh, "second Bathe substep")
+        guess = (uh + 0.5 * dt * vh if self.predictor is None
+                 else self.predictor(uh, vh, 0.5 * dt))
+        self._newton(guess, "second Bathe substep")
         u1 = self.uk.x.array.copy()
         v1 = (un - 4.0 * uh + 3.0 * u1) / dt
         a1 = (vn - 4.0 * vh + 3.0 * v1) / dt

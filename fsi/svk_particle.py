@@ -103,7 +103,7 @@ class SVKParticle:
         self.angle0 = angle
         self._angle = angle
         self._fit = 0.0
-        self.f_nodal = np.zeros_like(self.X)
+        self.solver.predictor = self._rigid_predictor
 
     @classmethod
     def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm) -> SVKParticle:
@@ -215,6 +215,22 @@ class SVKParticle:
         J = np.column_stack([-d[:, 1], d[:, 0]])
         omega = self._mdot(J, field - mean) / self._polar(d)
         return np.array([mean[0], mean[1], omega])
+
+    def _rigid_predictor(self, u: np.ndarray, v: np.ndarray, tau: float) -> np.ndarray:
+        """Newton start: the current shape carried a time tau by its rigid-body motion
+        (exact for a rigid rotation, where u + tau v would stretch a stiff body)."""
+        x = self.X + u.reshape(-1, 2)
+        vel = v.reshape(-1, 2)
+        c = self._centroid(x)
+        d = x - c
+        vc = self._centroid(vel)
+        J = np.column_stack([-d[:, 1], d[:, 0]])
+        omega = self._mdot(J, vel - vc) / self._polar(d)
+        ca, sa = np.cos(omega * tau), np.sin(omega * tau)
+        moved = c + vc * tau + d @ np.array([[ca, sa], [-sa, ca]])
+        # the deformation rate not explained by the rigid motion, to first order
+        rest = vel - vc - omega * J
+        return (moved + tau * rest - self.X).ravel()
 
     @property
     def v(self) -> np.ndarray:
