@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import platform
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +56,11 @@ class ResultWriter:
         self.comm = comm
         self.root = comm.rank == 0
         self.fields_dir = self.dir / "fields"
-        self.index: list[tuple[float, str]] = []
+        self.index: list[tuple[float, str, int]] = []
         if self.root:
+            for sub in ("fields", "figures"):  # a forced rerun starts clean
+                if (self.dir / sub).is_dir():
+                    shutil.rmtree(self.dir / sub)
             (self.dir / "figures").mkdir(parents=True, exist_ok=True)
             self.fields_dir.mkdir(parents=True, exist_ok=True)
             d = case.to_dict()
@@ -69,7 +73,7 @@ class ResultWriter:
             self._csv = csv.writer(self._csv_file)
             self._csv.writerow(COLUMNS)
         comm.barrier()
-        self.solid_writers: dict[int, dolfinx.io.VTKFile] = {}
+        self.solid_index: dict[int, list[tuple[float, str, int]]] = {}
 
     def row(self, rec: StepRecord) -> None:
         if not self.root:
@@ -86,45 +90,60 @@ class ResultWriter:
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,
                      p: dolfinx.fem.Function) -> None:
-        """Velocity and pressure on this step's mesh (its own writer), then the index."""
-        mesh = u.function_space.mesh
-        P2 = dolfinx.fem.functionspace(mesh, ("Lagrange", 2))
-        p2 = dolfinx.fem.Function(P2, name="pressure")
-        p2.interpolate(p)
-        u.name = "velocity"
-        name = f"fluid_{step:06d}.pvd"
-        with dolfinx.io.VTKFile(mesh.comm, self.fields_dir / name, "w") as vtk:
-            vtk.write_function([u, p2], t)
-        self.index.append((t, f"fluid_{step:06d}000000.pvtu"))
+        """Velocity and pressure on this step's mesh (one file per rank), then the index."""
+        name = f"fluid_{step:06d}"
+        write_vtu(self.fields_dir / f"{name}_r{self.comm.rank}.vtu", u, {"pressure": p},
+                  "velocity")
+        self.index += [(t, f"{name}_r{r}.vtu", r) for r in range(self.comm.size)]
         self._write_index("fluid.pvd", self.index)
 
     def solid_fields(self, k: int, t: float, u: dolfinx.fem.Function) -> None:
-        """Displacement of svk particle k on its reference mesh (one writer per run).
+        """Displacement of svk particle k on its reference mesh (all steps in one index).
 
         The solid is replicated on every rank; rank 0 writes it."""
         if not self.root:
             return
-        if k not in self.solid_writers:
-            self.solid_writers[k] = dolfinx.io.VTKFile(
-                u.function_space.mesh.comm, self.fields_dir / f"solid_{k}.pvd", "w")
-        u.name = "displacement"
-        self.solid_writers[k].write_function(u, t)
+        n = len(self.solid_index.setdefault(k, []))
+        fname = f"solid_{k}_{n:06d}.vtu"
+        write_vtu(self.fields_dir / fname, u, {}, "displacement")
+        self.solid_index[k].append((t, fname, 0))
+        self._write_index(f"solid_{k}.pvd", self.solid_index[k])
 
-    def _write_index(self, name: str, entries: list[tuple[float, str]]) -> None:
+    def _write_index(self, name: str, entries: list[tuple[float, str, int]]) -> None:
         if not self.root:
             return
         lines = ['<?xml version="1.0"?>',
                  '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
-        lines += [f'    <DataSet timestep="{t:.10g}" part="0" file="{f}"/>' for t, f in entries]
+        lines += [f'    <DataSet timestep="{t:.10g}" part="{r}" file="{f}"/>'
+                  for t, f, r in entries]
         lines += ["  </Collection>", "</VTKFile>", ""]
         (self.fields_dir / name).write_text("\n".join(lines))
 
     def close(self) -> None:
-        for w in self.solid_writers.values():
-            w.close()
-        self.solid_writers.clear()
         if self.root and not self._csv_file.closed:
             self._csv_file.close()
+
+
+def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.fem.Function],
+              vec_name: str) -> None:
+    """This rank's cells as a quadratic VTK grid: a vector field plus scalars sampled
+    at its nodes (the scalars are interpolated into the vector field's space)."""
+    import dolfinx.plot
+    import pyvista as pv
+    import ufl
+
+    V = vec.function_space
+    topo, cells, x = dolfinx.plot.vtk_mesh(V)
+    grid = pv.UnstructuredGrid(topo, cells, x)
+    values = np.zeros((x.shape[0], 3))
+    values[:, :2] = vec.x.array.reshape(-1, 2)[: x.shape[0]]
+    grid.point_data[vec_name] = values
+    for name, f in scalars.items():
+        w = dolfinx.fem.Function(V)
+        expr = dolfinx.fem.Expression(ufl.as_vector((f, 0.0)), V.element.interpolation_points)
+        w.interpolate(expr)
+        grid.point_data[name] = w.x.array.reshape(-1, 2)[: x.shape[0], 0].copy()
+    grid.save(str(path))
 
 
 def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:

@@ -97,11 +97,12 @@ def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     """pyvista picture of the last written pressure field, zoomed on the particles."""
     import pyvista as pv
 
-    fields = sorted((results / "fields").glob("fluid_*.pvtu"))
+    fields = sorted((results / "fields").glob("fluid_*_r*.vtu"))
     if not fields:
         return None
     pv.OFF_SCREEN = True
-    grid = pv.read(fields[-1])
+    last = fields[-1].name.rsplit("_r", 1)[0]
+    grid = pv.merge([pv.read(f) for f in fields if f.name.rsplit("_r", 1)[0] == last])
     ts = read_timeseries(results / "timeseries.csv")
     last = ts["time"] == ts["time"].max()
     cx, cy = float(np.mean(ts["x"][last])), float(np.mean(ts["y"][last]))
@@ -109,7 +110,9 @@ def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     size = zoom * max(p["length"] for p in case["particles"])
     box = grid.clip_box([cx - size, cx + size, cy - size / 2, cy + size / 2, -1, 1], invert=False)
     plotter = pv.Plotter(off_screen=True, window_size=(900, 500))
-    plotter.add_mesh(box if box.n_cells else grid, scalars="pressure", cmap="coolwarm",
+    shown = box if box.n_cells else grid
+    lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
+    plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
                      scalar_bar_args={"title": "pressure [Pa]"})
     plotter.view_xy()
     plotter.enable_parallel_projection()

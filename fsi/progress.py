@@ -18,23 +18,31 @@ class Progress:
         self.interval = interval
         self.start = time.perf_counter()
         self.last = -1e9
+        # not a terminal (a log file, CI): one line per 10 % instead of redrawing
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.next_tenth = 0
 
     def update(self, step: int, t: float, extra: str = "", force: bool = False) -> None:
         if not self.enabled:
             return
         now = time.perf_counter()
-        if not force and now - self.last < self.interval:
+        frac = min(1.0, t / self.end) if self.end > 0 else 1.0
+        if not self.tty:
+            if frac * 10 + 1e-9 < self.next_tenth and not force:
+                return
+            self.next_tenth = int(frac * 10 + 1e-9) + 1
+        elif not force and now - self.last < self.interval:
             return
         self.last = now
-        frac = min(1.0, t / self.end) if self.end > 0 else 1.0
         wall = now - self.start
         eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        self.stream.write(f"\r[{bar}] step {step}  t = {t:.4g}/{self.end:.4g} s  "
-                          f"wall {wall:.0f} s  ETA {eta:.0f} s {extra}   ")
+        line = (f"[{bar}] step {step}  t = {t:.4g}/{self.end:.4g} s  "
+                f"wall {wall:.0f} s  ETA {eta:.0f} s {extra}")
+        self.stream.write(f"\r{line}   " if self.tty else line + "\n")
         self.stream.flush()
 
     def done(self) -> None:
-        if self.enabled:
+        if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()

@@ -60,6 +60,16 @@ def test_results_directory(tmp_path: Path, capsys):
     assert times == [0.0, 1.0, 2.0]
     assert all((out / "fields" / name).is_file() for name in files)
     assert (out / "fields" / "solid_0.pvd").is_file()
+    # the written fields are the solution: wall nodes carry the wall speeds
+    import pyvista as pv
+
+    grid = pv.read(out / "fields" / files[-1])
+    y = grid.points[:, 1]
+    vx = grid.point_data["velocity"][:, 0]
+    top, bottom = np.isclose(y, 0.01), np.isclose(y, -0.01)
+    assert top.sum() > 10 and bottom.sum() > 10
+    assert np.allclose(vx[top], 0.0015) and np.allclose(vx[bottom], -0.0015)
+    assert np.isfinite(grid.point_data["pressure"]).all()
     figs = {p.name for p in (out / "figures").glob("*.png")}
     assert {"angle.png", "angular_velocity.png", "trajectory.png", "pressure.png"} <= figs
     # fsi plot redraws from the saved results

@@ -1,0 +1,71 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Jeffery's orbit (paper Table 4.1, Fig. 4.2)
+#
+# A rigid ellipse (long axis 9 mm, aspect ratio 3, density 1300 kg/m^3) in double
+# Couette flow (shear rate 0.15 1/s, viscosity 17 Pa s) in the "unbounded" channel
+# 2h = 0.36 m, forty long axes tall. Jeffery (1922) predicts the orbit
+# phi(t) = atan(r tan(gamma t / (r + 1/r))) and a half turn in pi (r + 1/r) / gamma.
+#
+# Runs as a script (`python demos/jeffery/jeffery.py [case.toml]`) or as a notebook
+# (`jupytext --to notebook demos/jeffery/jeffery.py`).
+
+# %%
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pyvista as pv
+
+from fsi import case as case_mod
+from fsi import plots, theory
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+here = Path(__file__).parent if "__file__" in globals() else Path("demos/jeffery")
+case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
+    else here / "coarse.toml"
+out = Path("results") / f"jeffery-{case_file.stem}"
+case = case_mod.load(case_file)
+summary = run_case(case, out, MPI.COMM_WORLD)
+
+# %% [markdown]
+# ## Angle against Jeffery's curve
+
+# %%
+ts = read_timeseries(out / "timeseries.csv")
+r, gamma = case.particles[0].aspect_ratio, case.shear_rate
+exact = theory.jeffery_half_period(r, gamma)
+got = plots.half_turn_time(ts["time"], ts["angle"])
+dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], r, gamma)).max())
+print(f"half turn {got:.4f} s, Jeffery {exact:.4f} s, error {100 * (got / exact - 1):+.3f} %")
+print(f"largest angle deviation from Jeffery's curve: {dev:.3f} deg")
+
+# %% [markdown]
+# ## Pressure around the particle (pyvista)
+
+# %%
+pv.OFF_SCREEN = True
+last = sorted((out / "fields").glob("fluid_*_r0.vtu"))[-1]
+grid = pv.read(last)
+c = ts["x"][-1], ts["y"][-1]
+box = grid.clip_box([c[0] - 0.02, c[0] + 0.02, c[1] - 0.012, c[1] + 0.012, -1, 1], invert=False)
+plotter = pv.Plotter(off_screen=True, window_size=(900, 540))
+plotter.add_mesh(box, scalars="pressure", cmap="coolwarm", show_edges=False)
+plotter.add_mesh(box.extract_all_edges(), color="k", opacity=0.15)
+plotter.view_xy()
+plotter.screenshot(str(out / "figures" / "pressure_mesh.png"))
+print("figures in", out / "figures")
