@@ -1,0 +1,54 @@
+"""Long validations (make validate): the paper's resolution, the unbounded svk case."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fsi import case as case_mod
+from fsi import plots, theory
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+DEMO = Path(__file__).parents[1] / "demos" / "jeffery"
+
+
+def half_turn(tmp_path: Path, case_file: Path, overrides: list[str]) -> tuple[float, dict]:
+    case = case_mod.load(case_file, ["output.fields=false", "output.figures=false",
+                                     "output.progress=false", *overrides])
+    summary = run_case(case, tmp_path, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is None
+    ts = read_timeseries(tmp_path / "timeseries.csv")
+    return plots.half_turn_time(ts["time"], ts["angle"]), {"ts": ts, "summary": summary}
+
+
+@pytest.mark.validate
+def test_jeffery_fine(tmp_path: Path):
+    """demos/jeffery/case.toml (size_near 0.2 mm, size_far 10 mm) at dt = 0.1 s."""
+    got, info = half_turn(tmp_path, DEMO / "case.toml", ["time.dt=0.1"])
+    ts = info["ts"]
+    exact = theory.jeffery_half_period(3.0, 0.15)
+    dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], 3.0, 0.15)).max())
+    print(f"fine Jeffery: half turn {got:.4f} s vs {exact:.4f} s "
+          f"({100 * (got / exact - 1):+.3f} %), max deviation {dev:.3f} deg")
+    assert abs(got / exact - 1) < 0.005
+    assert dev < 1.0
+
+
+@pytest.mark.validate
+def test_svk_explicit_matches_rigid_unbounded(tmp_path: Path):
+    """Unbounded case, density 1300 x 1e4 (explicit scheme stable at dt = 0.25 s):
+    svk and rigid half-turn times agree within 1 %."""
+    common = ["particles.0.density=1.3e7", "time.dt=0.25", "time.end=80.0",
+              "mesh.solid_size=0.0004"]
+    t_svk, info = half_turn(tmp_path / "svk", DEMO / "coarse.toml",
+                            [*common, "particles.0.model=svk"])
+    assert 0.25 < info["summary"].dt_stable
+    t_rigid, _ = half_turn(tmp_path / "rigid", DEMO / "coarse.toml", common)
+    print(f"unbounded heavy ellipse: svk {t_svk:.4f} s, rigid {t_rigid:.4f} s, "
+          f"difference {100 * (t_svk / t_rigid - 1):+.3f} %, "
+          f"stable dt {info['summary'].dt_stable:.3f} s")
+    assert abs(t_svk / t_rigid - 1) < 0.01
