@@ -12,7 +12,6 @@ $(PY):
 	"$$python" -m venv $(VENV)
 
 $(STAMP): $(PY) pyproject.toml requirements.lock
-	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e .
 	@touch $(STAMP)
