@@ -63,7 +63,10 @@ class Time:
 
 @dataclass
 class Coupling:
-    scheme: str = "explicit"  # explicit (svk); rigid particles are always implicit
+    scheme: str = "explicit"  # explicit | strong (svk); rigid particles are always implicit
+    tolerance: float = 1e-6  # strong: relative interface velocity residual
+    max_iterations: int = 50  # strong: coupling iterations per step
+    reuse: int = 8  # strong: IQN-ILS keeps this many past steps' secant information
 
 
 @dataclass
@@ -118,7 +121,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("flow", "kind"): ("double_couette", "poiseuille"),
     ("particles", "model"): ("rigid", "svk"),
     ("particles", "plane"): ("strain", "stress"),
-    ("coupling", "scheme"): ("explicit",),
+    ("coupling", "scheme"): ("explicit", "strong"),
 }
 
 # (section, key) -> (lower bound, strict?, upper bound or None)
@@ -142,6 +145,9 @@ RANGES: dict[tuple[str, str], tuple[float, bool, float | None]] = {
     ("mesh", "refine_distance"): (0.0, False, None),
     ("mesh", "solid_size"): (0.0, False, None),
     ("output", "every"): (0.0, False, None),
+    ("coupling", "tolerance"): (0.0, True, 1.0),
+    ("coupling", "max_iterations"): (1.0, False, None),
+    ("coupling", "reuse"): (0.0, False, None),
 }
 
 
@@ -254,8 +260,6 @@ def _check_case(case: Case) -> None:
                 src, f"particles[{i}].length", p.length,
                 f"short axis {p.length / p.aspect_ratio:g} m must be >= 2 mesh.size_near",
             )
-        if p.model == "svk" and case.coupling.scheme != "explicit":
-            raise _fail(src, "coupling.scheme", case.coupling.scheme, "svk needs 'explicit'")
         poly = shape.placed(np.array(p.center), math.radians(p.angle))
         label = f"particles[{i}].center"
         if poly[:, 1].max() > h - gap or poly[:, 1].min() < -h + gap:

@@ -23,6 +23,7 @@ import numpy as np
 from fsi import flows
 from fsi.case import Case
 from fsi.fluid import StokesSolver, total_force_torque
+from fsi.iqn import IQNILS
 from fsi.remesh import MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator, RigidParticle
 
@@ -86,6 +87,9 @@ class Simulation:
         self.rigid = [self.particles[k] for k in self.rigid_idx]
         self.flexible = [self.particles[k] for k in self.flexible_idx]
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
+        self.strong = case.coupling.scheme == "strong" and bool(self.flexible)
+        self.iqn = IQNILS(case.coupling.reuse) if self.strong else None
+        self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
         self.t = 0.0
         self.step_index = 0
         self.window_center = 0.0
@@ -200,11 +204,88 @@ class Simulation:
         t0 = time.perf_counter()
         if self.integrator is not None:
             self.integrator.step(F0, A, dt)
-        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            p.step(forces[k], dt)
+        if self.strong:
+            self._advance_strong(dt)
+        else:
+            for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+                p.step(forces[k], dt)
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1
+
+    def _advance_strong(self, dt: float) -> None:
+        """Strongly coupled step for the svk particles (on this step's mesh).
+
+        Unknowns: the interface velocities at t + dt/2 and t + dt. Each iteration is
+        one two-right-hand-side Stokes solve (the factorisation is shared) and one
+        Bathe step of every svk particle from the state at t, with the fluid load at
+        those velocities and, implicit in the solid, the particle's own rigid-mode
+        resistance (rank 3, from three solves per particle at the start of the step).
+        IQN-ILS accelerates the remaining (deformational, cross-particle) coupling.
+        Rigid particles enter the fluid at their current velocity.
+        """
+        loops = self.loops_now
+        n = len(self.particles)
+        cp = self.case.coupling
+        problems = []
+        for k in self.flexible_idx:
+            for c in range(3):
+                vel = [None] * n
+                vel[k] = self.particles[k].mode_velocity(np.eye(3)[c], loops[k])
+                problems.append((vel, False))
+        res = self.fluid.solve_many(problems)
+        lowrank = []
+        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+            F = np.column_stack([p.embed(res[3 * j + c][k]) for c in range(3)])
+            lowrank.append((F, p.rigid_fit_rows(loops[k])))
+        snaps = [p.snapshot() for p in self.flexible]
+        base = [p.loop_velocity(lp) if p.model == "rigid" else None
+                for p, lp in zip(self.particles, loops, strict=True)]
+        sizes = [2 * len(loops[k]) for k in self.flexible_idx]
+
+        def pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:
+            return np.concatenate([a.ravel() for a in halves] + [b.ravel() for b in fulls])
+
+        def unpack(x: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+            parts = np.split(x, np.cumsum(sizes + sizes)[:-1])
+            m = len(sizes)
+            return ([q.reshape(-1, 2) for q in parts[:m]], [q.reshape(-1, 2) for q in parts[m:]])
+
+        v_now = [p.loop_velocity() for p in self.flexible]
+        x = pack(v_now, v_now)
+        self.iqn.start_step()
+        scale = max(np.abs(x).max(), self._velocity_scale())
+        for it in range(1, cp.max_iterations + 1):
+            vh, v1 = unpack(x)
+            vel_h, vel_1 = list(base), list(base)
+            for j, k in enumerate(self.flexible_idx):
+                vel_h[k], vel_1[k] = vh[j], v1[j]
+            fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
+            new_h, new_1 = [], []
+            for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+                p.restore(snaps[j])
+                F, Q = lowrank[j]
+                refs = (p.embed(vh[j]), p.embed(v1[j]))
+                a, b = p.step_substep_loads(fh[k], f1[k], dt, (F, Q, refs))
+                new_h.append(a)
+                new_1.append(b)
+            hx = pack(new_h, new_1)
+            resid = float(np.abs(hx - x).max()) / scale
+            if resid <= cp.tolerance:
+                break
+            x = self.iqn.update(x, hx)
+        else:
+            raise SimulationStopped(
+                f"t = {self.t:g} s: strong coupling did not converge in {cp.max_iterations} "
+                f"iterations (residual {resid:.3g} > tolerance {cp.tolerance:g}); "
+                "lower time.dt or raise coupling.max_iterations")
+        self.iqn.end_step()
+        self.coupling_log.append((it, resid))
+
+    def _velocity_scale(self) -> float:
+        """A flow velocity scale for relative residuals [m/s]."""
+        fl = self.case.flow
+        return max(fl.wall_speed if fl.kind == "double_couette" else fl.max_speed, 1e-30)
 
     def run(
         self,

@@ -121,6 +121,11 @@ class SVKSolver:
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
         self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
+        # optional loads per substep (f_half, f_full), and an implicit low-rank load
+        # F Q (v - v_ref) with F (n, r), Q (r, n), v_ref (n,) per substep
+        self.substep_loads: tuple[np.ndarray, np.ndarray] | None = None
+        self.substep_lowrank: tuple | None = None
+        self.lowrank: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._setup_snes()
         self.newton_iterations = 0
         self.accelerated = False  # a(0) not yet made consistent
@@ -131,8 +136,6 @@ class SVKSolver:
         self.body_force_at: Callable[[float], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ SNES
-    lu_solver = "mumps"
-
     def _setup_snes(self) -> None:
         self.J = dolfinx.fem.petsc.create_matrix(self.J_form)
         self.b = dolfinx.fem.petsc.create_vector(self.V)
@@ -146,8 +149,17 @@ class SVKSolver:
         snes.setConvergenceTest(self._converged)
         ksp = snes.getKSP()
         ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType(self.lu_solver)
+        # LU of the solid Jacobian, corrected by Woodbury for the low-rank implicit
+        # fluid load when there is one (strong coupling)
+        self._lu = PETSc.KSP().create(self.mesh.comm)
+        self._lu.setOptionsPrefix(self.prefix + "lu_")
+        self._lu.setType("preonly")
+        self._lu.getPC().setType("lu")
+        self._lu.getPC().setFactorSolverType("mumps")
+        self._lu.setFromOptions()
+        pc = ksp.getPC()
+        pc.setType("python")
+        pc.setPythonContext(_Woodbury(self))
         snes.setFromOptions()
         self.snes = snes
         self._f0 = 0.0
@@ -159,6 +171,11 @@ class SVKSolver:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.R_form)
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
+        if self.lowrank is not None:
+            # implicit part of the fluid load: F (Q (v(u) - v_ref)), v(u) = B0 u + v_known
+            F, Q, vref = self.lowrank
+            vel = self.B0.value * self.uk.x.array + self.v_known.x.array
+            b.array[:] -= (F @ (Q @ (vel - vref)))[: b.getLocalSize()]
         dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
@@ -246,6 +263,7 @@ class SVKSolver:
         self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + 0.5 * dt)
+        self._use_substep(0)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
         guess = (un + 0.5 * dt * vn if self.predictor is None
@@ -253,10 +271,12 @@ class SVKSolver:
         self._newton(guess, "first Bathe substep")
         uh = self.uk.x.array.copy()
         vh = 4.0 / dt * (uh - un) - vn
+        self.v_half = vh
         # substep 2: three-point backward Euler
         self.A0.value, self.B0.value = 9.0 / dt**2, 3.0 / dt
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + dt)
+        self._use_substep(1)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
         guess = (uh + 0.5 * dt * vh if self.predictor is None
@@ -267,6 +287,23 @@ class SVKSolver:
         a1 = (vn - 4.0 * vh + 3.0 * v1) / dt
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
         self.t += dt
+
+    def _use_substep(self, i: int) -> None:
+        if self.substep_loads is not None:
+            self.f_ext.x.array[:] = self.substep_loads[i]
+        if self.substep_lowrank is not None:
+            F, Q, vrefs = self.substep_lowrank
+            self.lowrank = (F, Q, vrefs[i])
+        else:
+            self.lowrank = None
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
+        return (self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy(), self.t,
+                self.accelerated)
+
+    def set_state(self, st: tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]) -> None:
+        self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
+        self.t, self.accelerated = st[3], st[4]
 
     def strain_energy(self) -> float:
         self.uk.x.array[:] = self.u.x.array
@@ -286,8 +323,42 @@ class SVKSolver:
         return float(np.sqrt(max(val, 0.0) / self.area))
 
     def destroy(self) -> None:
-        for obj in (self.snes, self.J, self.b, self.M):
+        for obj in (self.snes, self._lu, self.J, self.b, self.M):
             obj.destroy()
+
+
+class _Woodbury:
+    """PC for J - U V^T: the LU of J plus a Woodbury correction for the low-rank
+    implicit fluid load (U = B0 F, V^T = Q), so Newton stays exact with it."""
+
+    def __init__(self, solver: SVKSolver) -> None:
+        self.s = solver
+
+    def setUp(self, pc: PETSc.PC) -> None:
+        A, _ = pc.getOperators()
+        lu = self.s._lu
+        lu.setOperators(A)
+        lu.setUp()
+        self.Z = None
+        if self.s.lowrank is not None:
+            F, Q, _ = self.s.lowrank
+            U = self.s.B0.value * F
+            x, y = A.createVecs()
+            Z = np.zeros_like(U)
+            for j in range(U.shape[1]):
+                x.array[:] = U[:, j]
+                lu.solve(x, y)
+                Z[:, j] = y.array
+            x.destroy()
+            y.destroy()
+            self.Z = Z
+            self.C = np.eye(U.shape[1]) - Q @ Z
+            self.Q = Q
+
+    def apply(self, pc: PETSc.PC, x: PETSc.Vec, y: PETSc.Vec) -> None:
+        self.s._lu.solve(x, y)
+        if self.Z is not None:
+            y.array[:] += self.Z @ np.linalg.solve(self.C, self.Q @ y.array_r)
 
 
 def rayleigh_coefficients(omega1: float, omega2: float, zeta: float) -> tuple[float, float]:

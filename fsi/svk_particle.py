@@ -243,6 +243,56 @@ class SVKParticle:
     def deformation(self) -> float:
         return self.solver.rms_strain()
 
+    # ------------------------------------------------------------------ strong coupling
+    def snapshot(self) -> tuple:
+        return self.solver.state(), self._angle, self._fit
+
+    def restore(self, snap: tuple) -> None:
+        self.solver.set_state(snap[0])
+        self._angle, self._fit = snap[1], snap[2]
+
+    def embed(self, loop_values: np.ndarray) -> np.ndarray:
+        """Loop-ordered nodal values (2n, 2) as a solid dof vector."""
+        f = np.zeros_like(self.X)
+        np.add.at(f, self.loop_nodes, loop_values)
+        return f.ravel()
+
+    def restrict(self, dof_values: np.ndarray) -> np.ndarray:
+        """Solid dof vector -> loop-ordered nodal values (2n, 2)."""
+        return dof_values.reshape(-1, 2)[self.loop_nodes].copy()
+
+    def rigid_fit_rows(self, points: np.ndarray) -> np.ndarray:
+        """(3, n_dofs): least-squares rigid motion (U, V, Omega) about the centroid of
+        the interface velocity, as a functional on the solid dof vector."""
+        d = points - self.center
+        n = len(points)
+        phi = np.zeros((2 * n, 3))
+        phi[0::2, 0] = 1.0
+        phi[1::2, 1] = 1.0
+        phi[0::2, 2] = -d[:, 1]
+        phi[1::2, 2] = d[:, 0]
+        fit = np.linalg.solve(phi.T @ phi, phi.T)  # (3, 2n) on loop-ordered values
+        rows = np.zeros((3, self.X.size))
+        dofs = (2 * self.loop_nodes[:, None] + np.arange(2)[None, :]).ravel()
+        # a node appears once in the loop, so plain assignment embeds the functional
+        rows[:, dofs] = fit
+        return rows
+
+    def step_substep_loads(self, f_half: np.ndarray, f_full: np.ndarray, dt: float,
+                           lowrank: tuple | None) -> tuple[np.ndarray, np.ndarray]:
+        """A Bathe step with its own interface load per substep (loop-ordered nodal
+        forces) and an optional implicit low-rank load; returns the interface
+        velocities (loop order) at t + dt/2 and t + dt."""
+        s = self.solver
+        s.substep_loads = (self.embed(f_half), self.embed(f_full))
+        s.substep_lowrank = lowrank
+        try:
+            s.step(dt)
+        finally:
+            s.substep_loads = s.substep_lowrank = s.lowrank = None
+        self._update_angle()
+        return self.restrict(s.v_half), self.restrict(s.v.x.array)
+
     # ------------------------------------------------------------------ dynamics
     def set_loads(self, loop_forces: np.ndarray) -> None:
         """Interface nodal forces (loop order) as the solid's external loads."""

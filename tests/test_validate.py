@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mpi4py import MPI
+
 import numpy as np
 import pytest
-from mpi4py import MPI
 
 from fsi import case as case_mod
 from fsi import plots, theory
@@ -46,7 +47,7 @@ def test_svk_explicit_matches_rigid_unbounded(tmp_path: Path):
               "mesh.solid_size=0.0004"]
     t_svk, info = half_turn(tmp_path / "svk", DEMO / "coarse.toml",
                             [*common, "particles.0.model=svk"])
-    assert 0.25 < info["summary"].dt_stable
+    assert info["summary"].dt_stable > 0.25
     t_rigid, _ = half_turn(tmp_path / "rigid", DEMO / "coarse.toml", common)
     print(f"unbounded heavy ellipse: svk {t_svk:.4f} s, rigid {t_rigid:.4f} s, "
           f"difference {100 * (t_svk / t_rigid - 1):+.3f} %, "
