@@ -271,6 +271,7 @@ class Simulation:
                 new_1.append(b)
             hx = pack(new_h, new_1)
             resid = float(np.abs(hx - x).max()) / scale
+            iterations = it
             if resid <= cp.tolerance:
                 break
             x = self.iqn.update(x, hx)
@@ -280,7 +281,7 @@ class Simulation:
                 f"iterations (residual {resid:.3g} > tolerance {cp.tolerance:g}); "
                 "lower time.dt or raise coupling.max_iterations")
         self.iqn.end_step()
-        self.coupling_log.append((it, resid))
+        self.coupling_log.append((iterations, resid))
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""
