@@ -66,7 +66,7 @@ class Coupling:
     scheme: str = "explicit"  # explicit | strong (svk); rigid particles are always implicit
     tolerance: float = 1e-6  # strong: relative interface velocity residual
     max_iterations: int = 50  # strong: coupling iterations per step
-    reuse: int = 8  # strong: IQN-ILS keeps this many past steps' secant information
+    reuse: int = 2  # strong: IQN-ILS keeps this many past steps' secant information
 
 
 @dataclass

@@ -227,20 +227,37 @@ class Simulation:
         loops = self.loops_now
         n = len(self.particles)
         cp = self.case.coupling
-        problems = []
+        base = [p.loop_velocity(lp) if p.model == "rigid" else None
+                for p, lp in zip(self.particles, loops, strict=True)]
+        problems = [(base, True)]  # background: walls (and rigid particles) moving
         for k in self.flexible_idx:
             for c in range(3):
                 vel = [None] * n
                 vel[k] = self.particles[k].mode_velocity(np.eye(3)[c], loops[k])
                 problems.append((vel, False))
         res = self.fluid.solve_many(problems)
-        lowrank = []
+        lowrank, geo = [], []
         for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            F = np.column_stack([p.embed(res[3 * j + c][k]) for c in range(3)])
-            lowrank.append((F, p.rigid_fit_rows(loops[k])))
+            modes = [res[1 + 3 * j + c][k] for c in range(3)]
+            F = np.column_stack([p.embed(m) for m in modes])
+            Q = p.rigid_fit_rows(loops[k])
+            lowrank.append((F, Q))
+            geo.append((res[0][k], np.stack(modes)))
+        # The mesh is that of t: the configuration's change over the step is taken
+        # from the last two meshes, as for rigid particles (second order): background
+        # force and rigid-mode responses, at the same material nodes, extrapolated.
+        prev = getattr(self, "_geo_prev", None)
+        self._geo_prev = geo
+
+        def geometric(j: int, frac: float, v: np.ndarray) -> np.ndarray:
+            if prev is None:
+                return 0.0
+            d_bg = geo[j][0] - prev[j][0]
+            d_modes = geo[j][1] - prev[j][1]
+            p = self.flexible[j]
+            q = lowrank[j][1] @ p.embed(v)
+            return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
         snaps = [p.snapshot() for p in self.flexible]
-        base = [p.loop_velocity(lp) if p.model == "rigid" else None
-                for p, lp in zip(self.particles, loops, strict=True)]
         sizes = [2 * len(loops[k]) for k in self.flexible_idx]
 
         def pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:
@@ -266,7 +283,8 @@ class Simulation:
                 p.restore(snaps[j])
                 F, Q = lowrank[j]
                 refs = (p.embed(vh[j]), p.embed(v1[j]))
-                a, b = p.step_substep_loads(fh[k], f1[k], dt, (F, Q, refs))
+                a, b = p.step_substep_loads(fh[k] + geometric(j, 0.5, vh[j]),
+                                            f1[k] + geometric(j, 1.0, v1[j]), dt, (F, Q, refs))
                 new_h.append(a)
                 new_1.append(b)
             hx = pack(new_h, new_1)
@@ -282,6 +300,15 @@ class Simulation:
                 "lower time.dt or raise coupling.max_iterations")
         self.iqn.end_step()
         self.coupling_log.append((iterations, resid))
+        # what the solids received at t + dt (fluid load + implicit rigid-mode part)
+        applied, geometry = [], []
+        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+            F, Q = lowrank[j]
+            corr = F @ (Q @ (p.embed(new_1[j]) - p.embed(v1[j])))
+            geometry.append(geometric(j, 1.0, new_1[j]))
+            applied.append(f1[k] + geometric(j, 1.0, v1[j]) + p.restrict(corr))
+        self.last_coupling = {"velocity": new_1, "applied": applied, "geometric": geometry,
+                              "background": [g[0] for g in geo]}
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""

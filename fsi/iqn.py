@@ -14,7 +14,9 @@ import numpy as np
 
 
 class IQNILS:
-    def __init__(self, reuse: int = 8, first_relaxation: float = 1.0) -> None:
+    """Reused secant columns from past steps are dropped when the residual grows."""
+
+    def __init__(self, reuse: int = 2, first_relaxation: float = 1.0) -> None:
         self.reuse = reuse
         self.omega = first_relaxation
         self.old: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=max(reuse, 0) or None)
@@ -34,6 +36,8 @@ class IQNILS:
     def update(self, x: np.ndarray, hx: np.ndarray) -> np.ndarray:
         """Next iterate from the current one and its image H(x)."""
         r = hx - x
+        if self.r_hist and np.linalg.norm(r) > np.linalg.norm(self.r_hist[-1]):
+            self.old.clear()  # stale secants from earlier steps: continue without them
         self.r_hist.append(r)
         self.h_hist.append(hx)
         cols_v = [self.r_hist[-1] - ri for ri in self.r_hist[:-1]]

@@ -61,6 +61,7 @@ class ResultWriter:
             for sub in ("fields", "figures"):  # a forced rerun starts clean
                 if (self.dir / sub).is_dir():
                     shutil.rmtree(self.dir / sub)
+            (self.dir / "coupling.csv").unlink(missing_ok=True)
             (self.dir / "figures").mkdir(parents=True, exist_ok=True)
             self.fields_dir.mkdir(parents=True, exist_ok=True)
             d = case.to_dict()
@@ -87,6 +88,17 @@ class ResultWriter:
                 f"{f[0]:.10g}", f"{f[1]:.10g}", f"{f[2]:.10g}", f"{rec.deformation[k]:.10g}",
             ])
         self._csv_file.flush()
+
+    def coupling_row(self, t: float, iterations: int, residual: float) -> None:
+        """Strong coupling: iterations and final residual of the step ending at t."""
+        if not self.root:
+            return
+        path = self.dir / "coupling.csv"
+        new = not path.exists()
+        with open(path, "a") as fh:
+            if new:
+                fh.write("time,iterations,residual\n")
+            fh.write(f"{t:.10g},{iterations},{residual:.6g}\n")
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,
                      p: dolfinx.fem.Function) -> None:

@@ -64,7 +64,12 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         s.timings.add("output", time.perf_counter() - t0)
         if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
             raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
-        bar.update(s.step_index, rec.time, f"angle {np.degrees(rec.angle[0]):.1f} deg")
+        extra = f"angle {np.degrees(rec.angle[0]):.1f} deg"
+        if s.coupling_log:
+            its, res = s.coupling_log[-1]
+            writer.coupling_row(rec.time, its, res)
+            extra += f"  coupling {its} it, residual {res:.1e}"
+        bar.update(s.step_index, rec.time, extra)
 
     try:
         sim.run(on_step)

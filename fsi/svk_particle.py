@@ -33,6 +33,11 @@ def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolf
     """Second-order quadrilateral mesh of ``shape`` placed at ``center``, ``angle``."""
     n = n_boundary(shape.perimeter(), size)
     verts, mids = shape.sample(n)
+    for extra in (1, 2, 3):  # all-quad meshes need an even number of boundary edges
+        if len(verts) % 2 == 0:
+            break
+        verts, mids = shape.sample(n + extra)
+    n = len(verts)
     c, s = np.cos(angle), np.sin(angle)
     R = np.array([[c, -s], [s, c]])
     verts = verts @ R.T + center

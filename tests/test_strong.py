@@ -1,0 +1,104 @@
+"""Strong coupling (IQN-ILS + implicit rigid-mode resistance) for svk particles."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fsi import case as case_mod
+from fsi import plots
+from fsi.coupler import Simulation
+from fsi.fluid import total_force_torque
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+BOUNDED = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    [channel]
+    length = 0.04
+    height = 0.02
+    [[particles]]
+    shape = "ellipse"
+    length = 0.009
+    aspect_ratio = 3.0
+    density = 1300.0
+    youngs_modulus = 37e9
+    model = "svk"
+    [coupling]
+    scheme = "strong"
+    tolerance = 1e-6
+    [time]
+    dt = 0.25
+    end = 100.0
+    [mesh]
+    size_near = 0.0004
+    size_far = 0.002
+    solid_size = 0.0008
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+
+def load(tmp_path: Path, overrides: list[str]) -> case_mod.Case:
+    f = tmp_path / "case.toml"
+    f.write_text(BOUNDED)
+    return case_mod.load(f, overrides)
+
+
+def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path):
+    """Density 1300 and dt = 0.25 s, over 2000 times the explicit scheme's stable step:
+    the strongly coupled svk ellipse turns like the rigid one (half turn within 1 %)."""
+    times, iters = {}, None
+    for model in ("svk", "rigid"):
+        case = load(tmp_path, [f"particles.0.model={model}"])
+        out = tmp_path / model
+        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+        assert summary.stopped is None
+        ts = read_timeseries(out / "timeseries.csv")
+        times[model] = plots.half_turn_time(ts["time"], ts["angle"])
+        if model == "svk":
+            assert case.time.dt > 1000 * summary.dt_stable
+            log = np.loadtxt(out / "coupling.csv", delimiter=",", skiprows=1)
+            iters = log[:, 1]
+            assert np.all(log[:, 2] <= 1e-6)
+    diff = times["svk"] / times["rigid"] - 1
+    print("half-turn", times, f"{100 * diff:+.3f} %", "iterations mean", iters.mean(),
+          "max", iters.max())
+    assert abs(diff) < 0.01
+    assert iters.mean() <= 10
+
+
+def test_strong_step_hands_the_fluid_force_to_the_solid(tmp_path: Path):
+    """After a converged coupled step, the load the solid received at t + dt equals the
+    coupled fluid model's force for the solid's final interface velocity (the Stokes
+    response on this step's mesh plus the extrapolated change of geometry), to the
+    coupling tolerance. Scale: the force and torque on the particle held still."""
+    case = load(tmp_path, ["particles.0.angle=40", "time.dt=0.25"])
+    sim = Simulation(case, MPI.COMM_WORLD)
+    try:
+        for _ in range(3):
+            forces, F0, A = sim.prepare()
+            sim.advance(forces, F0, A)
+        last = sim.last_coupling
+        loop = sim.loops_now[0]
+        c = sim.particles[0].center
+        true = sim.fluid.solve([last["velocity"][0]])[0] + last["geometric"][0]
+        Ft, Tt = total_force_torque(true, loop, c)
+        Fa, Ta = total_force_torque(last["applied"][0], loop, c)
+        Fb, Tb = total_force_torque(last["background"][0], loop, c)
+        print("fluid", Ft, Tt, "applied", Fa, Ta, "held still", Fb, Tb,
+              "iterations", sim.coupling_log)
+        assert abs(Tb) > 0
+        assert np.abs(Fa - Ft).max() < 1e-5 * abs(Tb) / 0.0045
+        assert abs(Ta - Tt) < 1e-5 * abs(Tb)
+    finally:
+        sim.close()
