@@ -1,6 +1,10 @@
 """Per-step cost breakdown at ~20k fluid dofs; last line: step / (factorization + one solve).
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/step_cost.py [--steps N] [--model rigid|svk]
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/step_cost.py [--steps N]
+        [--model rigid|svk|strong|all]
+
+rigid: the rigid model; svk: a 37 GPa svk particle, explicit coupling; strong: the
+same particle strongly coupled (also prints strong step / explicit step).
 
 A benchmark, not a test: the machine is shared, so read the ratios, not the seconds.
 """
@@ -48,11 +52,14 @@ CASE = textwrap.dedent("""
 
 
 def measure(model: str, steps: int) -> dict[str, float]:
-    density = "1.3e8" if model == "svk" else "1300.0"
+    """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled)."""
+    density = "1.3e8" if model in ("svk", "strong") else "1300.0"
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "case.toml"
-        f.write_text(CASE.replace("MODEL", model).replace("DENSITY", density))
-        case = case_mod.load(f)
+        text = CASE.replace("MODEL", "rigid" if model == "rigid" else "svk")
+        f.write_text(text.replace("DENSITY", density))
+        scheme = ["coupling.scheme=strong"] if model == "strong" else []
+        case = case_mod.load(f, scheme)
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
         n_rhs = 0
@@ -96,16 +103,17 @@ def measure(model: str, steps: int) -> dict[str, float]:
     t["_dofs"] = dofs
     t["_solves_per_step"] = n_rhs / steps
     t["_one_solve"] = one_solve
+    t["_coupling"] = list(sim.coupling_log)
     return t
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=30)
-    ap.add_argument("--model", choices=["rigid", "svk", "both"], default="both")
+    ap.add_argument("--model", choices=["rigid", "svk", "strong", "all"], default="all")
     args = ap.parse_args()
-    models = ["rigid", "svk"] if args.model == "both" else [args.model]
-    ratio = {}
+    models = ["rigid", "svk", "strong"] if args.model == "all" else [args.model]
+    ratio, walls = {}, {}
     for model in models:
         t = measure(model, args.steps)
         one_solve = t["_one_solve"]
@@ -118,7 +126,15 @@ def main() -> None:
             print(f"  {key:16s} {1e3 * v:8.2f} ms  {100 * v / t['_wall']:5.1f} %")
         ratio[model] = t["_wall"] / (t["factorization"] + one_solve)
         print(f"  step / (factorization + one solve) = {ratio[model]:.2f}")
+        if model == "strong":
+            its = [i for i, _ in t["_coupling"]]
+            print(f"  coupling iterations per step: mean {sum(its) / len(its):.2f}, "
+                  f"max {max(its)}")
+        walls[model] = t["_wall"]
     print(" ".join(f"{m}: {r:.2f}" for m, r in ratio.items()))
+    if "svk" in walls and "strong" in walls:
+        print(f"strong step / explicit step (same mesh, same particle) = "
+              f"{walls['strong'] / walls['svk']:.2f}")
     print(f"ratio {ratio[models[0]]:.2f}")
 
 

@@ -69,7 +69,11 @@ def test_results_directory(tmp_path: Path, capsys):
     top, bottom = np.isclose(y, 0.01), np.isclose(y, -0.01)
     assert top.sum() > 10 and bottom.sum() > 10
     assert np.allclose(vx[top], 0.0015) and np.allclose(vx[bottom], -0.0015)
-    assert np.isfinite(grid.point_data["pressure"]).all()
+    pres = grid.point_data["pressure"]
+    assert np.isfinite(pres).all() and np.ptp(pres) > 0
+    # the pressure is fixed to 0 at the corner (outlet, bottom wall)
+    corner = np.argmin(np.linalg.norm(grid.points[:, :2] - [0.015, -0.01], axis=1))
+    assert abs(pres[corner]) < 1e-12 * np.abs(pres).max()
     figs = {p.name for p in (out / "figures").glob("*.png")}
     assert {"angle.png", "angular_velocity.png", "trajectory.png", "pressure.png"} <= figs
     # fsi plot redraws from the saved results
