@@ -43,6 +43,7 @@ class StepRecord:
     acceleration: list[np.ndarray]  # (ax, ay, alpha)
     force: list[np.ndarray]  # (fx, fy, torque), hydrodynamic, per unit depth
     deformation: list[float]
+    end_to_end: list[np.ndarray]  # tip-to-tip vector of the long axis [m]
 
 
 def n_vertices(shape_perimeter: float, size: float) -> int:
@@ -196,6 +197,7 @@ class Simulation:
             acceleration=[p.a.copy() for p in self.particles],
             force=wrenches,
             deformation=[p.deformation() for p in self.particles],
+            end_to_end=[p.end_to_end() for p in self.particles],
         )
 
     def advance(self, forces: list[np.ndarray], F0: np.ndarray | None,

@@ -28,6 +28,7 @@ from fsi.coupler import StepRecord
 COLUMNS = [
     "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
     "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
+    "end_to_end_x", "end_to_end_y", "end_to_end_ratio",
 ]
 
 
@@ -56,6 +57,7 @@ class ResultWriter:
         self.comm = comm
         self.root = comm.rank == 0
         self.fields_dir = self.dir / "fields"
+        self.lengths = [p.length for p in case.particles]
         self.index: list[tuple[float, str, int]] = []
         if self.root:
             for sub in ("fields", "figures"):  # a forced rerun starts clean
@@ -86,6 +88,8 @@ class ResultWriter:
                 f"{rec.angle[k]:.12g}", f"{v[2]:.10g}", f"{a[2]:.10g}",
                 f"{v[0]:.10g}", f"{v[1]:.10g}", f"{a[0]:.10g}", f"{a[1]:.10g}",
                 f"{f[0]:.10g}", f"{f[1]:.10g}", f"{f[2]:.10g}", f"{rec.deformation[k]:.10g}",
+                f"{rec.end_to_end[k][0]:.10g}", f"{rec.end_to_end[k][1]:.10g}",
+                f"{np.linalg.norm(rec.end_to_end[k]) / self.lengths[k]:.10g}",
             ])
         self._csv_file.flush()
 

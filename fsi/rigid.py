@@ -70,6 +70,10 @@ class RigidParticle:
     def deformation(self) -> float:
         return 0.0
 
+    def end_to_end(self) -> np.ndarray:
+        """Tip-to-tip vector of the long axis [m]."""
+        return self.shape.length * np.array([np.cos(self.q[2]), np.sin(self.q[2])])
+
 
 class RigidIntegrator:
     """Bathe two-substep integration of all rigid particles, jointly (3N dofs)."""

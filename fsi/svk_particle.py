@@ -109,11 +109,19 @@ class SVKParticle:
         self._angle = angle
         self._fit = 0.0
         self.solver.predictor = self._rigid_predictor
+        # the material points at the tips of the long axis
+        axis = np.array([np.cos(angle), np.sin(angle)]) * 0.5 * shape.length
+        self.tips = [int(np.argmin(np.linalg.norm(self.X - (center + sgn * axis), axis=1)))
+                     for sgn in (1.0, -1.0)]
 
     @classmethod
     def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm) -> SVKParticle:
         mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane)
-        size = mesh.solid_size if mesh.solid_size > 0 else mesh.size_near
+        # default: size_near, but at least four elements through the thickness so a
+        # slender particle can bend
+        shape = p.shape_object()
+        size = mesh.solid_size if mesh.solid_size > 0 else min(mesh.size_near,
+                                                                0.25 * shape.width)
         return cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
                    p.damping_ratio)
 
@@ -247,6 +255,11 @@ class SVKParticle:
 
     def deformation(self) -> float:
         return self.solver.rms_strain()
+
+    def end_to_end(self) -> np.ndarray:
+        """Vector from the trailing to the leading tip (material points) [m]."""
+        x = self.positions()
+        return x[self.tips[0]] - x[self.tips[1]]
 
     # ------------------------------------------------------------------ strong coupling
     def snapshot(self) -> tuple:
