@@ -26,6 +26,7 @@ from fsi.fluid import StokesSolver, total_force_torque
 from fsi.iqn import IQNILS
 from fsi.remesh import MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator, RigidParticle
+from fsi.svk_particle import SVKParticle, n_boundary
 
 
 class SimulationStopped(RuntimeError):
@@ -46,12 +47,6 @@ class StepRecord:
     end_to_end: list[np.ndarray]  # tip-to-tip vector of the long axis [m]
 
 
-def n_vertices(shape_perimeter: float, size: float) -> int:
-    """Interface vertices for a boundary element size (even, at least 16)."""
-    n = max(16, int(np.ceil(shape_perimeter / size)))
-    return n + (n % 2)
-
-
 def make_particles(case: Case, comm: MPI.Comm) -> list:
     """The case's particles as rigid or svk models."""
     out: list = []
@@ -59,11 +54,9 @@ def make_particles(case: Case, comm: MPI.Comm) -> list:
         shape = p.shape_object()
         q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
         if p.model == "rigid":
-            n = n_vertices(shape.perimeter(), case.mesh.size_near)
+            n = n_boundary(shape.perimeter(), case.mesh.size_near)
             out.append(RigidParticle(shape, p.density, n, q))
         else:
-            from fsi.svk_particle import SVKParticle
-
             out.append(SVKParticle.from_case(p, case.mesh, comm))
     return out
 

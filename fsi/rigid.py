@@ -20,6 +20,12 @@ import numpy as np
 import geometries
 
 
+def rigid_velocity(mode: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """Velocity (n, 2) at ``points`` of the rigid motion (U, V, Omega) about ``center``."""
+    d = points - center
+    return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
+
+
 def rotation(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s], [s, c]])
@@ -61,8 +67,8 @@ class RigidParticle:
 
     def mode_velocity(self, mode: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
         """Velocity (2n, 2) of the rigid motion (U, V, Omega) at ``points`` (default: loop)."""
-        d = (self.loop_points() if points is None else points) - self.q[:2]
-        return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
+        return rigid_velocity(mode, self.loop_points() if points is None else points,
+                              self.q[:2])
 
     def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
         return self.mode_velocity(self.v, points)

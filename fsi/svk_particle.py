@@ -21,10 +21,12 @@ import numpy as np
 from dolfinx.io import gmsh as gmshio
 
 from fsi import case as case_mod
+from fsi.rigid import rigid_velocity
 from fsi.solid import Material, SVKSolver, rayleigh_coefficients
 
 
 def n_boundary(perimeter: float, size: float) -> int:
+    """Interface vertices for a boundary element size (even, at least 16)."""
     n = max(16, int(np.ceil(perimeter / size)))
     return n + (n % 2)
 
@@ -199,8 +201,8 @@ class SVKParticle:
         return self._arr(self.solver.v)[self.loop_nodes].copy()
 
     def mode_velocity(self, mode: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
-        d = (self.loop_points() if points is None else points) - self.center
-        return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
+        return rigid_velocity(mode, self.loop_points() if points is None else points,
+                              self.center)
 
     # ------------------------------------------------------------------ kinematics
     @property
