@@ -44,7 +44,10 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     stopped: str | None = None
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
-        if s.step_index == 0 and s.flexible:
+        if s.step_index == 0 and s.flexible and s.strong:
+            say(comm, f"strong coupling (the explicit scheme would need dt < 2 m/R = "
+                      f"{s.dt_stable:.4g} s; dt = {case.time.dt:g} s)")
+        elif s.step_index == 0 and s.flexible:
             say(comm, f"explicit coupling: estimated stable time step 2 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
             if case.time.dt > s.dt_stable:
