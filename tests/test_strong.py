@@ -102,3 +102,20 @@ def test_strong_step_hands_the_fluid_force_to_the_solid(tmp_path: Path):
         assert abs(Ta - Tt) < 1e-5 * abs(Tb)
     finally:
         sim.close()
+
+
+def test_unconverged_step_stops_cleanly(tmp_path: Path, capsys):
+    """A step that does not converge stops the run with the step, the residual and
+    what to change; the results so far are kept (exit status 1)."""
+    from fsi.cli import main
+
+    f = tmp_path / "case.toml"
+    f.write_text(BOUNDED)
+    out = tmp_path / "r"
+    rc = main(["run", str(f), "-o", str(out), "--quiet", "--set", "coupling.max_iterations=1",
+               "--set", "time.end=2.0"])
+    assert rc == 1
+    text = capsys.readouterr().out
+    assert "strong coupling did not converge in 1 iterations" in text
+    assert "lower time.dt or raise coupling.max_iterations" in text
+    assert (out / "timeseries.csv").read_text().count("\n") == 2  # header + t = 0
