@@ -101,3 +101,25 @@ def test_bathe_second_order_in_time():
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     print("Bathe errors", errs, "rates", rates)
     assert np.all(rates > 1.8)
+
+
+def test_lowest_elastic_frequency_free_free_beam():
+    """SLEPc frequencies used for Rayleigh damping: a free-floating 0.1 m x 0.01 m svk
+    rectangle (nu = 0) has its first bending frequency near Euler-Bernoulli's free-free
+    value 4.730^2 sqrt(E I / (rho A L^4)) (shear makes the plate a little softer)."""
+    import geometries
+    from fsi.svk_particle import SVKParticle
+
+    shape = geometries.make("rectangle", 0.1, 10.0)
+    p = SVKParticle(shape, Material(1e6, 0.0, 1000.0), 0.0025, np.zeros(2), 0.0,
+                    damping_ratio=0.02)
+    w1, w2 = p.solver_frequencies()
+    eb1 = 4.730**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))
+    eb2 = 7.853**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))
+    print("omega1", w1, "Euler-Bernoulli", eb1, "omega2", w2, eb2)
+    assert 0.93 < w1 / eb1 < 1.01
+    assert 0.85 < w2 / eb2 < 1.01
+    alpha, beta = p.solver.alpha.value, p.solver.beta.value
+    # Rayleigh: zeta(w) = alpha / (2 w) + beta w / 2 equals 0.02 at both frequencies
+    for w in (w1, w2):
+        assert abs(alpha / (2 * w) + beta * w / 2 - 0.02) < 1e-12
