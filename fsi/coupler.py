@@ -72,8 +72,8 @@ class Simulation:
         self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
                                fl.max_speed)
         m = case.mesh
-        self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance),
-                                 curved=m.curved)
+        # (straight interfaces, mesh.curved = false, come from the loops: see loops())
+        self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
         self.fluid = StokesSolver(comm, self.flow, self.timings)
         self.particles = make_particles(case, comm)
         self.rigid_idx = [k for k, p in enumerate(self.particles) if p.model == "rigid"]

@@ -3,10 +3,11 @@
 Each particle boundary arrives as a closed loop of interface nodes, alternating
 vertex and edge midpoint (``loop[0::2]`` vertices, ``loop[1::2]`` midpoints).
 Every loop edge becomes exactly one fluid boundary edge, so the fluid interface
-vertices are the solid boundary vertices. With ``curved`` the gmsh mesh is made
-second order and each interface midside node is moved onto the loop midpoint:
-the fluid boundary is then the same quadratic curve as the solid boundary
-(no gap at the midpoints, unlike the paper's Fig. 3.3).
+vertices are the solid boundary vertices. gmsh makes a P1 mesh; dolfinx gives it
+a P2 geometry and each interface midside node is moved onto the loop midpoint:
+the fluid boundary is then the same quadratic curve as the solid boundary (no
+gap at the midpoints, unlike the paper's Fig. 3.3). Loops whose midpoints are the
+chord midpoints give straight edges.
 
 gmsh runs on rank 0 only; one gmsh model per call, removed afterwards.
 """
@@ -26,8 +27,7 @@ import ufl
 
 from fsi.matching import match_points
 
-BOTTOM, OUTLET, TOP, INLET = 1, 2, 3, 4
-FLUID = 1
+OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
 
 
 def particle_tag(k: int) -> int:
@@ -63,16 +63,14 @@ class Timings:
 class Remesher:
     """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
 
-    def __init__(self, comm: MPI.Comm, sizes: MeshSizes, curved: bool = True) -> None:
+    def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
         self.comm = comm
         self.sizes = sizes
-        self.curved = curved
         self._ufl_p1 = ufl.Mesh(basix.ufl.element(
             "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
         self._cmap = dolfinx.fem.coordinate_element(
             dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
         self.algorithm = 5  # gmsh 2D algorithm: Delaunay
-        self.distance_from = "points"  # size field from the interface vertices (or "curves")
         self.count = 0
         self._owns_gmsh = False
         if comm.rank == 0 and not gmsh.isInitialized():
@@ -163,11 +161,7 @@ class Remesher:
             gmsh.model.mesh.setTransfiniteCurve(ln, 2)
         fld = gmsh.model.mesh.field
         dist = fld.add("Distance")
-        if self.distance_from == "points":
-            fld.setNumbers(dist, "PointsList", [p for pts in particle_points for p in pts])
-        else:
-            fld.setNumbers(dist, "CurvesList", all_lines)
-            fld.setNumber(dist, "Sampling", 3)
+        fld.setNumbers(dist, "PointsList", [p for pts in particle_points for p in pts])
         thr = fld.add("Threshold")
         fld.setNumber(thr, "InField", dist)
         fld.setNumber(thr, "SizeMin", s.near)
