@@ -72,7 +72,7 @@ class Simulation:
         self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
                                fl.max_speed)
         m = case.mesh
-        # (straight interfaces, mesh.curved = false, come from the loops: see loops())
+        # mesh.curved = false is handled by straightening the loops (see loops())
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
         self.fluid = StokesSolver(comm, self.flow, self.timings)
         self.particles = make_particles(case, comm)
@@ -84,6 +84,7 @@ class Simulation:
         self.strong = case.coupling.scheme == "strong" and bool(self.flexible)
         self.iqn = IQNILS(case.coupling.reuse) if self.strong else None
         self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
+        self._geo_prev: list | None = None  # strong: last mesh's background/mode forces
         self.t = 0.0
         self.step_index = 0
         self.window_center = 0.0
@@ -241,8 +242,7 @@ class Simulation:
         # The mesh is that of t: the configuration's change over the step is taken
         # from the last two meshes, as for rigid particles (second order): background
         # force and rigid-mode responses, at the same material nodes, extrapolated.
-        prev = getattr(self, "_geo_prev", None)
-        self._geo_prev = geo
+        prev, self._geo_prev = self._geo_prev, geo
 
         def geometric(j: int, frac: float, v: np.ndarray) -> np.ndarray:
             if prev is None:
