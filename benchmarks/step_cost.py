@@ -65,10 +65,10 @@ def measure(model: str, steps: int) -> dict[str, float]:
         n_rhs = 0
         orig = sim.fluid.solve_many
 
-        def counted(problems):
+        def counted(problems, **kwargs):
             nonlocal n_rhs
             n_rhs += len(problems)
-            return orig(problems)
+            return orig(problems, **kwargs)
 
         sim.fluid.solve_many = counted
         # warm-up step (form compilation, first factorisation)

@@ -141,7 +141,7 @@ class Simulation:
                 mode = [None] * len(self.particles)
                 mode[i] = self.particles[i].mode_velocity(np.eye(3)[c], loops[i])
                 problems.append((mode, False))
-        results = self.fluid.solve_many(problems)
+        results = self.fluid.solve_many(problems, keep=True)
         forces = results[0]
         F0 = A = None
         if self.rigid:
@@ -332,6 +332,7 @@ class Simulation:
             self.advance(forces, F0, A)
 
     def solve_actual(self) -> None:
-        """Fluid solution for the current velocities of all particles (for output)."""
-        vel = [p.loop_velocity(lp) for p, lp in zip(self.particles, self.loops_now, strict=True)]
-        self.fluid.solve(vel)
+        """Fluid solution for the current velocities of all particles (for output): the
+        solves of :meth:`prepare` combined with the rigid velocities as weights."""
+        weights = np.concatenate([[1.0], *[p.v for p in self.rigid]])
+        self.fluid.combine(weights)

@@ -269,12 +269,13 @@ class StokesSolver:
         return self.solve_many([(velocities, walls)])[0]
 
     def solve_many(
-        self, problems: list[tuple[list[np.ndarray | None], bool]]
+        self, problems: list[tuple[list[np.ndarray | None], bool]], keep: bool = False
     ) -> list[list[np.ndarray]]:
         """Several solves on the one factorisation, as one multi-right-hand-side solve.
 
         ``problems`` holds (velocities, walls) pairs as for :meth:`solve`; ``self.x``
-        ends up holding the last solution.
+        ends up holding the last solution. With ``keep`` the solutions are kept
+        (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
         """
         t0 = time.perf_counter()
         n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
@@ -297,6 +298,8 @@ class StokesSolver:
         self._check("solve")
         t2 = time.perf_counter()
         xarr = X.getDenseArray()
+        if keep:
+            self.kept = xarr.copy()
         xv = self.x.x.petsc_vec
         out = []
         for j in range(m):
@@ -308,6 +311,11 @@ class StokesSolver:
         self.timings.add("solves", t2 - t1)
         self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
         return out
+
+    def combine(self, weights: np.ndarray) -> None:
+        """``self.x`` = sum of the kept solutions with these weights (Stokes is linear)."""
+        self.x.x.petsc_vec.array[:] = self.kept @ weights
+        self.x.x.scatter_forward()
 
     def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
         """Consistent nodal forces on each particle: minus the momentum residual K x."""

@@ -165,7 +165,7 @@ def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.
         out[vdofs[:, 4]] = 0.5 * (pv_[:, 0] + pv_[:, 2])
         out[vdofs[:, 5]] = 0.5 * (pv_[:, 0] + pv_[:, 1])
         grid.point_data[name] = out
-    grid.save(str(path))
+    grid.save(str(path), compression=None)  # uncompressed: several times faster to write
 
 
 def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
