@@ -201,7 +201,7 @@ class Simulation:
         if self.integrator is not None:
             self.integrator.step(F0, A, dt)
         if self.strong:
-            self._advance_strong(dt)
+            self._advance_strong(dt, forces)
         else:
             for k, p in zip(self.flexible_idx, self.flexible, strict=True):
                 p.step(forces[k], dt)
@@ -209,7 +209,7 @@ class Simulation:
         self.t += dt
         self.step_index += 1
 
-    def _advance_strong(self, dt: float) -> None:
+    def _advance_strong(self, dt: float, forces: list[np.ndarray]) -> None:
         """Strongly coupled step for the svk particles (on this step's mesh).
 
         Unknowns: the interface velocities at t + dt/2 and t + dt. Each iteration is
@@ -252,6 +252,10 @@ class Simulation:
             p = self.flexible[j]
             q = lowrank[j][1] @ p.embed(v)
             return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
+        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+            if not p.solver.accelerated:  # a(0) from the fluid load at the current velocity
+                p.set_loads(forces[k])
+                p.solver.initialize_acceleration()
         snaps = [p.snapshot() for p in self.flexible]
         sizes = [2 * len(loops[k]) for k in self.flexible_idx]
 
