@@ -155,26 +155,29 @@ class Simulation:
                 for k in range(len(forces)):
                     forces[k] = forces[k] + w * fm[k]
         if self.dt_stable is None:
-            self.dt_stable = self._stable_dt(A)
+            self.dt_stable = self._stable_dt()
         return forces, F0, A
 
     def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
         F, T = total_force_torque(f, self.loops_now[k], self.particles[k].center)
         return np.array([F[0], F[1], T])
 
-    def _stable_dt(self, A: np.ndarray | None) -> float:
-        """Explicit-coupling limit ~ 2 m / R (translation and rotation), min over svk."""
+    def _stable_dt(self) -> float:
+        """Explicit-coupling limit ~ 2 m / R (translation and rotation), min over svk;
+        R from one multi-right-hand-side solve of the unit rigid modes."""
         if not self.flexible:
             return np.inf
-        best = np.inf
+        n = len(self.particles)
+        problems = []
         for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            R = np.zeros(3)
             for c in range(3):
-                e = np.zeros(3)
-                e[c] = 1.0
-                vel = [None] * len(self.particles)
-                vel[k] = p.mode_velocity(e, self.loops_now[k])
-                R[c] = -self._wrench(self.fluid.solve(vel, walls=False)[k], k)[c]
+                vel = [None] * n
+                vel[k] = p.mode_velocity(np.eye(3)[c], self.loops_now[k])
+                problems.append((vel, False))
+        res = self.fluid.solve_many(problems)
+        best = np.inf
+        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+            R = np.array([-self._wrench(res[3 * j + c][k], k)[c] for c in range(3)])
             inertia = np.array([p.mass, p.mass, p.inertia])
             best = min(best, float(np.min(2.0 * inertia / R)))
         return best

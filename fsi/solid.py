@@ -116,7 +116,6 @@ class SVKSolver:
         self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * dx)
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
-        self.energy_form = dolfinx.fem.form(0.5 * ufl.inner(S(E), E) * dx)
         self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * dx)
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
@@ -304,17 +303,6 @@ class SVKSolver:
     def set_state(self, st: tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]) -> None:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
         self.t, self.accelerated = st[3], st[4]
-
-    def strain_energy(self) -> float:
-        self.uk.x.array[:] = self.u.x.array
-        return self.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self.energy_form), MPI.SUM)
-
-    def kinetic_energy(self) -> float:
-        mv = self.M.createVecLeft()
-        self.M.mult(self.v.x.petsc_vec, mv)
-        e = 0.5 * mv.dot(self.v.x.petsc_vec)
-        mv.destroy()
-        return e
 
     def rms_strain(self) -> float:
         """sqrt(mean over the reference area of E : E): a deformation measure."""
