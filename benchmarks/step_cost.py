@@ -58,7 +58,7 @@ def measure(model: str, steps: int) -> dict[str, float]:
         f = Path(tmp) / "case.toml"
         text = CASE.replace("MODEL", "rigid" if model == "rigid" else "svk")
         f.write_text(text.replace("DENSITY", density))
-        scheme = ["coupling.scheme=strong"] if model == "strong" else []
+        scheme = [f"coupling.scheme={'strong' if model == 'strong' else 'explicit'}"]
         case = case_mod.load(f, scheme)
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)

@@ -50,6 +50,7 @@ class Particle:
     poisson_ratio: float = 0.3
     damping_ratio: float = 0.0
     plane: str = "strain"  # strain | stress
+    curvature: float = 0.0  # 1/m, svk: start bent to this centreline curvature, at rest
 
     def shape_object(self) -> geometries.Shape:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
@@ -63,7 +64,8 @@ class Time:
 
 @dataclass
 class Coupling:
-    scheme: str = "explicit"  # explicit | strong (svk); rigid particles are always implicit
+    scheme: str = "strong"  # strong | explicit (svk); rigid particles are always implicit
+    split: str = "auto"  # strong: auto | load (solid takes force) | motion (takes velocity)
     tolerance: float = 1e-6  # strong: relative interface velocity residual
     max_iterations: int = 50  # strong: coupling iterations per step
     reuse: int = 2  # strong: IQN-ILS keeps this many past steps' secant information
@@ -121,7 +123,8 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("flow", "kind"): ("double_couette", "poiseuille"),
     ("particles", "model"): ("rigid", "svk"),
     ("particles", "plane"): ("strain", "stress"),
-    ("coupling", "scheme"): ("explicit", "strong"),
+    ("coupling", "scheme"): ("strong", "explicit"),
+    ("coupling", "split"): ("auto", "load", "motion"),
 }
 
 # (section, key) -> (lower bound, strict?, upper bound or None)
@@ -138,6 +141,7 @@ RANGES: dict[tuple[str, str], tuple[float, bool, float | None]] = {
     ("particles", "youngs_modulus"): (0.0, True, None),
     ("particles", "poisson_ratio"): (-1.0, True, 0.5),
     ("particles", "damping_ratio"): (0.0, False, 1.0),
+    ("particles", "curvature"): (-1e12, False, 1e12),
     ("time", "dt"): (0.0, True, None),
     ("time", "end"): (0.0, True, None),
     ("mesh", "size_near"): (0.0, True, None),
@@ -233,6 +237,14 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
         part = _build(src, Particle, p, label, "particles")
         if part.shape not in shapes:
             raise _fail(src, f"{label}.shape", part.shape, "allowed: " + ", ".join(shapes))
+        if part.curvature != 0.0:
+            if part.model != "svk":
+                raise _fail(src, f"{label}.curvature", part.curvature,
+                            "only an svk particle can start bent (model = \"svk\")")
+            if abs(part.curvature) * part.length > 2.0 * math.pi * 0.9:
+                raise _fail(src, f"{label}.curvature", part.curvature,
+                            f"|curvature| * length must be < 0.9 * 2 pi (length "
+                            f"{part.length:g} m)")
         if part.shape == "square" and part.aspect_ratio != 1.0:
             if "aspect_ratio" in p:
                 raise _fail(src, f"{label}.aspect_ratio", part.aspect_ratio, "a square has 1")

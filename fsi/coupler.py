@@ -22,7 +22,7 @@ import numpy as np
 
 from fsi import flows
 from fsi.case import Case
-from fsi.fluid import StokesSolver, total_force_torque
+from fsi.fluid import SolverError, StokesSolver, total_force_torque
 from fsi.iqn import IQNILS
 from fsi.remesh import MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator, RigidParticle
@@ -45,6 +45,10 @@ class StepRecord:
     force: list[np.ndarray]  # (fx, fy, torque), hydrodynamic, per unit depth
     deformation: list[float]
     end_to_end: list[np.ndarray]  # tip-to-tip vector of the long axis [m]
+    elastic_energy: list[float]  # J/m
+    kinetic_energy: list[float]  # J/m
+    fluid_work: list[float]  # work of the fluid on the particle over the last step [J/m]
+    dissipation: float  # viscous dissipation rate of the whole fluid at this time [W/m]
 
 
 def make_particles(case: Case, comm: MPI.Comm) -> list:
@@ -131,7 +135,9 @@ class Simulation:
         self._check_geometry(loops, x0, x1)
         mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
                                    self.timings)
-        self.fluid.set_mesh(mesh, loops, (x0, x1))
+        # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
+        datum = float(np.mean([p.center[0] for p in self.particles]))
+        self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
         self.loops_now = loops
         vel = [None if p.model == "rigid" else p.loop_velocity(lp)
                for p, lp in zip(self.particles, loops, strict=True)]
@@ -186,6 +192,12 @@ class Simulation:
                A: np.ndarray | None) -> StepRecord:
         """The state at t_n with the hydrodynamic loads on it."""
         wrenches = [self._wrench(forces[k], k) for k in range(len(self.particles))]
+        self.solve_actual()
+        energies = [p.energies() for p in self.particles]
+        work = [np.nan] * len(self.particles)
+        if self.strong and self.step_index > 0:
+            for j, k in enumerate(self.flexible_idx):
+                work[k] = self.last_coupling["work"][j]
         return StepRecord(
             time=self.t,
             center=[p.center for p in self.particles],
@@ -195,6 +207,10 @@ class Simulation:
             force=wrenches,
             deformation=[p.deformation() for p in self.particles],
             end_to_end=[p.end_to_end() for p in self.particles],
+            elastic_energy=[e[0] for e in energies],
+            kinetic_energy=[e[1] for e in energies],
+            fluid_work=work,
+            dissipation=self.fluid.dissipation(),
         )
 
     def advance(self, forces: list[np.ndarray], F0: np.ndarray | None,
@@ -204,7 +220,12 @@ class Simulation:
         if self.integrator is not None:
             self.integrator.step(F0, A, dt)
         if self.strong:
-            self._advance_strong(dt, forces)
+            try:
+                self._advance_strong(dt, forces)
+            except SolverError as err:
+                raise SimulationStopped(
+                    f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
+                    "is straining too far in one step: lower time.dt") from err
         else:
             for k, p in zip(self.flexible_idx, self.flexible, strict=True):
                 p.step(forces[k], dt)
@@ -212,20 +233,18 @@ class Simulation:
         self.t += dt
         self.step_index += 1
 
-    def _advance_strong(self, dt: float, forces: list[np.ndarray]) -> None:
-        """Strongly coupled step for the svk particles (on this step's mesh).
+    def _geometry(self) -> tuple[list, list, Callable]:
+        """Rigid-mode data of the svk particles on this step's mesh, for both splits.
 
-        Unknowns: the interface velocities at t + dt/2 and t + dt. Each iteration is
-        one two-right-hand-side Stokes solve (the factorisation is shared) and one
-        Bathe step of every svk particle from the state at t, with the fluid load at
-        those velocities and, implicit in the solid, the particle's own rigid-mode
-        resistance (rank 3, from three solves per particle at the start of the step).
-        IQN-ILS accelerates the remaining (deformational, cross-particle) coupling.
-        Rigid particles enter the fluid at their current velocity.
+        Returns the Dirichlet velocities of the other particles (rigid ones at their
+        velocity), the rank-3 rigid-mode loads (F, Q) per svk particle, and
+        ``geometric(j, frac, v)``: the change of the fluid load over the step from the
+        change of configuration, extrapolated from the last two meshes as for rigid
+        particles (second order): background force and rigid-mode responses at the
+        same material nodes.
         """
         loops = self.loops_now
         n = len(self.particles)
-        cp = self.case.coupling
         base = [p.loop_velocity(lp) if p.model == "rigid" else None
                 for p, lp in zip(self.particles, loops, strict=True)]
         problems = [(base, True)]  # background: walls (and rigid particles) moving
@@ -242,23 +261,79 @@ class Simulation:
             Q = p.rigid_fit_rows(loops[k])
             lowrank.append((F, Q))
             geo.append((res[0][k], np.stack(modes)))
-        # The mesh is that of t: the configuration's change over the step is taken
-        # from the last two meshes, as for rigid particles (second order): background
-        # force and rigid-mode responses, at the same material nodes, extrapolated.
         prev, self._geo_prev = self._geo_prev, geo
 
         def geometric(j: int, frac: float, v: np.ndarray) -> np.ndarray:
             if prev is None:
-                return 0.0
+                return np.zeros_like(geo[j][0])
             d_bg = geo[j][0] - prev[j][0]
             d_modes = geo[j][1] - prev[j][1]
-            p = self.flexible[j]
-            q = lowrank[j][1] @ p.embed(v)
+            q = lowrank[j][1] @ self.flexible[j].embed(v)
             return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
+        self._background = [g[0] for g in geo]
+        return base, lowrank, geometric
+
+    def _split(self) -> str:
+        """Which side takes which interface condition (case key coupling.split).
+
+        "load": the solid takes the fluid's force, the fluid the solid's velocity, with
+        the particle's rigid-mode resistance implicit in the solid (stiff or heavy
+        particles). "motion": the solid takes the fluid's interface motion and returns
+        its reaction, which the fluid takes as the interface force (soft particles:
+        the fluid's resistance 4 mu / dt to any interface mode dwarfs the solid's E, so
+        the load split would amplify every mode by ~4 mu / (E dt)). "auto" picks
+        "motion" when 4 mu / (E dt) > 1 for some svk particle.
+        """
+        cp = self.case.coupling
+        if cp.split != "auto":
+            return cp.split
+        mu, dt = self.case.flow.viscosity, self.case.time.dt
+        ratio = max(4.0 * mu / (p.solver.material.youngs_modulus * dt) for p in self.flexible)
+        return "motion" if ratio > 1.0 else "load"
+
+    def _advance_strong(self, dt: float, forces: list[np.ndarray]) -> None:
+        """Strongly coupled step for the svk particles (on this step's mesh).
+
+        Unknowns: the interface velocities at t + dt/2 and t + dt, both Bathe substeps.
+        Each iteration is one two-right-hand-side Stokes solve (the factorisation is
+        shared by all iterations) and one Bathe step of every svk particle from the
+        state at t. IQN-ILS accelerates the fixed point. With split "load" the solid
+        takes the fluid load at the iterate's velocities plus, implicit in its Newton
+        solve, its own rigid-mode resistance (rank 3); with split "motion" the solid
+        takes the iterate's interface motion, and the fluid (interfaces free, second
+        factorisation) the solid's reaction. Rigid particles enter at their velocity.
+        """
+        loops = self.loops_now
+        cp = self.case.coupling
+        split = self.split = self._split()
+        base, lowrank, geometric = self._geometry()
+        if split == "motion":
+            self.fluid.factor_free(self.flexible_idx)
+        fresh = [not p.solver.accelerated for p in self.flexible]
+        if self.step_index == 0 and all(fresh):
+            # released at rest into the flow: start with the force-free rigid motion
+            # (inertia ~ m/R is negligible; a particle at rest would take it up within
+            # ~m/R, a velocity jump no step resolves)
+            for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+                if np.any(p.solver.v.x.array):
+                    continue
+                bg, modes = self._geo_prev[j]
+                A = np.column_stack([self._wrench(m, k) for m in modes])
+                q = np.linalg.solve(A, -self._wrench(bg, k))
+                p.set_rigid_velocity(q)
+                forces[k] = bg + np.tensordot(q, modes, axes=1)
         for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            if not p.solver.accelerated:  # a(0) from the fluid load at the current velocity
-                p.set_loads(forces[k])
-                p.solver.initialize_acceleration()
+            if not p.solver.accelerated:
+                if split == "motion":
+                    # soft particle: the load's local imbalance at release relaxes on
+                    # the viscous time mu/E, not through inertia; an a(0) balancing it
+                    # (M a = imbalance, M tiny) would hand the whole imbalance to the
+                    # first substep again, so start from a(0) = 0
+                    p.solver.a.x.array[:] = 0.0
+                    p.solver.accelerated = True
+                else:  # a(0) from the fluid load at the current velocity
+                    p.set_loads(forces[k])
+                    p.solver.initialize_acceleration()
         snaps = [p.snapshot() for p in self.flexible]
         sizes = [2 * len(loops[k]) for k in self.flexible_idx]
 
@@ -276,21 +351,37 @@ class Simulation:
         scale = max(np.abs(x).max(), self._velocity_scale())
         for it in range(1, cp.max_iterations + 1):
             vh, v1 = unpack(x)
-            vel_h, vel_1 = list(base), list(base)
-            for j, k in enumerate(self.flexible_idx):
-                vel_h[k], vel_1[k] = vh[j], v1[j]
-            fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
-            new_h, new_1 = [], []
-            for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-                p.restore(snaps[j])
-                F, Q = lowrank[j]
-                refs = (p.embed(vh[j]), p.embed(v1[j]))
-                a, b = p.step_substep_loads(fh[k] + geometric(j, 0.5, vh[j]),
-                                            f1[k] + geometric(j, 1.0, v1[j]), dt, (F, Q, refs))
-                new_h.append(a)
-                new_1.append(b)
+            if split == "load":
+                vel_h, vel_1 = list(base), list(base)
+                for j, k in enumerate(self.flexible_idx):
+                    vel_h[k], vel_1[k] = vh[j], v1[j]
+                fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
+                new_h, new_1 = [], []
+                for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
+                    p.restore(snaps[j])
+                    F, Q = lowrank[j]
+                    refs = (p.embed(vh[j]), p.embed(v1[j]))
+                    a, b = p.step_substep_loads(fh[k] + geometric(j, 0.5, vh[j]),
+                                                f1[k] + geometric(j, 1.0, v1[j]), dt,
+                                                (F, Q, refs))
+                    new_h.append(a)
+                    new_1.append(b)
+            else:
+                need_h, need_1, react = [], [], []
+                for j, p in enumerate(self.flexible):
+                    p.restore(snaps[j])
+                    rh, r1 = p.step_prescribed(vh[j], v1[j], dt)
+                    react.append(r1)
+                    # the fluid on this mesh must supply the reaction less the
+                    # extrapolated geometric change
+                    need_h.append(rh - geometric(j, 0.5, vh[j]))
+                    need_1.append(r1 - geometric(j, 1.0, v1[j]))
+                new_h, new_1 = self.fluid.solve_free([(base, True, need_h),
+                                                      (base, True, need_1)])
             hx = pack(new_h, new_1)
-            resid = float(np.abs(hx - x).max()) / scale
+            # relative to the flow's velocity scale, or the particle's own motion
+            # (quiescent fluid)
+            resid = float(np.abs(hx - x).max()) / max(scale, float(np.abs(hx).max()))
             iterations = it
             if resid <= cp.tolerance:
                 break
@@ -302,15 +393,30 @@ class Simulation:
                 "lower time.dt or raise coupling.max_iterations")
         self.iqn.end_step()
         self.coupling_log.append((iterations, resid))
-        # what the solids received at t + dt (fluid load + implicit rigid-mode part)
-        applied, geometry = [], []
+        # what the solids received at t + dt, and the work the fluid did on them over
+        # the step (Simpson's rule on t, t + dt/2, t + dt)
+        applied, geometry, work = [], [], []
         for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            F, Q = lowrank[j]
-            corr = F @ (Q @ (p.embed(new_1[j]) - p.embed(v1[j])))
             geometry.append(geometric(j, 1.0, new_1[j]))
-            applied.append(f1[k] + geometric(j, 1.0, v1[j]) + p.restrict(corr))
-        self.last_coupling = {"velocity": new_1, "applied": applied, "geometric": geometry,
-                              "background": [g[0] for g in geo]}
+            if split == "load":
+                F, Q = lowrank[j]
+                corr = F @ (Q @ (p.embed(new_1[j]) - p.embed(v1[j])))
+                corr_h = F @ (Q @ (p.embed(new_h[j]) - p.embed(vh[j])))
+                applied.append(f1[k] + geometric(j, 1.0, v1[j]) + p.restrict(corr))
+                applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.restrict(corr_h)
+                wh, w1 = new_h[j], new_1[j]
+            else:
+                applied.append(react[j])
+                applied_h = need_h[j] + geometric(j, 0.5, vh[j])
+                wh, w1 = vh[j], v1[j]
+            p0 = float(np.sum(forces[k] * v_now[j]))
+            ph = float(np.sum(applied_h * wh))
+            p1 = float(np.sum(applied[-1] * w1))
+            work.append(dt / 6.0 * (p0 + 4.0 * ph + p1))
+        self.last_coupling = {"velocity": new_1 if split == "load" else v1,
+                              "fluid_velocity": v1 if split == "load" else new_1,
+                              "applied": applied, "geometric": geometry,
+                              "background": self._background, "work": work}
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""

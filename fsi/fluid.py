@@ -97,7 +97,16 @@ class StokesSolver:
             n = ufl.FacetNormal(self.domain)
             ds = ufl.Measure("ds", domain=self.domain)
             a -= self.mu * ufl.inner(ufl.dot(ufl.grad(u).T, n), v) * ds(remesh.OUTLET)
+            # outlet pressure p_out (the pressure datum): traction -p_out n there
+            self.p_out = ufl.Constant(self.domain)
+            self.compiled_out = dolfinx.fem.compile_form(
+                comm, -self.p_out * ufl.inner(n, v) * ds(remesh.OUTLET))
         self.compiled = dolfinx.fem.compile_form(comm, a)
+        # viscous dissipation rate int 2 mu eps(u) : eps(u) of a solution
+        self.w_coeff = ufl.Coefficient(W)
+        uw = ufl.split(self.w_coeff)[0]
+        self.compiled_D = dolfinx.fem.compile_form(
+            comm, 2 * self.mu * ufl.inner(sym_grad(uw), sym_grad(uw)) * ufl.dx)
         self.compiled_L = None
         if body_force is not None:
             self.f_element = basix.ufl.element("Lagrange", "triangle", 3, shape=(2,))
@@ -111,11 +120,16 @@ class StokesSolver:
 
     # ------------------------------------------------------------------ per mesh
     def set_mesh(
-        self, mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray], window: tuple[float, float]
+        self, mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray], window: tuple[float, float],
+        pressure_datum: float | None = None,
     ) -> None:
         """Bind the forms to a new mesh, assemble, eliminate BCs and factorise.
 
         ``window`` = (x0, x1): inlet and outlet abscissae; walls at y = -h, +h.
+        ``pressure_datum`` (Poiseuille): the x where the undisturbed pressure is zero
+        (default: the outlet). A uniform pressure does not move a rigid particle but
+        squeezes a compressible soft one, so the coupler puts the datum at the
+        particles (gauge pressure relative to the undisturbed flow there).
         Boundary dofs are found from their coordinates (read off the P2 geometry,
         whose nodes are the velocity dofs), so no facet tags are needed.
         """
@@ -138,6 +152,16 @@ class StokesSolver:
                 IntegralType.exterior_facet, mesh.topology, outlet)
             subdomains = {IntegralType.exterior_facet: [(remesh.OUTLET, ents)]}
         form = dolfinx.fem.create_form(self.compiled, [W, W], mesh, subdomains, {}, {self.mu: mu})
+        self.b_out = None
+        if not self.flow.dirichlet_outlet and pressure_datum is not None:
+            # undisturbed p = G (x_datum - x), so the outlet pressure is minus the
+            # outlet-datum pressure at x_datum
+            p_out = -self.flow.pressure(np.array([[pressure_datum], [0.0]]), x1)[0]
+            pc = dolfinx.fem.Constant(mesh, PETSc.ScalarType(p_out))
+            L = dolfinx.fem.create_form(self.compiled_out, [W], mesh, subdomains, {},
+                                        {self.p_out: pc})
+            self.b_out = dolfinx.fem.petsc.assemble_vector(L)
+            self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         t1 = time.perf_counter()
         K = dolfinx.fem.petsc.assemble_matrix(form)
         K.assemble()
@@ -174,6 +198,9 @@ class StokesSolver:
                                 & (np.abs(gx[gdm[:, :3].ravel(), 1] + h) < tol))[0]
             pin.append(np.unique(pd.ravel()[corner]))
         self.interfaces = [self._interface(k, loop) for k, loop in enumerate(loops)]
+        self._wall_bc = np.concatenate(wall_dofs).astype(np.int32)
+        self._pin = pin
+        self.ksp_free: PETSc.KSP | None = None
         bc_dofs = np.unique(
             np.concatenate(
                 wall_dofs + pin + [d for itf in self.interfaces for d in itf.dofs]
@@ -203,6 +230,8 @@ class StokesSolver:
         self.ksp = ksp
         t4 = time.perf_counter()
         self.x = dolfinx.fem.Function(W)
+        self.D_form = dolfinx.fem.create_form(self.compiled_D, [], mesh, {},
+                                              {self.w_coeff: self.x}, {self.mu: mu})
         self.g = dolfinx.fem.Function(W)
         self.b = self.K.createVecLeft()
         self.r = self.K.createVecLeft()
@@ -248,6 +277,8 @@ class StokesSolver:
         self.b.scale(-1.0)
         if self.b_body is not None:
             self.b.axpy(1.0, self.b_body)
+        if walls and self.b_out is not None:
+            self.b.axpy(1.0, self.b_out)
         self.b.array[self.bc_owned] = g[self.bc_owned]
         out[:] = self.b.array_r
 
@@ -332,19 +363,130 @@ class StokesSolver:
             out.append(self.comm.allreduce(f, op=MPI.SUM))
         return out
 
+    def dissipation(self) -> float:
+        """Viscous dissipation rate of ``self.x``, int 2 mu eps : eps [W/m]."""
+        return self.comm.allreduce(dolfinx.fem.assemble_scalar(self.D_form), MPI.SUM)
+
     def velocity_pressure(self) -> tuple[dolfinx.fem.Function, dolfinx.fem.Function]:
         """Velocity and pressure of the current solution (collapsed copies)."""
         u = self.x.sub(0).collapse()
         p = self.x.sub(1).collapse()
         return u, p
 
+    # ------------------------------------------------------------------ free interfaces
+    def factor_free(self, free: list[int]) -> None:
+        """Factorise the Stokes matrix with the interfaces of particles ``free`` left
+        free (nodal forces given there, velocities unknown): the fluid half of the
+        coupling in which the solid takes the fluid's velocity. The walls and the
+        other particles stay Dirichlet; the pressure is not pinned (its level is set
+        by the forces on the free interfaces). Once per mesh."""
+        t0 = time.perf_counter()
+        self.free = list(free)
+        fixed = [self._wall_bc]
+        if not free:
+            fixed += self._pin
+        for k, itf in enumerate(self.interfaces):
+            if k not in self.free:
+                fixed += list(itf.dofs)
+        bc = np.unique(np.concatenate(fixed).astype(np.int32))
+        self.bc_free_owned = bc[bc < self.n_owned]
+        imap = self.W.dofmap.index_map
+        rows = imap.local_to_global(self.bc_free_owned).astype(PETSc.IntType)
+        K_free = self.K.duplicate(copy=True)
+        K_free.zeroRowsColumns(rows, 1.0)
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOptionsPrefix(self.prefix + "free_")
+        ksp.setOperators(K_free)
+        ksp.setType("preonly")
+        pc = ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        ksp.setFromOptions()
+        ksp.setUp()
+        info = pc.getFactorMatrix().getMumpsInfog(1)
+        if info < 0:
+            raise SolverError(f"MUMPS factorisation (free interfaces) failed, INFOG(1) = {info}")
+        self.K_free, self.ksp_free = K_free, ksp
+        self.timings.add("factorization", time.perf_counter() - t0)
+
+    def solve_free(
+        self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]]
+    ) -> list[list[np.ndarray]]:
+        """Solves on the free-interface factorisation (:meth:`factor_free`).
+
+        Each problem is (velocities of the Dirichlet particles, walls, nodal forces
+        the fluid exerts on each free particle, loop order (n, 2)). Returns, per
+        problem, the fluid velocity at each free particle's loop points (n, 2).
+        The force on the fluid at a free interface is minus the force on the particle,
+        so the momentum rows there read (K x)_i = -f_i.
+        """
+        t0 = time.perf_counter()
+        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
+        m = len(problems)
+        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
+        B.setUp()
+        barr = B.getDenseArray()
+        g = self.g.x.array
+        for j, (vel, walls, forces) in enumerate(problems):
+            g[:] = self.g_wall.x.array if walls else 0.0
+            for k, (itf, v) in enumerate(zip(self.interfaces, vel, strict=True)):
+                if v is None or k in self.free:
+                    continue
+                for c in range(2):
+                    g[itf.dofs[c]] = v[itf.point[c], c]
+            self.K.mult(self.g.x.petsc_vec, self.b)
+            self.b.scale(-1.0)
+            if walls and self.b_out is not None:
+                self.b.axpy(1.0, self.b_out)
+            arr = self.b.array
+            for k, f in zip(self.free, forces, strict=True):
+                itf = self.interfaces[k]
+                for c in range(2):
+                    own = itf.owned[c]
+                    arr[itf.dofs[c][own]] -= f[itf.point[c][own], c]
+            arr[self.bc_free_owned] = g[self.bc_free_owned]
+            barr[:, j] = arr
+        B.assemble()
+        X = B.duplicate()
+        t1 = time.perf_counter()
+        self.ksp_free.matSolve(B, X)
+        reason = self.ksp_free.getConvergedReason()
+        info = self.ksp_free.getPC().getFactorMatrix().getMumpsInfog(1)
+        if reason <= 0 or info < 0:
+            raise SolverError(f"Stokes solve (free interfaces) failed: KSP reason {reason}, "
+                              f"INFOG(1) = {info}")
+        t2 = time.perf_counter()
+        xarr = X.getDenseArray()
+        out = []
+        for j in range(m):
+            per = []
+            for k in self.free:
+                itf = self.interfaces[k]
+                v = np.zeros((itf.n_points, 2))
+                for c in range(2):
+                    own = itf.owned[c]
+                    v[itf.point[c][own], c] = xarr[itf.dofs[c][own], j]
+                per.append(self.comm.allreduce(v, op=MPI.SUM))
+            out.append(per)
+        self.last_free = xarr[:, -1].copy()
+        B.destroy()
+        X.destroy()
+        self.timings.add("solves", t2 - t1)
+        self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
+        return out
+
     def destroy(self) -> None:
+        for name in ("ksp_free", "K_free"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.destroy()
+            setattr(self, name, None)
         for name in ("ksp", "K", "K_bc"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()
             setattr(self, name, None)
-        for name in ("b", "r", "b_body"):
+        for name in ("b", "r", "b_body", "b_out"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()

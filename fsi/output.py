@@ -29,6 +29,7 @@ COLUMNS = [
     "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
     "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
     "end_to_end_x", "end_to_end_y", "end_to_end_ratio",
+    "elastic_energy", "kinetic_energy", "fluid_work", "dissipation",
 ]
 
 
@@ -90,6 +91,8 @@ class ResultWriter:
                 f"{f[0]:.10g}", f"{f[1]:.10g}", f"{f[2]:.10g}", f"{rec.deformation[k]:.10g}",
                 f"{rec.end_to_end[k][0]:.10g}", f"{rec.end_to_end[k][1]:.10g}",
                 f"{np.linalg.norm(rec.end_to_end[k]) / self.lengths[k]:.10g}",
+                f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
+                f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
             ])
         self._csv_file.flush()
 

@@ -73,6 +73,10 @@ class RigidParticle:
     def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
         return self.mode_velocity(self.v, points)
 
+    def energies(self) -> tuple[float, float]:
+        """Stored (none) and kinetic energy per unit depth [J/m]."""
+        return 0.0, 0.5 * float(self.v @ self.M @ self.v)
+
     def deformation(self) -> float:
         return 0.0
 

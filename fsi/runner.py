@@ -45,8 +45,9 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
-            say(comm, f"strong coupling (the explicit scheme would need dt < 2 m/R = "
-                      f"{s.dt_stable:.4g} s; dt = {case.time.dt:g} s)")
+            say(comm, f"strong coupling, split {s._split()!r} (the explicit scheme's "
+                      f"estimated stable time step 2 m/R = {s.dt_stable:.4g} s; "
+                      f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
             say(comm, f"explicit coupling: estimated stable time step 2 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
@@ -58,7 +59,6 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         writer.row(rec)
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
         if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
-            s.solve_actual()
             u, p = s.fluid.velocity_pressure()
             writer.fluid_fields(s.step_index, rec.time, u, p)
             for k, part in enumerate(s.particles):

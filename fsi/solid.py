@@ -117,6 +117,9 @@ class SVKSolver:
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
         self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * dx)
+        # stored energy of SVK, W = lambda/2 tr(E)^2 + mu E : E (per unit depth)
+        self.energy_form = dolfinx.fem.form(
+            (0.5 * lam * ufl.tr(E) ** 2 + mu * ufl.inner(E, E)) * dx)
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
         self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
@@ -125,6 +128,13 @@ class SVKSolver:
         self.substep_loads: tuple[np.ndarray, np.ndarray] | None = None
         self.substep_lowrank: tuple | None = None
         self.lowrank: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # optional prescribed displacements per substep on some nodes (the solid
+        # taking the fluid's interface motion): (node indices, (u_half, u_full)),
+        # values (n_nodes, 2); the reactions there are kept in ``reactions``
+        self.prescribed: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+        self.reactions: list[np.ndarray] = []
+        self._g_bc = dolfinx.fem.Function(V)
+        self.active_bcs = self.bcs
         self._setup_snes()
         self.newton_iterations = 0
         self.accelerated = False  # a(0) not yet made consistent
@@ -175,13 +185,14 @@ class SVKSolver:
             F, Q, vref = self.lowrank
             vel = self.B0.value * self.uk.x.array + self.v_known.x.array
             b.array[:] -= (F @ (Q @ (vel - vref)))[: b.getLocalSize()]
-        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self.bcs], x0=[x], alpha=-1.0)
+        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self.active_bcs], x0=[x],
+                                        alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        dolfinx.fem.petsc.set_bc(b, self.bcs, x, -1.0)
+        dolfinx.fem.petsc.set_bc(b, self.active_bcs, x, -1.0)
 
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
         J.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.bcs)
+        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.active_bcs)
         J.assemble()
 
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> int:
@@ -208,6 +219,21 @@ class SVKSolver:
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
         if reason <= 0:
+            # retry once from the same start with a backtracking line search (large
+            # strains: plain Newton can overshoot into compressed, unstable SVK states)
+            ls = self.snes.getLineSearch()
+            ls.setType("bt")
+            x.array[:] = guess[: x.getLocalSize()]
+            self.snes.setTolerances(max_it=100)
+            try:
+                self.snes.solve(None, x)
+                reason = self.snes.getConvergedReason()
+                self.newton_iterations += self.snes.getIterationNumber()
+            finally:
+                ls.setType("basic")
+                self.snes.setTolerances(max_it=30)
+        if reason <= 0:
+            x.destroy()
             raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")
         x.copy(self.uk.x.petsc_vec)
         self.uk.x.scatter_forward()
@@ -257,6 +283,7 @@ class SVKSolver:
         if not self.accelerated:
             self.initialize_acceleration()
         self.inertia_on.value = 1.0
+        self.reactions = []
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
         self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
@@ -267,7 +294,8 @@ class SVKSolver:
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
         guess = (un + 0.5 * dt * vn if self.predictor is None
                  else self.predictor(un, vn, 0.5 * dt))
-        self._newton(guess, "first Bathe substep")
+        self._newton(self._impose(guess, 0), "first Bathe substep")
+        self._react()
         uh = self.uk.x.array.copy()
         vh = 4.0 / dt * (uh - un) - vn
         self.v_half = vh
@@ -280,14 +308,44 @@ class SVKSolver:
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
         guess = (uh + 0.5 * dt * vh if self.predictor is None
                  else self.predictor(uh, vh, 0.5 * dt))
-        self._newton(guess, "second Bathe substep")
+        self._newton(self._impose(guess, 1), "second Bathe substep")
+        self._react()
         u1 = self.uk.x.array.copy()
         v1 = (un - 4.0 * uh + 3.0 * u1) / dt
         a1 = (vn - 4.0 * vh + 3.0 * v1) / dt
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
         self.t += dt
 
+    def _impose(self, guess: np.ndarray, i: int) -> np.ndarray:
+        """Newton start with the prescribed displacements of substep i (if any)."""
+        if self.prescribed is None:
+            return guess
+        nodes, values = self.prescribed
+        out = guess.reshape(-1, 2).copy()
+        out[nodes] = values[i]
+        return out.ravel()
+
+    def _react(self) -> None:
+        """With prescribed nodes: the nodal forces the outside must exert there, the
+        residual of the substep's equation at the solution without the constraints."""
+        if self.prescribed is None:
+            return
+        b = dolfinx.fem.petsc.assemble_vector(self.R_form)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        b.axpy(-1.0, self.f_ext.x.petsc_vec)
+        self.reactions.append(b.array.reshape(-1, 2)[self.prescribed[0]].copy())
+        b.destroy()
+
     def _use_substep(self, i: int) -> None:
+        if self.prescribed is not None:
+            nodes, values = self.prescribed
+            g = self._g_bc.x.array.reshape(-1, 2)
+            g[nodes] = values[i]
+            if self.active_bcs is self.bcs:
+                self.active_bcs = self.bcs + [dolfinx.fem.dirichletbc(
+                    self._g_bc, nodes.astype(np.int32))]
+        else:
+            self.active_bcs = self.bcs
         if self.substep_loads is not None:
             self.f_ext.x.array[:] = self.substep_loads[i]
         if self.substep_lowrank is not None:
@@ -303,6 +361,62 @@ class SVKSolver:
     def set_state(self, st: tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]) -> None:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
         self.t, self.accelerated = st[3], st[4]
+
+    def static_residual(self) -> np.ndarray:
+        """Internal minus body forces at the current u, at rest: f_int(u) - f_body
+        (nodal, (n_nodes, 2)); what the outside must supply for equilibrium."""
+        self.inertia_on.value = 0.0
+        self.A0.value = self.B0.value = 0.0
+        self.uk.x.array[:] = self.u.x.array
+        self.v_known.x.array[:] = 0.0
+        self.a_known.x.array[:] = 0.0
+        b = dolfinx.fem.petsc.assemble_vector(self.R_form)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        out = b.array.reshape(-1, 2).copy()
+        b.destroy()
+        return out
+
+    def extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """A field with the given values at ``nodes`` (n, 2), extended into the body
+        by the tangent-stiffness (linear elastic) solution at the current u."""
+        self.inertia_on.value = 0.0
+        self.A0.value = self.B0.value = 0.0
+        self.uk.x.array[:] = self.u.x.array
+        self.v_known.x.array[:] = 0.0
+        self.a_known.x.array[:] = 0.0
+        g = dolfinx.fem.Function(self.V)
+        g.x.array.reshape(-1, 2)[nodes] = values
+        bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
+        A = dolfinx.fem.petsc.assemble_matrix(self.J_form, bcs=bcs)
+        A.assemble()
+        b = A.createVecLeft()
+        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [bcs])
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dolfinx.fem.petsc.set_bc(b, bcs)
+        x = A.createVecRight()
+        ksp = PETSc.KSP().create(self.mesh.comm)
+        ksp.setOptionsPrefix(self.prefix + "extend_")
+        ksp.setOperators(A)
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        ksp.solve(b, x)
+        if ksp.getConvergedReason() <= 0:
+            raise SolverError("solid extension solve failed")
+        out = x.array.copy()
+        for obj in (ksp, A, b, x):
+            obj.destroy()
+        return out
+
+    def energies(self) -> tuple[float, float]:
+        """Stored (SVK) and kinetic energy per unit depth [J/m] of the current state."""
+        self.uk.x.array[:] = self.u.x.array
+        w = self.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self.energy_form), MPI.SUM)
+        tmp = self.M.createVecRight()
+        self.M.mult(self.v.x.petsc_vec, tmp)
+        kin = 0.5 * float(self.v.x.petsc_vec.dot(tmp))
+        tmp.destroy()
+        return float(w), kin
 
     def rms_strain(self) -> float:
         """sqrt(mean over the reference area of E : E): a deformation measure."""

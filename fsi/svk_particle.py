@@ -124,8 +124,10 @@ class SVKParticle:
         shape = p.shape_object()
         size = mesh.solid_size if mesh.solid_size > 0 else min(mesh.size_near,
                                                                 0.25 * shape.width)
-        return cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
-                   p.damping_ratio)
+        out = cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
+                  p.damping_ratio)
+        out.bend(p.curvature)
+        return out
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -255,6 +257,10 @@ class SVKParticle:
     def a(self) -> np.ndarray:
         return self._rigid_fit(self._arr(self.solver.a))
 
+    def energies(self) -> tuple[float, float]:
+        """Stored (SVK) and kinetic energy per unit depth [J/m]."""
+        return self.solver.energies()
+
     def deformation(self) -> float:
         return self.solver.rms_strain()
 
@@ -312,6 +318,51 @@ class SVKParticle:
             s.substep_loads = s.substep_lowrank = s.lowrank = None
         self._update_angle()
         return self.restrict(s.v_half), self.restrict(s.v.x.array)
+
+    def step_prescribed(self, v_half: np.ndarray, v_full: np.ndarray,
+                        dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """A Bathe step with the interface moving at the given velocities (loop order)
+        at t + dt/2 and t + dt; returns the nodal forces the fluid must exert on the
+        interface in each substep (the solid's reactions, loop order)."""
+        s = self.solver
+        nodes = self.loop_nodes
+        un = self._arr(s.u)[nodes]
+        vn = self._arr(s.v)[nodes]
+        uh = un + 0.25 * dt * (vn + v_half)  # trapezoidal rule over dt/2
+        u1 = (dt * v_full - un + 4.0 * uh) / 3.0  # three-point backward difference
+        s.prescribed = (nodes, (uh, u1))
+        try:
+            s.step(dt)
+        finally:
+            s.prescribed = None
+            s.active_bcs = s.bcs
+        self._update_angle()
+        return s.reactions[0], s.reactions[1]
+
+    def set_rigid_velocity(self, q: np.ndarray) -> None:
+        """Velocity field of the rigid motion q = (U, V, Omega) about the centroid."""
+        self.solver.v.x.array[:] = rigid_velocity(q, self.positions(), self.center).ravel()
+
+    def bend(self, curvature: float) -> None:
+        """Start bent: the straight reference mapped onto a circular arc of the given
+        centreline curvature [1/m] (positive: bulging to the long axis' left), at rest,
+        stressed; the centroid stays."""
+        if curvature == 0.0:
+            return
+        c, s = np.cos(self.angle0), np.sin(self.angle0)
+        Rm = np.array([[c, -s], [s, c]])
+        loc = (self.X - self.Xc) @ Rm  # (along, across) the long axis
+        R = 1.0 / curvature
+        th = loc[:, 0] / R
+        bent = np.column_stack([(R - loc[:, 1]) * np.sin(th),
+                                R - (R - loc[:, 1]) * np.cos(th)])
+        bent -= bent.mean(axis=0)
+        u = (bent - loc) @ Rm.T
+        u -= self._centroid(u)
+        self.solver.u.x.array[:] = u.ravel()
+        self.solver.accelerated = False
+        self._fit = 0.0
+        self._update_angle()
 
     # ------------------------------------------------------------------ dynamics
     def set_loads(self, loop_forces: np.ndarray) -> None:

@@ -30,6 +30,8 @@ BOUNDED = textwrap.dedent("""
     aspect_ratio = 3.0
     density = 1.3e7
     model = "svk"
+    [coupling]
+    scheme = "explicit"
     [time]
     dt = 0.5
     end = 100.0
@@ -110,6 +112,8 @@ TWO = textwrap.dedent("""
     center = [0.002, -0.002]
     density = 1300.0
     model = "MODEL"
+    [coupling]
+    scheme = "explicit"
     [time]
     dt = 0.5
     end = 10.0

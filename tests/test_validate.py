@@ -46,7 +46,7 @@ def test_svk_explicit_matches_rigid_unbounded(tmp_path: Path):
     common = ["particles.0.density=1.3e7", "time.dt=0.25", "time.end=80.0",
               "mesh.solid_size=0.0004"]
     t_svk, info = half_turn(tmp_path / "svk", DEMO / "coarse.toml",
-                            [*common, "particles.0.model=svk"])
+                            [*common, "particles.0.model=svk", "coupling.scheme=explicit"])
     assert info["summary"].dt_stable > 0.25
     t_rigid, _ = half_turn(tmp_path / "rigid", DEMO / "coarse.toml", common)
     print(f"unbounded heavy ellipse: svk {t_svk:.4f} s, rigid {t_rigid:.4f} s, "

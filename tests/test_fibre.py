@@ -1,0 +1,166 @@
+"""Soft particles: the "motion" split of the strong coupling, energy balance, bent start."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fsi import case as case_mod
+from fsi.coupler import Simulation
+from fsi.fluid import total_force_torque
+from fsi.output import read_timeseries
+from fsi.runner import run_case
+
+BENT = textwrap.dedent("""
+    [flow]
+    kind = "double_couette"
+    viscosity = 17.0
+    wall_speed = 0.0
+    [channel]
+    length = 0.02
+    height = 0.012
+    [[particles]]
+    shape = "fiber"
+    length = 0.004
+    aspect_ratio = 10.0
+    density = 1300.0
+    model = "svk"
+    youngs_modulus = 1000.0
+    poisson_ratio = 0.0
+    damping_ratio = 0.0
+    curvature = 200.0
+    [coupling]
+    scheme = "strong"
+    [time]
+    dt = 0.005
+    end = 0.3
+    [mesh]
+    size_near = 0.0002
+    size_far = 0.002
+    refine_distance = 0.004
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+# the paper's flexible fibre (Table 4.8) at density 1300 and damping 0
+PAPER = textwrap.dedent("""
+    [flow]
+    kind = "poiseuille"
+    viscosity = 17.0
+    max_speed = 0.003
+    [channel]
+    length = 0.03
+    height = 0.02
+    follow = true
+    [[particles]]
+    shape = "rectangle"
+    length = 0.009
+    aspect_ratio = 18.0
+    center = [0.0, 0.004]
+    angle = 45.0
+    density = 1300.0
+    model = "svk"
+    youngs_modulus = 3.7
+    poisson_ratio = 0.49
+    [time]
+    dt = 0.025
+    end = 0.25
+    [mesh]
+    size_near = 0.00025
+    size_far = 0.002
+    refine_distance = 0.006
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+
+def load(tmp_path: Path, text: str, overrides: list[str] | None = None) -> case_mod.Case:
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    return case_mod.load(f, overrides or [])
+
+
+def balance(ts: dict[str, np.ndarray]) -> tuple[float, float]:
+    """Relative defects of the energy balance: released elastic + kinetic energy against
+    (a) the work the interface forces did, (b) the time integral of the fluid's
+    viscous dissipation int 2 mu eps : eps (trapezoidal on the steps)."""
+    e = ts["elastic_energy"] + ts["kinetic_energy"]
+    released = e[0] - e[-1]
+    work = -np.sum(ts["fluid_work"][1:])
+    diss = np.trapezoid(ts["dissipation"], ts["time"])
+    return work / released - 1.0, diss / released - 1.0
+
+
+def test_bent_fibre_energy_balance(tmp_path: Path):
+    """A fibre released bent in quiescent fluid (zeta = 0, density 1300): the elastic
+    plus kinetic energy it loses equals the viscous dissipation in the fluid; within 1 %
+    at dt = 2.5 ms, and the defect shrinks when dt is halved."""
+    defects = {}
+    for dt in (0.005, 0.0025):
+        case = load(tmp_path, BENT, [f"time.dt={dt}"])
+        out = tmp_path / f"dt{dt}"
+        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+        assert summary.stopped is None
+        ts = read_timeseries(out / "timeseries.csv")
+        e = ts["elastic_energy"]
+        assert e[-1] < 0.9 * e[0]  # it does relax
+        assert np.all(np.diff(e + ts["kinetic_energy"]) < 0)
+        defects[dt] = balance(ts)
+    print("energy balance defects (work, dissipation) per dt:", defects)
+    for m in range(2):
+        assert abs(defects[0.0025][m]) < 0.01
+        assert abs(defects[0.0025][m]) < 0.7 * abs(defects[0.005][m])
+
+
+def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
+    """The paper's fibre (E = 3.7 Pa, re = 18) at density 1300 and zeta = 0: the load
+    split would amplify every interface mode by ~4 mu / (E dt) = 735; the motion split
+    converges in a few iterations per step; the solid's reaction is the fluid's force at
+    the interface velocity the fluid returned (plus the geometric change), and that
+    velocity is the solid's to the coupling tolerance. (The fluid is stiff: the 1e-6
+    velocity residual is ~1e-4 of the nodal forces.)"""
+    case = load(tmp_path, PAPER)
+    sim = Simulation(case, MPI.COMM_WORLD)
+    try:
+        assert sim._split() == "motion"
+        for _ in range(10):
+            forces, F0, A = sim.prepare()
+            sim.advance(forces, F0, A)
+        its = np.array([c[0] for c in sim.coupling_log])
+        print("iterations", its)
+        assert its.mean() <= 10
+        last = sim.last_coupling
+        loop, c = sim.loops_now[0], sim.particles[0].center
+        # the fluid's Dirichlet response at the velocity its Neumann solve returned,
+        # plus the extrapolated geometric change, is exactly what the solid received
+        geo_solid = last["geometric"][0]  # evaluated at the solid's velocity
+        fluid = sim.fluid.solve([last["fluid_velocity"][0]])[0]
+        applied = last["applied"][0]
+        scale = np.abs(applied).max()
+        Fa, Ta = total_force_torque(applied, loop, c)
+        print("applied force", Fa, "torque", Ta, "nodal force scale", scale)
+        # (geometric() at the fluid's velocity differs by O(tolerance); use the solid's)
+        err = np.abs(fluid + geo_solid - applied).max() / scale
+        print("transfer error", err)
+        assert err < 1e-6
+        # and the two velocities agree to the coupling tolerance
+        dv = np.abs(last["velocity"][0] - last["fluid_velocity"][0]).max()
+        vscale = max(np.abs(last["velocity"][0]).max(), case.flow.max_speed)
+        assert dv <= case.coupling.tolerance * vscale
+    finally:
+        sim.close()
+
+
+def test_curvature_only_for_svk(tmp_path: Path):
+    text = BENT.replace('model = "svk"', 'model = "rigid"')
+    with pytest.raises(case_mod.CaseError, match=r"particles\[0\]\.curvature"):
+        load(tmp_path, text)
