@@ -136,7 +136,8 @@ class Simulation:
         mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
                                    self.timings)
         # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
-        datum = float(np.mean([p.center[0] for p in self.particles]))
+        # (snapped like the geometry, so that round-off cannot change it)
+        datum = float(self._snap(np.mean([p.center[0] for p in self.particles])))
         self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
         self.loops_now = loops
         vel = [None if p.model == "rigid" else p.loop_velocity(lp)
@@ -227,8 +228,13 @@ class Simulation:
                     f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
                     "is straining too far in one step: lower time.dt") from err
         else:
-            for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-                p.step(forces[k], dt)
+            try:
+                for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+                    p.step(forces[k], dt)
+            except SolverError as err:
+                raise SimulationStopped(
+                    f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
+                    f"is stable only for dt below ~2 m/R = {self.dt_stable:.3g} s") from err
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1
