@@ -51,6 +51,7 @@ class Particle:
     damping_ratio: float = 0.0
     plane: str = "strain"  # strain | stress
     curvature: float = 0.0  # 1/m, svk: start bent to this centreline curvature, at rest
+    law: str = "svk"  # svk model's material law: svk | neo_hookean
 
     def shape_object(self) -> geometries.Shape:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
@@ -123,6 +124,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("flow", "kind"): ("double_couette", "poiseuille"),
     ("particles", "model"): ("rigid", "svk"),
     ("particles", "plane"): ("strain", "stress"),
+    ("particles", "law"): ("svk", "neo_hookean"),
     ("coupling", "scheme"): ("strong", "explicit"),
     ("coupling", "split"): ("auto", "load", "motion"),
 }

@@ -316,10 +316,10 @@ class Simulation:
         if split == "motion":
             self.fluid.factor_free(self.flexible_idx)
         fresh = [not p.solver.accelerated for p in self.flexible]
-        if self.step_index == 0 and all(fresh):
-            # released at rest into the flow: start with the force-free rigid motion
-            # (inertia ~ m/R is negligible; a particle at rest would take it up within
-            # ~m/R, a velocity jump no step resolves)
+        if self.step_index == 0 and all(fresh) and self.dt_stable < 0.1 * dt:
+            # released at rest into the flow, inertia negligible (2 m/R < dt/10): start
+            # with the force-free rigid motion, which the particle takes up within
+            # ~m/R, a velocity jump no step resolves; heavier particles start at rest
             for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
                 if np.any(p.solver.v.x.array):
                     continue

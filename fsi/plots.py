@@ -87,10 +87,104 @@ def draw(results: str | Path) -> list[Path]:
     fig.savefig(figdir / "trajectory.png", dpi=120)
     plt.close(fig)
     out.append(figdir / "trajectory.png")
+    if np.any(np.isfinite(ts["end_to_end_ratio"])) and "svk" in [
+            p.get("model") for p in case["particles"]]:
+        fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.0), sharex=True)
+        for k in ids:
+            m = ts["particle"] == k
+            axes[0].plot(ts["time"][m], ts["end_to_end_ratio"][m], lw=1.5, label=f"particle {k}")
+            axes[1].plot(ts["time"][m], ts["deformation"][m], lw=1.5)
+        axes[0].set_ylabel("end-to-end / length")
+        axes[1].set_ylabel("rms Green strain")
+        axes[1].set_xlabel("time [s]")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        axes[0].legend()
+        fig.tight_layout()
+        fig.savefig(figdir / "deformation.png", dpi=120)
+        plt.close(fig)
+        out.append(figdir / "deformation.png")
     snap = pressure_snapshot(d)
     if snap is not None:
         out.append(snap)
+    seq = snapshot_sequence(d)
+    if seq is not None:
+        out.append(seq)
     return out
+
+
+def _fluid_grid(results: Path, step_name: str):
+    import pyvista as pv
+
+    files = sorted((results / "fields").glob(f"{step_name}_r*.vtu"))
+    return pv.merge([pv.read(f) for f in files]) if files else None
+
+
+def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Path | None:
+    """pyvista sequence (paper Fig. 4.19): pressure around the deformed svk particles at
+    n output times, each panel centred on the particles, the solid drawn deformed."""
+    import pyvista as pv
+
+    d = Path(results)
+    fdir = d / "fields"
+    solids = sorted(fdir.glob("solid_*_*.vtu"))
+    if not solids:
+        return None
+    steps = sorted({f.name.rsplit("_r", 1)[0] for f in fdir.glob("fluid_*_r*.vtu")})
+    times = _pvd_times(fdir / "fluid.pvd")
+    n = min(n, len(steps))
+    picks = np.unique(np.linspace(0, len(steps) - 1, n).round().astype(int))
+    case = tomllib.loads((d / "case.toml").read_text())
+    size = zoom * max(p["length"] for p in case["particles"])
+    pv.OFF_SCREEN = True
+    cols = 3 if len(picks) > 3 else len(picks)
+    rows = int(np.ceil(len(picks) / cols))
+    plotter = pv.Plotter(off_screen=True, shape=(rows, cols), window_size=(420 * cols, 300 * rows))
+    ks = sorted({int(f.name.split("_")[1]) for f in solids})
+    for i, j in enumerate(picks):
+        plotter.subplot(i // cols, i % cols)
+        grid = _fluid_grid(d, steps[j])
+        idx = j  # solids are written at the same output steps as the fluid
+        parts = []
+        for k in ks:
+            sf = fdir / f"solid_{k}_{idx:06d}.vtu"
+            if sf.exists():
+                g = pv.read(sf)
+                parts.append(g.warp_by_vector("displacement", factor=1.0))
+        cx, cy = (np.mean([p.center[0] for p in parts]), np.mean([p.center[1] for p in parts])) \
+            if parts else (0.0, 0.0)
+        box = grid.clip_box([cx - size, cx + size, cy - size * 0.6, cy + size * 0.6, -1, 1],
+                            invert=False)
+        shown = box if box.n_cells else grid
+        lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
+        plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
+                         scalar_bar_args={"title": "p [Pa]", "n_labels": 3,
+                                          "title_font_size": 12, "label_font_size": 10})
+        for g in parts:
+            plotter.add_mesh(g, color="dimgray", show_edges=False)
+        t = times[j] if j < len(times) else float("nan")
+        plotter.add_text(f"t = {t:.3g} s", font_size=10)
+        plotter.view_xy()
+        plotter.enable_parallel_projection()
+        plotter.camera.focal_point = (cx, cy, 0.0)
+        plotter.camera.position = (cx, cy, 1.0)
+        plotter.camera.parallel_scale = 0.6 * size
+    path = d / "figures" / "snapshots.png"
+    plotter.screenshot(str(path))
+    plotter.close()
+    return path
+
+
+def _pvd_times(pvd: Path) -> list[float]:
+    """Distinct times of a .pvd index, in file order."""
+    import re
+
+    seen: list[float] = []
+    for m in re.finditer(r'timestep="([^"]+)"', pvd.read_text()):
+        t = float(m.group(1))
+        if not seen or seen[-1] != t:
+            seen.append(t)
+    return seen
 
 
 def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:

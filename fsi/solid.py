@@ -42,6 +42,7 @@ class Material:
     poisson_ratio: float
     density: float
     plane: str = "strain"  # strain | stress
+    law: str = "svk"  # svk (St. Venant-Kirchhoff, the paper's) | neo_hookean
 
     @property
     def lame(self) -> tuple[float, float]:
@@ -97,6 +98,18 @@ class SVKSolver:
         def S(Em: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
             return lam * ufl.tr(Em) * I2 + 2.0 * mu * Em
 
+        C = F.T * F
+        J = ufl.det(F)
+        if material.law == "neo_hookean":
+            # compressible neo-Hookean, S = mu (I - C^-1) + lam ln(J) C^-1: the same
+            # small-strain limit as SVK, but it stays stable in strong compression
+            Ci = ufl.inv(C)
+            S_el = mu * (I2 - Ci) + lam * ufl.ln(J) * Ci
+            W = 0.5 * mu * (ufl.tr(C) - 2.0) - mu * ufl.ln(J) + 0.5 * lam * ufl.ln(J) ** 2
+        else:
+            S_el = S(E)
+            W = 0.5 * lam * ufl.tr(E) ** 2 + mu * ufl.inner(E, E)
+
         # 3 x 3 Gauss points per quadratic quad (degree 5), the standard full
         # integration for 9-node elements (UFL's estimate for SVK would be far higher)
         dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 5})
@@ -107,7 +120,7 @@ class SVKSolver:
         R = (
             self.inertia_on * rho * ufl.inner(acc, w) * dx
             + self.alpha * self.inertia_on * rho * ufl.inner(vel, w) * dx
-            + ufl.inner(S(E), dE) * dx
+            + ufl.inner(S_el, dE) * dx
             + self.beta * ufl.inner(S(Edot), dE) * dx
             - rho * ufl.inner(self.g, w) * dx
         )
@@ -117,9 +130,8 @@ class SVKSolver:
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
         self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * dx)
-        # stored energy of SVK, W = lambda/2 tr(E)^2 + mu E : E (per unit depth)
-        self.energy_form = dolfinx.fem.form(
-            (0.5 * lam * ufl.tr(E) ** 2 + mu * ufl.inner(E, E)) * dx)
+        # stored energy (per unit depth)
+        self.energy_form = dolfinx.fem.form(W * dx)
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
         self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
@@ -321,7 +333,17 @@ class SVKSolver:
         if self.prescribed is None:
             return guess
         nodes, values = self.prescribed
-        out = guess.reshape(-1, 2).copy()
+        out = guess.reshape(-1, 2)
+        # carry the boundary's correction into the body (linear elastic extension), so
+        # Newton does not start from elements squashed against the moved boundary
+        keep = (self.inertia_on.value, self.A0.value, self.B0.value,
+                self.v_known.x.array.copy(), self.a_known.x.array.copy())
+        try:
+            d = self.extend(nodes, values[i] - out[nodes])
+        finally:
+            self.inertia_on.value, self.A0.value, self.B0.value = keep[:3]
+            self.v_known.x.array[:], self.a_known.x.array[:] = keep[3], keep[4]
+        out = out + d.reshape(-1, 2)
         out[nodes] = values[i]
         return out.ravel()
 

@@ -118,7 +118,7 @@ class SVKParticle:
 
     @classmethod
     def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm) -> SVKParticle:
-        mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane)
+        mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane, p.law)
         # default: size_near, but at least four elements through the thickness so a
         # slender particle can bend
         shape = p.shape_object()

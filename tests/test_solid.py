@@ -123,3 +123,36 @@ def test_lowest_elastic_frequency_free_free_beam():
     # Rayleigh: zeta(w) = alpha / (2 w) + beta w / 2 equals 0.02 at both frequencies
     for w in (w1, w2):
         assert abs(alpha / (2 * w) + beta * w / 2 - 0.02) < 1e-12
+
+
+@pytest.mark.parametrize("law", ["svk", "neo_hookean"])
+def test_homogeneous_deformation_stress_and_reactions(law: str):
+    """A square with its boundary moved by the homogeneous deformation F0 (45 % stretch,
+    25 % compression, shear) deforms homogeneously, and the reactions on the moved nodes
+    do the work P(F0) : (F0 - I) x area, P from the law's closed form (plane strain):
+    SVK S = lam tr(E) I + 2 mu E; neo-Hookean S = mu (I - C^-1) + lam ln(J) C^-1."""
+    mesh = dolfinx.mesh.create_rectangle(MPI.COMM_SELF, [[0.0, 0.0], [1.0, 1.0]], [4, 4],
+                                         dolfinx.mesh.CellType.quadrilateral)
+    mat = Material(1000.0, 0.3, 1e-9, law=law)  # negligible inertia
+    s = SVKSolver(mesh, mat)
+    F0 = np.array([[1.45, 0.2], [0.1, 0.75]])
+    X = s.V.tabulate_dof_coordinates()[:, :2]
+    on = np.nonzero(np.isclose(X[:, 0], 0) | np.isclose(X[:, 0], 1)
+                    | np.isclose(X[:, 1], 0) | np.isclose(X[:, 1], 1))[0]
+    U = X @ (F0 - np.eye(2)).T
+    s.prescribed = (on, (0.5 * U[on], U[on]))
+    s.step(1.0)
+    assert np.abs(s.u.x.array.reshape(-1, 2) - U).max() < 1e-10
+    lam, mu = mat.lame
+    C = F0.T @ F0
+    if law == "svk":
+        E = 0.5 * (C - np.eye(2))
+        S = lam * np.trace(E) * np.eye(2) + 2 * mu * E
+    else:
+        Ci = np.linalg.inv(C)
+        S = mu * (np.eye(2) - Ci) + lam * np.log(np.linalg.det(F0)) * Ci
+    P = F0 @ S
+    work = float(np.sum(s.reactions[1] * U[on]))
+    expected = float(np.sum(P * (F0 - np.eye(2))))
+    print(law, work, expected)
+    assert abs(work / expected - 1) < 1e-8

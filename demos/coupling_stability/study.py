@@ -66,8 +66,11 @@ for scheme in SCHEMES:
         ts, s = run(name, [f"particles.0.density={1300.0 * f}", f"coupling.scheme={scheme}",
                            f"time.end={end}"])
         alpha = ts["angular_acceleration"]
+        # bounded: ran to the end, and after the release transient (t > 1 s) the angular
+        # acceleration stays at the Jeffery scale (|alpha| ~ 0.01 rad/s^2 here)
+        late = ts["time"] > min(1.0, 0.5 * end)
         bounded = s.stopped is None and bool(np.all(np.isfinite(alpha))) \
-            and float(np.abs(alpha).max()) < 1.0
+            and float(np.abs(alpha[late]).max()) < 0.05
         entry = {"bounded": bounded, "stopped": s.stopped, "steps": s.steps,
                  "dt_stable_estimate": s.dt_stable,
                  "max_abs_alpha": float(np.nanmax(np.abs(alpha)))}
