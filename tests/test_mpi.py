@@ -69,9 +69,17 @@ def run(tmp_path: Path, name: str, text: str, ranks: int) -> dict[str, np.ndarra
 
 
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
-@pytest.mark.parametrize("kind,model", [("poiseuille", "rigid"), ("double_couette", "svk")])
+@pytest.mark.parametrize("kind,model", [("poiseuille", "rigid"), ("double_couette", "svk"),
+                                        ("poiseuille", "soft")])
 def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
-    text = CASE.replace("KIND", kind).replace("MODEL", model)
+    """rigid; svk (strong coupling, load split); soft: an svk ellipse at E = 20 Pa and
+    density 1300 (strong coupling, motion split, free-interface factorisation)."""
+    text = CASE.replace("KIND", kind).replace("MODEL", "svk" if model == "soft" else model)
+    if model == "soft":
+        text = text.replace('density = 1.3e7\nmodel = "svk"',
+                            'density = 1300.0\nmodel = "svk"\nyoungs_modulus = 20.0'
+                            '\npoisson_ratio = 0.45')
+        assert "youngs_modulus = 20.0" in text
     serial = run(tmp_path, f"{kind}-{model}", text, 1)
     parallel = run(tmp_path, f"{kind}-{model}", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
