@@ -61,6 +61,7 @@ class Particle:
 class Time:
     dt: float = 0.025  # s
     end: float = 10.0  # s
+    stop_after_turn: float = 0.0  # degrees; > 0: stop once particle 0 has turned this far
 
 
 @dataclass
@@ -146,6 +147,7 @@ RANGES: dict[tuple[str, str], tuple[float, bool, float | None]] = {
     ("particles", "curvature"): (-1e12, False, 1e12),
     ("time", "dt"): (0.0, True, None),
     ("time", "end"): (0.0, True, None),
+    ("time", "stop_after_turn"): (0.0, False, None),
     ("mesh", "size_near"): (0.0, True, None),
     ("mesh", "size_far"): (0.0, True, None),
     ("mesh", "refine_distance"): (0.0, False, None),

@@ -27,6 +27,10 @@ class RunSummary:
     timings: dict[str, float]
 
 
+class RunComplete(Exception):
+    """The run reached its stop criterion before time.end (not an error)."""
+
+
 def say(comm: MPI.Comm, text: str) -> None:
     if comm.rank == 0:
         print(text, flush=True)
@@ -42,6 +46,19 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     every = case.output.every
     start = time.perf_counter()
     stopped: str | None = None
+
+    turn = {"start": None, "last": None, "total": 0.0}
+
+    def turned(rec: StepRecord) -> float:
+        """How far particle 0 has turned [deg]: its end-to-end vector (svk), its angle
+        (rigid), unwrapped."""
+        e = rec.end_to_end[0]
+        a = float(np.arctan2(e[1], e[0])) if sim.particles[0].model != "rigid" \
+            else rec.angle[0]
+        if turn["last"] is not None:
+            turn["total"] += (a - turn["last"] + np.pi) % (2 * np.pi) - np.pi
+        turn["last"] = a
+        return abs(np.degrees(turn["total"]))
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
@@ -73,9 +90,19 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
             writer.coupling_row(rec.time, its, res)
             extra += f"  coupling {its} it, residual {res:.1e}"
         bar.update(s.step_index, rec.time, extra)
+        limit = case.time.stop_after_turn
+        if limit > 0 and turned(rec) >= limit:
+            raise RunComplete(f"particle 0 has turned by {turned_text()} degrees "
+                              f"(time.stop_after_turn = {limit:g}) at t = {rec.time:g} s")
 
+    def turned_text() -> str:
+        return f"{abs(np.degrees(turn['total'])):.1f}"
+
+    done: str | None = None
     try:
         sim.run(on_step)
+    except RunComplete as msg:
+        done = str(msg)
     except SimulationStopped as err:
         stopped = str(err)
     finally:
@@ -84,6 +111,8 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         sim.close()
     if stopped:
         say(comm, f"stopped: {stopped} (results so far are in {outdir})")
+    if done:
+        say(comm, f"done: {done}")
     if case.output.figures and comm.rank == 0:
         from fsi import plots
 

@@ -306,6 +306,8 @@ class SVKSolver:
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
         guess = (un + 0.5 * dt * vn if self.predictor is None
                  else self.predictor(un, vn, 0.5 * dt))
+        if self.prescribed is not None:  # the boundary move, extended elastically
+            guess = un
         self._newton(self._impose(guess, 0), "first Bathe substep")
         self._react()
         uh = self.uk.x.array.copy()
@@ -320,6 +322,8 @@ class SVKSolver:
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
         guess = (uh + 0.5 * dt * vh if self.predictor is None
                  else self.predictor(uh, vh, 0.5 * dt))
+        if self.prescribed is not None:
+            guess = uh
         self._newton(self._impose(guess, 1), "second Bathe substep")
         self._react()
         u1 = self.uk.x.array.copy()

@@ -99,3 +99,22 @@ def test_shapes_catalogue():
         assert np.min(np.linalg.norm(v - corner, axis=1)) < 1e-15
     chord = 0.5 * (v + np.roll(v, -1, axis=0))
     assert np.allclose(m, chord, atol=1e-15)
+
+
+def test_stop_after_turn(tmp_path: Path, capsys):
+    """time.stop_after_turn ends the run normally once particle 0 has turned that far."""
+    text = CASE.replace('model = "svk"\ndensity = 1.3e7', 'model = "rigid"').replace(
+        "end = 2.0", "end = 200.0\nstop_after_turn = 20.0")
+    assert "stop_after_turn" in text and 'model = "rigid"' in text
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    out = tmp_path / "r"
+    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "done: particle 0 has turned by" in printed
+    ts = read_timeseries(out / "timeseries.csv")
+    turned = np.degrees(ts["angle"][-1] - ts["angle"][0])
+    before = np.degrees(ts["angle"][-2] - ts["angle"][0])
+    print("turned", turned, "one step before", before, "at t =", ts["time"][-1])
+    assert abs(turned) >= 20.0 > abs(before)
+    assert ts["time"][-1] < 200.0
