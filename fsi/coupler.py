@@ -22,8 +22,9 @@ import numpy as np
 
 from fsi import flows
 from fsi.case import Case
-from fsi.fluid import SolverError, StokesSolver, total_force_torque
+from fsi.fluid import StokesSolver, total_force_torque
 from fsi.iqn import IQNILS
+from fsi.linalg import SolverError
 from fsi.remesh import MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator, RigidParticle
 from fsi.svk_particle import SVKParticle, n_boundary

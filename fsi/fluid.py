@@ -30,14 +30,11 @@ from petsc4py import PETSc
 
 from fsi import remesh
 from fsi.flows import Flow
+from fsi.linalg import SolverError, check, mumps_lu
 from fsi.matching import match_points
 from fsi.remesh import Timings
 
 _ids = itertools.count()
-
-
-class SolverError(RuntimeError):
-    """A linear or nonlinear solve failed."""
 
 
 def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
@@ -215,19 +212,7 @@ class StokesSolver:
         K_bc.zeroRowsColumns(rows, 1.0)
         self.K_bc = K_bc
         t3 = time.perf_counter()
-        ksp = PETSc.KSP().create(self.comm)
-        ksp.setOptionsPrefix(self.prefix)
-        ksp.setOperators(K_bc)
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
-        ksp.setFromOptions()
-        ksp.setUp()
-        info = pc.getFactorMatrix().getMumpsInfog(1)
-        if info < 0:
-            raise SolverError(f"MUMPS factorisation failed, INFOG(1) = {info}")
-        self.ksp = ksp
+        self.ksp = mumps_lu(self.comm, K_bc, self.prefix, "Stokes")
         t4 = time.perf_counter()
         self.x = dolfinx.fem.Function(W)
         self.D_form = dolfinx.fem.create_form(self.compiled_D, [], mesh, {},
@@ -283,12 +268,7 @@ class StokesSolver:
         out[:] = self.b.array_r
 
     def _check(self, what: str) -> None:
-        reason = self.ksp.getConvergedReason()
-        if reason <= 0:
-            raise SolverError(f"Stokes {what} failed, KSP reason {reason}")
-        info = self.ksp.getPC().getFactorMatrix().getMumpsInfog(1)
-        if info < 0:
-            raise SolverError(f"MUMPS {what} failed, INFOG(1) = {info}")
+        check(self.ksp, f"Stokes {what}")
 
     def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
         """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
@@ -394,19 +374,9 @@ class StokesSolver:
         rows = imap.local_to_global(self.bc_free_owned).astype(PETSc.IntType)
         K_free = self.K.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
-        ksp = PETSc.KSP().create(self.comm)
-        ksp.setOptionsPrefix(self.prefix + "free_")
-        ksp.setOperators(K_free)
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
-        ksp.setFromOptions()
-        ksp.setUp()
-        info = pc.getFactorMatrix().getMumpsInfog(1)
-        if info < 0:
-            raise SolverError(f"MUMPS factorisation (free interfaces) failed, INFOG(1) = {info}")
-        self.K_free, self.ksp_free = K_free, ksp
+        self.K_free = K_free
+        self.ksp_free = mumps_lu(self.comm, K_free, self.prefix + "free_",
+                                 "Stokes, free interfaces")
         self.timings.add("factorization", time.perf_counter() - t0)
 
     def solve_free(
@@ -450,11 +420,7 @@ class StokesSolver:
         X = B.duplicate()
         t1 = time.perf_counter()
         self.ksp_free.matSolve(B, X)
-        reason = self.ksp_free.getConvergedReason()
-        info = self.ksp_free.getPC().getFactorMatrix().getMumpsInfog(1)
-        if reason <= 0 or info < 0:
-            raise SolverError(f"Stokes solve (free interfaces) failed: KSP reason {reason}, "
-                              f"INFOG(1) = {info}")
+        check(self.ksp_free, "Stokes solve (free interfaces)")
         t2 = time.perf_counter()
         xarr = X.getDenseArray()
         out = []

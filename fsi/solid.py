@@ -29,7 +29,7 @@ import numpy as np
 import ufl
 from petsc4py import PETSc
 
-from fsi.fluid import SolverError
+from fsi.linalg import SolverError, check, mumps_lu
 
 _ids = itertools.count()
 
@@ -274,15 +274,9 @@ class SVKSolver:
         dolfinx.fem.petsc.set_bc(b, self.bcs, alpha=0.0)
         M = dolfinx.fem.petsc.assemble_matrix(self.M_form, bcs=self.bcs)
         M.assemble()
-        ksp = PETSc.KSP().create(self.mesh.comm)
-        ksp.setOptionsPrefix(self.prefix + "mass_")
-        ksp.setOperators(M)
-        ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("mumps")
+        ksp = mumps_lu(self.mesh.comm, M, self.prefix + "mass_", "solid mass matrix")
         ksp.solve(b, self.a.x.petsc_vec)
-        if ksp.getConvergedReason() <= 0:
-            raise SolverError("mass-matrix solve for the initial acceleration failed")
+        check(ksp, "mass-matrix solve for the initial acceleration")
         self.a.x.scatter_forward()
         self.accelerated = True
         for obj in (ksp, M, b):
@@ -420,15 +414,9 @@ class SVKSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, bcs)
         x = A.createVecRight()
-        ksp = PETSc.KSP().create(self.mesh.comm)
-        ksp.setOptionsPrefix(self.prefix + "extend_")
-        ksp.setOperators(A)
-        ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("mumps")
+        ksp = mumps_lu(self.mesh.comm, A, self.prefix + "extend_", "solid extension")
         ksp.solve(b, x)
-        if ksp.getConvergedReason() <= 0:
-            raise SolverError("solid extension solve failed")
+        check(ksp, "solid extension solve")
         out = x.array.copy()
         for obj in (ksp, A, b, x):
             obj.destroy()

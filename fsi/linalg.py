@@ -1,0 +1,37 @@
+"""Direct solves with MUMPS: factorise once, check KSP and INFOG(1) every time."""
+
+from __future__ import annotations
+
+from mpi4py import MPI
+
+from petsc4py import PETSc
+
+
+class SolverError(RuntimeError):
+    """A linear or nonlinear solve failed."""
+
+
+def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
+    """A KSP (preonly + MUMPS LU, options under ``prefix``) with ``A`` factorised."""
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType("mumps")
+    ksp.setFromOptions()
+    ksp.setUp()
+    info = pc.getFactorMatrix().getMumpsInfog(1)
+    if info < 0:
+        ksp.destroy()
+        raise SolverError(f"MUMPS factorisation ({what}) failed, INFOG(1) = {info}")
+    return ksp
+
+
+def check(ksp: PETSc.KSP, what: str) -> None:
+    """Raise unless the last solve of ``ksp`` converged and MUMPS reported no error."""
+    reason = ksp.getConvergedReason()
+    info = ksp.getPC().getFactorMatrix().getMumpsInfog(1)
+    if reason <= 0 or info < 0:
+        raise SolverError(f"{what} failed: KSP reason {reason}, INFOG(1) = {info}")
