@@ -334,7 +334,8 @@ class SVKSolver:
         out = guess.reshape(-1, 2)
         # carry the boundary's correction into the body (linear elastic extension), so
         # Newton does not start from elements squashed against the moved boundary
-        keep = (self.inertia_on.value, self.A0.value, self.B0.value,
+        # (Constant.value is a view of the constant's storage: copy the numbers)
+        keep = (float(self.inertia_on.value), float(self.A0.value), float(self.B0.value),
                 self.v_known.x.array.copy(), self.a_known.x.array.copy())
         try:
             d = self.extend(nodes, values[i] - out[nodes])
