@@ -126,6 +126,10 @@ class SVKSolver:
         )
         self.R_form = dolfinx.fem.form(R)
         self.J_form = dolfinx.fem.form(ufl.derivative(R, u, ufl.TrialFunction(V)))
+        # tangent stiffness of the material alone (no inertia, damping or substep
+        # constants), for extending a boundary move into the body
+        self.K_form = dolfinx.fem.form(
+            ufl.derivative(ufl.inner(S_el, dE) * dx, u, ufl.TrialFunction(V)))
         self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * dx)
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
@@ -147,6 +151,9 @@ class SVKSolver:
         self.reactions: list[np.ndarray] = []
         self._g_bc = dolfinx.fem.Function(V)
         self.active_bcs = self.bcs
+        self._g_ext = dolfinx.fem.Function(V)  # extend(): boundary values
+        self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
+        self._ksp_ext: PETSc.KSP | None = None
         self._setup_snes()
         self.newton_iterations = 0
         self.accelerated = False  # a(0) not yet made consistent
@@ -298,11 +305,13 @@ class SVKSolver:
         self._use_substep(0)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
-        guess = (un + 0.5 * dt * vn if self.predictor is None
-                 else self.predictor(un, vn, 0.5 * dt))
         if self.prescribed is not None:  # the boundary move, extended elastically
-            guess = un
-        self._newton(self._impose(guess, 0), "first Bathe substep")
+            guess = self._impose(un, 0)
+        elif self.predictor is not None:
+            guess = self.predictor(un, vn, 0.5 * dt)
+        else:
+            guess = un + 0.5 * dt * vn
+        self._newton(guess, "first Bathe substep")
         self._react()
         uh = self.uk.x.array.copy()
         vh = 4.0 / dt * (uh - un) - vn
@@ -314,11 +323,13 @@ class SVKSolver:
         self._use_substep(1)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
-        guess = (uh + 0.5 * dt * vh if self.predictor is None
-                 else self.predictor(uh, vh, 0.5 * dt))
         if self.prescribed is not None:
-            guess = uh
-        self._newton(self._impose(guess, 1), "second Bathe substep")
+            guess = self._impose(uh, 1)
+        elif self.predictor is not None:
+            guess = self.predictor(uh, vh, 0.5 * dt)
+        else:
+            guess = uh + 0.5 * dt * vh
+        self._newton(guess, "second Bathe substep")
         self._react()
         u1 = self.uk.x.array.copy()
         v1 = (un - 4.0 * uh + 3.0 * u1) / dt
@@ -326,23 +337,13 @@ class SVKSolver:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
         self.t += dt
 
-    def _impose(self, guess: np.ndarray, i: int) -> np.ndarray:
-        """Newton start with the prescribed displacements of substep i (if any)."""
-        if self.prescribed is None:
-            return guess
+    def _impose(self, start: np.ndarray, i: int) -> np.ndarray:
+        """Newton start for substep i with prescribed displacements: ``start`` with the
+        boundary's move carried into the body (linear elastic extension), so Newton
+        does not start from elements squashed against the moved boundary."""
         nodes, values = self.prescribed
-        out = guess.reshape(-1, 2)
-        # carry the boundary's correction into the body (linear elastic extension), so
-        # Newton does not start from elements squashed against the moved boundary
-        # (Constant.value is a view of the constant's storage: copy the numbers)
-        keep = (float(self.inertia_on.value), float(self.A0.value), float(self.B0.value),
-                self.v_known.x.array.copy(), self.a_known.x.array.copy())
-        try:
-            d = self.extend(nodes, values[i] - out[nodes])
-        finally:
-            self.inertia_on.value, self.A0.value, self.B0.value = keep[:3]
-            self.v_known.x.array[:], self.a_known.x.array[:] = keep[3], keep[4]
-        out = out + d.reshape(-1, 2)
+        out = start.reshape(-1, 2)
+        out = out + self.extend(nodes, values[i] - out[nodes]).reshape(-1, 2)
         out[nodes] = values[i]
         return out.ravel()
 
@@ -383,43 +384,31 @@ class SVKSolver:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
         self.t, self.accelerated = st[3], st[4]
 
-    def static_residual(self) -> np.ndarray:
-        """Internal minus body forces at the current u, at rest: f_int(u) - f_body
-        (nodal, (n_nodes, 2)); what the outside must supply for equilibrium."""
-        self.inertia_on.value = 0.0
-        self.A0.value = self.B0.value = 0.0
-        self.uk.x.array[:] = self.u.x.array
-        self.v_known.x.array[:] = 0.0
-        self.a_known.x.array[:] = 0.0
-        b = dolfinx.fem.petsc.assemble_vector(self.R_form)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        out = b.array.reshape(-1, 2).copy()
-        b.destroy()
-        return out
-
     def extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
         """A field with the given values at ``nodes`` (n, 2), extended into the body
-        by the tangent-stiffness (linear elastic) solution at the current u."""
-        self.inertia_on.value = 0.0
-        self.A0.value = self.B0.value = 0.0
+        by the material's tangent stiffness at the current u (touches no substep state
+        but the Newton unknown, which every solve sets first)."""
         self.uk.x.array[:] = self.u.x.array
-        self.v_known.x.array[:] = 0.0
-        self.a_known.x.array[:] = 0.0
-        g = dolfinx.fem.Function(self.V)
+        g = self._g_ext
+        g.x.array[:] = 0.0
         g.x.array.reshape(-1, 2)[nodes] = values
         bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
-        A = dolfinx.fem.petsc.assemble_matrix(self.J_form, bcs=bcs)
+        A = self._K_ext
+        A.zeroEntries()
+        dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=bcs)
         A.assemble()
         b = A.createVecLeft()
-        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [bcs])
+        dolfinx.fem.petsc.apply_lifting(b, [self.K_form], [bcs])
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, bcs)
         x = A.createVecRight()
-        ksp = mumps_lu(self.mesh.comm, A, self.prefix + "extend_", "solid extension")
-        ksp.solve(b, x)
-        check(ksp, "solid extension solve")
+        if self._ksp_ext is None:
+            self._ksp_ext = mumps_lu(self.mesh.comm, A, self.prefix + "extend_",
+                                     "solid extension")
+        self._ksp_ext.solve(b, x)  # refactorises: A changed since the last solve
+        check(self._ksp_ext, "solid extension solve")
         out = x.array.copy()
-        for obj in (ksp, A, b, x):
+        for obj in (b, x):
             obj.destroy()
         return out
 
@@ -440,8 +429,9 @@ class SVKSolver:
         return float(np.sqrt(max(val, 0.0) / self.area))
 
     def destroy(self) -> None:
-        for obj in (self.snes, self._lu, self.J, self.b, self.M):
-            obj.destroy()
+        for obj in (self.snes, self._lu, self.J, self.b, self.M, self._K_ext, self._ksp_ext):
+            if obj is not None:
+                obj.destroy()
 
 
 class _Woodbury:
