@@ -246,15 +246,24 @@ class StokesSolver:
         return InterfaceDofs(dofs, point, owned, len(loop))
 
     # ------------------------------------------------------------------ solves
-    def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray) -> None:
-        """Right-hand side -K g (g on the Dirichlet dofs) into ``out`` (owned entries)."""
+    def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray,
+             forces: dict[int, np.ndarray] | None = None,
+             bc_owned: np.ndarray | None = None) -> None:
+        """Right-hand side -K g (g on the Dirichlet dofs) into ``out`` (owned entries).
+
+        ``forces`` {particle: (n, 2)}: particles whose interface is free (velocities
+        ignored), with the nodal force the fluid exerts on them, so the momentum rows
+        there read (K x)_i = -f_i; ``bc_owned``: the Dirichlet rows of the
+        factorisation solved with (default: all interfaces Dirichlet).
+        """
+        forces = forces or {}
         g = self.g.x.array
         if walls:
             g[:] = self.g_wall.x.array
         else:
             g[:] = 0.0
-        for itf, vel in zip(self.interfaces, velocities, strict=True):
-            if vel is None:
+        for k, (itf, vel) in enumerate(zip(self.interfaces, velocities, strict=True)):
+            if vel is None or k in forces:
                 continue
             for c in range(2):
                 g[itf.dofs[c]] = vel[itf.point[c], c]
@@ -264,11 +273,59 @@ class StokesSolver:
             self.b.axpy(1.0, self.b_body)
         if walls and self.b_out is not None:
             self.b.axpy(1.0, self.b_out)
-        self.b.array[self.bc_owned] = g[self.bc_owned]
-        out[:] = self.b.array_r
+        arr = self.b.array
+        for k, f in forces.items():
+            itf = self.interfaces[k]
+            for c in range(2):
+                own = itf.owned[c]
+                arr[itf.dofs[c][own]] -= f[itf.point[c][own], c]
+        bc = self.bc_owned if bc_owned is None else bc_owned
+        arr[bc] = g[bc]
+        out[:] = arr
 
-    def _check(self, what: str) -> None:
-        check(self.ksp, f"Stokes {what}")
+    def _solve_columns(self, ksp: PETSc.KSP, m: int, fill: Callable[[int, np.ndarray], None],
+                       what: str) -> np.ndarray:
+        """One multi-right-hand-side solve on ``ksp``: ``fill(j, column)`` writes the
+        owned entries of right-hand side j; returns the solutions (owned, one column
+        each)."""
+        t0 = time.perf_counter()
+        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
+        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
+        B.setUp()
+        barr = B.getDenseArray()
+        for j in range(m):
+            fill(j, barr[:, j])
+        B.assemble()
+        X = B.duplicate()
+        t1 = time.perf_counter()
+        if m == 1:
+            bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
+            ksp.solve(bv, xv)
+            B.restoreDenseColumnVec(0)
+            X.restoreDenseColumnVec(0)
+        else:
+            ksp.matSolve(B, X)
+        check(ksp, what)
+        t2 = time.perf_counter()
+        xarr = X.getDenseArray().copy()
+        B.destroy()
+        X.destroy()
+        self.timings.add("solves", t2 - t1)
+        self.timings.add("transfer", t1 - t0)
+        return xarr
+
+    def _gather(self, arr: np.ndarray, particles: list[int]) -> list[np.ndarray]:
+        """Values of an owned dof array at each listed particle's loop points (n, 2),
+        summed over ranks (every interface dof is owned by one rank)."""
+        out = []
+        for k in particles:
+            itf = self.interfaces[k]
+            v = np.zeros((itf.n_points, 2))
+            for c in range(2):
+                own = itf.owned[c]
+                np.add.at(v[:, c], itf.point[c][own], arr[itf.dofs[c][own]])
+            out.append(self.comm.allreduce(v, op=MPI.SUM))
+        return out
 
     def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
         """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
@@ -288,39 +345,18 @@ class StokesSolver:
         ends up holding the last solution. With ``keep`` the solutions are kept
         (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
         """
+        xarr = self._solve_columns(
+            self.ksp, len(problems), lambda j, col: self._rhs(*problems[j], col), "Stokes solve")
         t0 = time.perf_counter()
-        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
-        m = len(problems)
-        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
-        B.setUp()
-        barr = B.getDenseArray()
-        for j, (vel, walls) in enumerate(problems):
-            self._rhs(vel, walls, barr[:, j])
-        B.assemble()
-        X = B.duplicate()
-        t1 = time.perf_counter()
-        if m == 1:
-            bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
-            self.ksp.solve(bv, xv)
-            B.restoreDenseColumnVec(0)
-            X.restoreDenseColumnVec(0)
-        else:
-            self.ksp.matSolve(B, X)
-        self._check("solve")
-        t2 = time.perf_counter()
-        xarr = X.getDenseArray()
         if keep:
-            self.kept = xarr.copy()
+            self.kept = xarr
         xv = self.x.x.petsc_vec
         out = []
-        for j in range(m):
+        for j in range(len(problems)):
             xv.array[:] = xarr[:, j]
             out.append(self.interface_forces(xv))
         self.x.x.scatter_forward()
-        B.destroy()
-        X.destroy()
-        self.timings.add("solves", t2 - t1)
-        self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
+        self.timings.add("transfer", time.perf_counter() - t0)
         return out
 
     def combine(self, weights: np.ndarray) -> None:
@@ -333,15 +369,7 @@ class StokesSolver:
         self.K.mult(xv, self.r)
         if self.b_body is not None:
             self.r.axpy(-1.0, self.b_body)
-        r = self.r.array_r
-        out = []
-        for itf in self.interfaces:
-            f = np.zeros((itf.n_points, 2))
-            for c in range(2):
-                own = itf.owned[c]
-                np.add.at(f[:, c], itf.point[c][own], -r[itf.dofs[c][own]])
-            out.append(self.comm.allreduce(f, op=MPI.SUM))
-        return out
+        return self._gather(-self.r.array_r, list(range(len(self.interfaces))))
 
     def dissipation(self) -> float:
         """Viscous dissipation rate of ``self.x``, int 2 mu eps : eps [W/m]."""
@@ -390,73 +418,23 @@ class StokesSolver:
         The force on the fluid at a free interface is minus the force on the particle,
         so the momentum rows there read (K x)_i = -f_i.
         """
+        def fill(j: int, col: np.ndarray) -> None:
+            vel, walls, forces = problems[j]
+            self._rhs(vel, walls, col, dict(zip(self.free, forces, strict=True)),
+                      self.bc_free_owned)
+        xarr = self._solve_columns(self.ksp_free, len(problems), fill,
+                                   "Stokes solve (free interfaces)")
         t0 = time.perf_counter()
-        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
-        m = len(problems)
-        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
-        B.setUp()
-        barr = B.getDenseArray()
-        g = self.g.x.array
-        for j, (vel, walls, forces) in enumerate(problems):
-            g[:] = self.g_wall.x.array if walls else 0.0
-            for k, (itf, v) in enumerate(zip(self.interfaces, vel, strict=True)):
-                if v is None or k in self.free:
-                    continue
-                for c in range(2):
-                    g[itf.dofs[c]] = v[itf.point[c], c]
-            self.K.mult(self.g.x.petsc_vec, self.b)
-            self.b.scale(-1.0)
-            if walls and self.b_out is not None:
-                self.b.axpy(1.0, self.b_out)
-            arr = self.b.array
-            for k, f in zip(self.free, forces, strict=True):
-                itf = self.interfaces[k]
-                for c in range(2):
-                    own = itf.owned[c]
-                    arr[itf.dofs[c][own]] -= f[itf.point[c][own], c]
-            arr[self.bc_free_owned] = g[self.bc_free_owned]
-            barr[:, j] = arr
-        B.assemble()
-        X = B.duplicate()
-        t1 = time.perf_counter()
-        self.ksp_free.matSolve(B, X)
-        check(self.ksp_free, "Stokes solve (free interfaces)")
-        t2 = time.perf_counter()
-        xarr = X.getDenseArray()
-        out = []
-        for j in range(m):
-            per = []
-            for k in self.free:
-                itf = self.interfaces[k]
-                v = np.zeros((itf.n_points, 2))
-                for c in range(2):
-                    own = itf.owned[c]
-                    v[itf.point[c][own], c] = xarr[itf.dofs[c][own], j]
-                per.append(self.comm.allreduce(v, op=MPI.SUM))
-            out.append(per)
-        self.last_free = xarr[:, -1].copy()
-        B.destroy()
-        X.destroy()
-        self.timings.add("solves", t2 - t1)
-        self.timings.add("transfer", (t1 - t0) + (time.perf_counter() - t2))
+        out = [self._gather(xarr[:, j], self.free) for j in range(len(problems))]
+        self.timings.add("transfer", time.perf_counter() - t0)
         return out
 
     def destroy(self) -> None:
-        for name in ("ksp_free", "K_free"):
+        for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()
             setattr(self, name, None)
-        for name in ("ksp", "K", "K_bc"):
-            obj = getattr(self, name, None)
-            if obj is not None:
-                obj.destroy()
-            setattr(self, name, None)
-        for name in ("b", "r", "b_body", "b_out"):
-            obj = getattr(self, name, None)
-            if obj is not None:
-                obj.destroy()
-                setattr(self, name, None)
 
 
 def total_force_torque(
