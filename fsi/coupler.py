@@ -88,6 +88,7 @@ class Simulation:
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
         self.strong = case.coupling.scheme == "strong" and bool(self.flexible)
         self.iqn = IQNILS(case.coupling.reuse) if self.strong else None
+        self.split = self._split() if self.strong else None
         self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
         self._geo_prev: list | None = None  # strong: last mesh's background/mode forces
         self.t = 0.0
@@ -240,15 +241,15 @@ class Simulation:
         self.t += dt
         self.step_index += 1
 
-    def _geometry(self) -> tuple[list, list, Callable]:
+    def _geometry(self) -> tuple[list, list, list, Callable]:
         """Rigid-mode data of the svk particles on this step's mesh, for both splits.
 
         Returns the Dirichlet velocities of the other particles (rigid ones at their
-        velocity), the rank-3 rigid-mode loads (F, Q) per svk particle, and
-        ``geometric(j, frac, v)``: the change of the fluid load over the step from the
-        change of configuration, extrapolated from the last two meshes as for rigid
-        particles (second order): background force and rigid-mode responses at the
-        same material nodes.
+        velocity), the rank-3 rigid-mode loads (F, Q) per svk particle, its background
+        force and rigid-mode responses on this mesh, and ``geometric(j, frac, v)``: the
+        change of the fluid load over the step from the change of configuration,
+        extrapolated from the last two meshes as for rigid particles (second order):
+        background force and rigid-mode responses at the same material nodes.
         """
         loops = self.loops_now
         n = len(self.particles)
@@ -277,8 +278,7 @@ class Simulation:
             d_modes = geo[j][1] - prev[j][1]
             q = lowrank[j][1] @ self.flexible[j].embed(v)
             return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
-        self._background = [g[0] for g in geo]
-        return base, lowrank, geometric
+        return base, lowrank, geo, geometric
 
     def _split(self) -> str:
         """Which side takes which interface condition (case key coupling.split).
@@ -312,8 +312,8 @@ class Simulation:
         """
         loops = self.loops_now
         cp = self.case.coupling
-        split = self.split = self._split()
-        base, lowrank, geometric = self._geometry()
+        split = self.split
+        base, lowrank, geo, geometric = self._geometry()
         if split == "motion":
             self.fluid.factor_free(self.flexible_idx)
         fresh = [not p.solver.accelerated for p in self.flexible]
@@ -324,7 +324,7 @@ class Simulation:
             for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
                 if np.any(p.solver.v.x.array):
                     continue
-                bg, modes = self._geo_prev[j]
+                bg, modes = geo[j]
                 A = np.column_stack([self._wrench(m, k) for m in modes])
                 q = np.linalg.solve(A, -self._wrench(bg, k))
                 p.set_rigid_velocity(q)
@@ -423,7 +423,7 @@ class Simulation:
         self.last_coupling = {"velocity": new_1 if split == "load" else v1,
                               "fluid_velocity": v1 if split == "load" else new_1,
                               "applied": applied, "geometric": geometry,
-                              "background": self._background, "work": work}
+                              "background": [g[0] for g in geo], "work": work}
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""

@@ -144,10 +144,9 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
     for i, j in enumerate(picks):
         plotter.subplot(i // cols, i % cols)
         grid = _fluid_grid(d, steps[j])
-        idx = j  # solids are written at the same output steps as the fluid
         parts = []
-        for k in ks:
-            sf = fdir / f"solid_{k}_{idx:06d}.vtu"
+        for k in ks:  # solids are written at the same output steps as the fluid
+            sf = fdir / f"solid_{k}_{j:06d}.vtu"
             if sf.exists():
                 g = pv.read(sf)
                 parts.append(g.warp_by_vector("displacement", factor=1.0))
@@ -195,8 +194,7 @@ def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     if not fields:
         return None
     pv.OFF_SCREEN = True
-    last = fields[-1].name.rsplit("_r", 1)[0]
-    grid = pv.merge([pv.read(f) for f in fields if f.name.rsplit("_r", 1)[0] == last])
+    grid = _fluid_grid(results, fields[-1].name.rsplit("_r", 1)[0])
     ts = read_timeseries(results / "timeseries.csv")
     last = ts["time"] == ts["time"].max()
     cx, cy = float(np.mean(ts["x"][last])), float(np.mean(ts["y"][last]))

@@ -47,7 +47,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     start = time.perf_counter()
     stopped: str | None = None
 
-    turn = {"start": None, "last": None, "total": 0.0}
+    turn = {"last": None, "total": 0.0}
 
     def turned(rec: StepRecord) -> float:
         """How far particle 0 has turned [deg]: its end-to-end vector (svk), its angle
@@ -62,7 +62,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
-            say(comm, f"strong coupling, split {s._split()!r} (the explicit scheme's "
+            say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
                       f"estimated stable time step 2 m/R = {s.dt_stable:.4g} s; "
                       f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
@@ -91,12 +91,9 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
             extra += f"  coupling {its} it, residual {res:.1e}"
         bar.update(s.step_index, rec.time, extra)
         limit = case.time.stop_after_turn
-        if limit > 0 and turned(rec) >= limit:
-            raise RunComplete(f"particle 0 has turned by {turned_text()} degrees "
+        if limit > 0 and (deg := turned(rec)) >= limit:
+            raise RunComplete(f"particle 0 has turned by {deg:.1f} degrees "
                               f"(time.stop_after_turn = {limit:g}) at t = {rec.time:g} s")
-
-    def turned_text() -> str:
-        return f"{abs(np.degrees(turn['total'])):.1f}"
 
     done: str | None = None
     try:

@@ -131,7 +131,7 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     case = load(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
-        assert sim._split() == "motion"
+        assert sim.split == "motion"
         for _ in range(10):
             forces, F0, A = sim.prepare()
             sim.advance(forces, F0, A)
