@@ -102,9 +102,17 @@ class Simulation:
 
     # ------------------------------------------------------------------ geometry
     def _snap(self, a: np.ndarray | float) -> np.ndarray | float:
-        """Round geometry handed to gmsh to 1e-12 of the channel height, so that
-        round-off (e.g. serial vs MPI) does not flip a Delaunay edge of the mesh."""
-        q = 1e-12 * self.case.channel.height
+        """Round the geometry handed to gmsh to q = 1e-5 of the boundary mesh size.
+
+        gmsh's mesh is a discontinuous function of its input: a point moved by 2e-14 m
+        flipped an edge and changed a torque by 3e-8 (tests/test_mpi.py's case). Round-
+        off (serial vs MPI, another MUMPS ordering) moves the particles by up to 6e-16 m
+        in that case, so a rounded coordinate differs with probability ~6e-16 m / q
+        per coordinate and remesh: it happened within eight steps at the former
+        quantum of 1e-12 of the channel height; at q = 4e-9 m it is ~3e-4 per run of
+        that case (224 coordinates, nine meshes). The mesh boundary is then off the
+        particle by < q / 2 = 2e-9 m, against a straight-chord error h^2 / 8R ~ 1e-5 m."""
+        q = 1e-5 * self.case.mesh.size_near
         return np.round(np.asarray(a) / q) * q
 
     def loops(self) -> list[np.ndarray]:

@@ -64,11 +64,22 @@ def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
         c = p.center
         F_solid = f_ext.sum(axis=0)
         T_solid = float(np.sum((x[:, 0] - c[0]) * f_ext[:, 1] - (x[:, 1] - c[1]) * f_ext[:, 0]))
-        F_fluid, T_fluid = total_force_torque(forces[0], sim.loops_now[0], c)
+        # the fluid's nodal forces at the solid's loop nodes: exactly the solid's load
+        # (so its power on any solid velocity, which is what the fluid is given, too)
+        F_fluid, T_fluid = total_force_torque(forces[0], p.loop_points(), c)
         print("fluid", F_fluid, T_fluid, "solid", F_solid, T_solid)
         scale = abs(T_fluid) / 0.0045
         assert np.abs(F_solid - F_fluid).max() < 1e-12 * scale
         assert abs(T_solid - T_fluid) < 1e-12 * abs(T_fluid)
+        # the fluid mesh's loop is the solid's rounded to q (Simulation._snap): its
+        # lever arms differ by at most q / sqrt(2)
+        q = 1e-5 * case.mesh.size_near
+        snapped = np.abs(sim.loops_now[0] - p.loop_points())
+        assert snapped.max() <= 0.5 * q * (1 + 1e-9)
+        _, T_mesh = total_force_torque(forces[0], sim.loops_now[0], c)
+        bound = q / np.sqrt(2) * np.linalg.norm(forces[0], axis=1).sum()
+        print("torque on the fluid mesh", T_mesh, "bound", bound)
+        assert abs(T_mesh - T_solid) <= bound
         assert abs(T_fluid) > 0  # a torque is actually transferred
     finally:
         sim.close()

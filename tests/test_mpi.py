@@ -55,14 +55,15 @@ CASE = textwrap.dedent("""
 """)
 
 
-def run(tmp_path: Path, name: str, text: str, ranks: int) -> dict[str, np.ndarray]:
+def run(tmp_path: Path, name: str, text: str, ranks: int, petsc_options: str = ""
+        ) -> dict[str, np.ndarray]:
     f = tmp_path / f"{name}.toml"
     f.write_text(text)
-    out = tmp_path / f"{name}-{ranks}"
+    out = tmp_path / f"{name}-{ranks}{'-opts' if petsc_options else ''}"
     cmd = [str(BIN / "fsi"), "run", str(f), "-o", str(out), "--quiet"]
     if ranks > 1:
         cmd = [MPIRUN, "-n", str(ranks), *cmd]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env = dict(os.environ, OMP_NUM_THREADS="1", PETSC_OPTIONS=petsc_options)
     res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
     return read_timeseries(out / "timeseries.csv")
@@ -83,13 +84,32 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     serial = run(tmp_path, f"{kind}-{model}", text, 1)
     parallel = run(tmp_path, f"{kind}-{model}", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
-    # direct solvers everywhere, and the geometry handed to gmsh is snapped to 1e-12 of
-    # the channel height so round-off cannot flip a mesh edge: measured agreement is
-    # ~1e-11 (positions) to ~4e-10 (torque, relative to its start-up peak)
+    # direct solvers everywhere, and the geometry handed to gmsh is snapped to 1e-5 of
+    # the mesh size so that round-off does not flip a mesh edge (Simulation._snap):
+    # measured agreement is to the CSV's digits, torque to 2e-11 of its peak, also
+    # with other MUMPS orderings (icntl_7 = 0, 2, 6) in place of the second rank
+    compare(serial, parallel, f"{kind} {model}")
+
+
+def compare(serial: dict[str, np.ndarray], other: dict[str, np.ndarray], what: str) -> None:
     for col, scale, tol in (("x", 0.009, 1e-9), ("y", 0.009, 1e-9), ("angle", 1.0, 1e-9),
                             ("angular_velocity", 0.15, 1e-8), ("torque", None, 1e-7)):
-        s, p = serial[col], parallel[col]
+        s, p = serial[col], other[col]
         ref = scale if scale is not None else np.abs(s).max()
         err = np.abs(s - p).max() / ref
-        print(kind, model, col, err)
+        print(what, col, err)
         assert err < tol
+
+
+def test_other_mumps_ordering_matches(tmp_path: Path):
+    """Round-off alone (here: AMD instead of the default ordering, serial) must not
+    change the mesh. With the geometry snapped to 1e-12 of the channel height a
+    rounded point moved by one quantum at t = 1.5 s, gmsh flipped an edge and the
+    angular velocity changed by 2e-8 of its scale (as it did in CI between 1 and 2
+    ranks)."""
+    text = CASE.replace("KIND", "poiseuille").replace("MODEL", "rigid")
+    ref = run(tmp_path, "rigid", text, 1)
+    amd = run(tmp_path, "rigid", text, 1, " ".join(
+        f"-fsi_stokes_0_{sub}mat_mumps_icntl_7 0" for sub in ("", "free_")))
+    assert len(ref["time"]) == len(amd["time"]) == 2 * 9
+    compare(ref, amd, "amd ordering")
