@@ -55,14 +55,14 @@ class StepRecord:
 def make_particles(case: Case, comm: MPI.Comm) -> list:
     """The case's particles as rigid or svk models."""
     out: list = []
-    for p in case.particles:
+    for k, p in enumerate(case.particles):
         shape = p.shape_object()
         q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
         if p.model == "rigid":
             n = n_boundary(shape.perimeter(), case.mesh.size_near)
             out.append(RigidParticle(shape, p.density, n, q))
         else:
-            out.append(SVKParticle.from_case(p, case.mesh, comm))
+            out.append(SVKParticle.from_case(p, case.mesh, comm, f"fsi_svk_{k}_"))
     return out
 
 

@@ -12,7 +12,6 @@ Because Stokes is linear, many right-hand sides share one factorisation.
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,8 +32,6 @@ from fsi.flows import Flow
 from fsi.linalg import SolverError, check, mumps_lu
 from fsi.matching import match_points
 from fsi.remesh import Timings
-
-_ids = itertools.count()
 
 
 def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
@@ -64,13 +61,16 @@ class StokesSolver:
         flow: Flow,
         timings: Timings | None = None,
         body_force: Callable[[np.ndarray], np.ndarray] | None = None,
+        prefix: str = "fsi_stokes_",
     ) -> None:
-        """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions)."""
+        """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions).
+        PETSc options for its factorisations go under ``prefix`` (and ``prefix``
+        + "free_" for the free-interface one), e.g. -fsi_stokes_mat_mumps_icntl_7."""
         self.comm = comm
         self.flow = flow
         self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
-        self.prefix = f"fsi_stokes_{next(_ids)}_"
+        self.prefix = prefix
         # gmsh meshes carry an equispaced P2 coordinate element
         coord = basix.ufl.element(
             "Lagrange", "triangle", 2, basix.LagrangeVariant.equispaced, shape=(2,)

@@ -17,7 +17,6 @@ compiled form serves both substeps and every step.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -30,8 +29,6 @@ import ufl
 from petsc4py import PETSc
 
 from fsi.linalg import SolverError, check, mumps_lu
-
-_ids = itertools.count()
 
 
 @dataclass(frozen=True)
@@ -66,10 +63,13 @@ class SVKSolver:
         body_force: tuple[float, float] = (0.0, 0.0),
         damping: tuple[float, float] = (0.0, 0.0),
         length_scale: float = 1.0,
+        prefix: str = "fsi_svk_",
     ) -> None:
+        """PETSc options go under ``prefix`` (the simulation gives particle k
+        ``fsi_svk_k_``): SNES options directly, its LU ``lu_``, mass ``mass_``."""
         self.mesh = mesh
         self.material = material
-        self.prefix = f"fsi_svk_{next(_ids)}_"
+        self.prefix = prefix
         V = dolfinx.fem.functionspace(mesh, ("Lagrange", degree, (2,)))
         self.V = V
         self.bcs = []

@@ -89,10 +89,10 @@ class SVKParticle:
     model = "svk"
 
     def __init__(self, shape, material: Material, size: float, center: np.ndarray,
-                 angle: float, damping_ratio: float = 0.0) -> None:
+                 angle: float, damping_ratio: float = 0.0, prefix: str = "fsi_svk_") -> None:
         self.shape = shape
         mesh = reference_mesh(shape, size, angle, center)
-        self.solver = SVKSolver(mesh, material, length_scale=shape.length)
+        self.solver = SVKSolver(mesh, material, length_scale=shape.length, prefix=prefix)
         if damping_ratio > 0.0:
             w1, w2 = self.solver_frequencies()
             self.solver.alpha.value, self.solver.beta.value = rayleigh_coefficients(
@@ -117,7 +117,8 @@ class SVKParticle:
                      for sgn in (1.0, -1.0)]
 
     @classmethod
-    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm) -> SVKParticle:
+    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm,
+                  prefix: str = "fsi_svk_") -> SVKParticle:
         mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane, p.law)
         # default: size_near, but at least four elements through the thickness so a
         # slender particle can bend
@@ -125,7 +126,7 @@ class SVKParticle:
         size = mesh.solid_size if mesh.solid_size > 0 else min(mesh.size_near,
                                                                 0.25 * shape.width)
         out = cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
-                  p.damping_ratio)
+                  p.damping_ratio, prefix)
         out.bend(p.curvature)
         return out
 

@@ -63,9 +63,12 @@ def run(tmp_path: Path, name: str, text: str, ranks: int, petsc_options: str = "
     cmd = [str(BIN / "fsi"), "run", str(f), "-o", str(out), "--quiet"]
     if ranks > 1:
         cmd = [MPIRUN, "-n", str(ranks), *cmd]
-    env = dict(os.environ, OMP_NUM_THREADS="1", PETSC_OPTIONS=petsc_options)
+    env = dict(os.environ, OMP_NUM_THREADS="1",
+               PETSC_OPTIONS=petsc_options + " -options_left" if petsc_options else "")
     res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
+    # every option given was used (PETSc lists the unused ones at exit)
+    assert "Option left" not in res.stdout + res.stderr, res.stdout + res.stderr
     return read_timeseries(out / "timeseries.csv")
 
 
@@ -109,7 +112,6 @@ def test_other_mumps_ordering_matches(tmp_path: Path):
     ranks)."""
     text = CASE.replace("KIND", "poiseuille").replace("MODEL", "rigid")
     ref = run(tmp_path, "rigid", text, 1)
-    amd = run(tmp_path, "rigid", text, 1, " ".join(
-        f"-fsi_stokes_0_{sub}mat_mumps_icntl_7 0" for sub in ("", "free_")))
+    amd = run(tmp_path, "rigid", text, 1, "-fsi_stokes_mat_mumps_icntl_7 0")
     assert len(ref["time"]) == len(amd["time"]) == 2 * 9
     compare(ref, amd, "amd ordering")
