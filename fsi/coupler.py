@@ -90,6 +90,9 @@ class Simulation:
         self.iqn = IQNILS(case.coupling.reuse) if self.strong else None
         self.split = self._split() if self.strong else None
         self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
+        # strong coupling: called after every coupling iteration with (iteration,
+        # residual), e.g. to report a slow step
+        self.on_iteration: Callable[[int, float], None] | None = None
         self._geo_prev: list | None = None  # strong: last mesh's background/mode forces
         self.t = 0.0
         self.step_index = 0
@@ -398,6 +401,8 @@ class Simulation:
             # (quiescent fluid)
             resid = float(np.abs(hx - x).max()) / max(scale, float(np.abs(hx).max()))
             iterations = it
+            if self.on_iteration is not None:
+                self.on_iteration(it, resid)
             if resid <= cp.tolerance:
                 break
             x = self.iqn.update(x, hx)

@@ -14,7 +14,7 @@ import numpy as np
 from fsi.case import Case
 from fsi.coupler import Simulation, SimulationStopped, StepRecord
 from fsi.output import ResultWriter
-from fsi.progress import Progress
+from fsi.progress import Progress, StepWatch
 
 
 @dataclass
@@ -60,6 +60,28 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         turn["last"] = a
         return abs(np.degrees(turn["total"]))
 
+    watch = StepWatch()
+    counts = {"newton": 0, "retries": 0}
+
+    def solid_counts() -> tuple[int, int]:
+        return (sum(p.solver.newton_iterations for p in sim.flexible),
+                sum(p.solver.newton_retries for p in sim.flexible))
+
+    def on_iteration(it: int, resid: float) -> None:
+        """A step running for over a minute says where it is, every minute."""
+        if (wall := watch.due()) is None:
+            return
+        newton, retries = solid_counts()
+        if bar.enabled and bar.tty:
+            print(file=bar.stream)
+        say(comm, f"t = {sim.t:g} s: this step has run {wall:.0f} s: coupling iteration "
+                  f"{it} (max {case.coupling.max_iterations}), residual {resid:.2e} "
+                  f"(tolerance {case.coupling.tolerance:g}); the solid's Newton took "
+                  f"{newton - counts['newton']} iterations, {retries - counts['retries']} "
+                  "solves needed the line-search retry")
+
+    sim.on_iteration = on_iteration
+
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
             say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
@@ -94,6 +116,8 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         if limit > 0 and (deg := turned(rec)) >= limit:
             raise RunComplete(f"particle 0 has turned by {deg:.1f} degrees "
                               f"(time.stop_after_turn = {limit:g}) at t = {rec.time:g} s")
+        watch.start()
+        counts["newton"], counts["retries"] = solid_counts()
 
     done: str | None = None
     try:

@@ -156,6 +156,7 @@ class SVKSolver:
         self._ksp_ext: PETSc.KSP | None = None
         self._setup_snes()
         self.newton_iterations = 0
+        self.newton_retries = 0  # Newton solves that needed the line-search retry
         self.accelerated = False  # a(0) not yet made consistent
         # optional Newton start for a substep: predictor(u, v, tau) -> u guess
         self.predictor: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None
@@ -240,6 +241,7 @@ class SVKSolver:
         if reason <= 0:
             # retry once from the same start with a backtracking line search (large
             # strains: plain Newton can overshoot into compressed, unstable SVK states)
+            self.newton_retries += 1
             ls = self.snes.getLineSearch()
             ls.setType("bt")
             x.array[:] = guess[: x.getLocalSize()]

@@ -1,0 +1,56 @@
+"""Progress lines in a log, and the slow-step notice (fake clocks, no timing)."""
+
+from __future__ import annotations
+
+import io
+
+from fsi.progress import Progress, StepWatch
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_log_gets_a_line_per_tenth_and_per_minute(monkeypatch):
+    clock = Clock()
+    monkeypatch.setattr("fsi.progress.time.perf_counter", clock)
+    out = io.StringIO()  # not a terminal
+    bar = Progress(100.0, stream=out, log_interval=60.0)
+    lines = []
+    for step in range(1, 201):  # 0.5 s of simulated time and 1 s of wall per step
+        clock.t = float(step)
+        bar.update(step, 0.5 * step)
+        lines.append(out.getvalue().count("\n"))
+    # the first update, then the tenths t = 10, 20, ..., 100 s (steps 20, 40, ...);
+    # no minute passes without a tenth here
+    assert lines[-1] == 11
+    assert lines[18] == 1 and lines[19] == 2
+    slow = io.StringIO()
+    bar = Progress(1000.0, stream=slow, log_interval=60.0)
+    for step in range(1, 301):  # 300 s of wall, 15 % of the run
+        clock.t = 1000.0 + step
+        bar.update(step, 0.5 * step)
+    text = slow.getvalue().splitlines()
+    # the first update, the 10 % line at step 200, and one a minute in between
+    steps = [int(line.split("step ")[1].split()[0]) for line in text]
+    assert steps == [1, 61, 121, 181, 200, 260], text
+
+
+def test_step_watch_speaks_after_a_minute_then_every_minute():
+    clock = Clock()
+    w = StepWatch(after=60.0, every=60.0, clock=clock)
+    said = []
+    for k in range(1, 200):
+        clock.t = float(k)
+        if (wall := w.due()) is not None:
+            said.append(wall)
+    assert said == [60.0, 120.0, 180.0]
+    w.start()  # a new step: quiet again for a minute
+    clock.t += 30.0
+    assert w.due() is None
+    clock.t += 30.0
+    assert w.due() == 60.0
