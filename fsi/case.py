@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 import geometries
+from fsi import polygon
 
 
 class CaseError(ValueError):
@@ -292,34 +293,11 @@ def _check_case(case: Case) -> None:
         polys.append(poly)
     for i in range(len(polys)):
         for j in range(i):
-            if _distance(polys[i], polys[j]) < gap:
+            if polygon.distance(polys[i], polys[j]) < gap:
                 raise _fail(
                     src, f"particles[{i}].center", case.particles[i].center,
                     f"overlaps particles[{j}] (or is closer than mesh.size_near = {gap:g} m)",
                 )
-
-
-def _inside(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    x, y = points.T
-    xa, ya = poly.T
-    xb, yb = np.roll(xa, -1), np.roll(ya, -1)
-    cross = ((ya[None] > y[:, None]) != (yb[None] > y[:, None])) & (
-        x[:, None] < (xb - xa)[None] * (y[:, None] - ya[None]) / (yb - ya + 1e-300)[None] + xa[None]
-    )
-    return cross.sum(axis=1) % 2 == 1
-
-
-def _distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Distance between two closed polygons (0 when they overlap)."""
-    if _inside(a, b).any() or _inside(b, a).any():
-        return 0.0
-    def pts_to_segs(p: np.ndarray, q: np.ndarray) -> float:
-        s0, s1 = q, np.roll(q, -1, axis=0)
-        d = s1 - s0
-        t = np.clip(((p[:, None] - s0[None]) * d[None]).sum(-1) / (d**2).sum(-1)[None], 0, 1)
-        proj = s0[None] + t[..., None] * d[None]
-        return float(np.sqrt(((p[:, None] - proj) ** 2).sum(-1)).min())
-    return min(pts_to_segs(a, b), pts_to_segs(b, a))
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:

@@ -20,12 +20,12 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi import flows
+from fsi import flows, polygon
 from fsi.case import Case
 from fsi.fluid import StokesSolver, total_force_torque
 from fsi.iqn import IQNILS
 from fsi.linalg import SolverError
-from fsi.remesh import MeshSizes, Remesher, Timings, straighten
+from fsi.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator, RigidParticle
 from fsi.svk_particle import SVKParticle, n_boundary
 
@@ -129,8 +129,27 @@ class Simulation:
         return self.window_center - half, self.window_center + half
 
     def _check_geometry(self, loops: list[np.ndarray], x0: float, x1: float) -> None:
+        """Stop (cleanly) where no fluid mesh can be made: a boundary crossing itself
+        (gmsh then never returns) or another, a wall or the window's end too close."""
         h = 0.5 * self.case.channel.height
         gap = 0.5 * self.case.mesh.size_near
+        for k, lp in enumerate(loops):
+            # the curved boundary (all loop points) and the polygon gmsh meshes (vertices)
+            for pts in (lp, lp[0::2]):
+                if len(hit := polygon.crossings(pts)):
+                    x, y = pts[hit[0, 0]]
+                    raise SimulationStopped(
+                        f"t = {self.t:g} s: particle {k}'s boundary crosses itself near "
+                        f"({x:.4g}, {y:.4g}) m: the solid has folded over (an element "
+                        "turned inside out), so no fluid mesh can be made. A finer solid "
+                        "mesh (mesh.solid_size), a smaller time.dt or particles.law = "
+                        "'neo_hookean' (SVK softens under strong compression) may help")
+        for k in range(len(loops)):
+            for j in range(k):
+                if polygon.distance(loops[k], loops[j]) < gap:
+                    raise SimulationStopped(
+                        f"t = {self.t:g} s: particles {j} and {k} are closer than "
+                        f"{gap:g} m (half of mesh.size_near); contact is not modelled")
         for k, lp in enumerate(loops):
             if lp[:, 1].max() > h - gap or lp[:, 1].min() < -h + gap:
                 raise SimulationStopped(
@@ -146,8 +165,11 @@ class Simulation:
         loops = self.loops()
         x0, x1 = self._window()
         self._check_geometry(loops, x0, x1)
-        mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
-                                   self.timings)
+        try:
+            mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
+                                       self.timings)
+        except MeshingError as err:
+            raise SimulationStopped(f"t = {self.t:g} s: {err}") from err
         # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
         # (snapped like the geometry, so that round-off cannot change it)
         datum = float(self._snap(np.mean([p.center[0] for p in self.particles])))

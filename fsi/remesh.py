@@ -30,6 +30,10 @@ from fsi.matching import match_points
 OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
 
 
+class MeshingError(RuntimeError):
+    """gmsh could not mesh the fluid domain."""
+
+
 def particle_tag(k: int) -> int:
     """Facet tag of particle k's interface."""
     return 10 + k
@@ -101,8 +105,20 @@ class Remesher:
     ) -> dolfinx.mesh.Mesh:
         """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
         t0 = time.perf_counter()
+        error = None
         if self.comm.rank == 0:
-            self._model(x0, x1, h, loops)
+            try:
+                self._model(x0, x1, h, loops)
+                if len(gmsh.model.mesh.getElements(2)[1]) == 0:
+                    error = "no triangles"
+            except Exception as err:  # gmsh reports its errors as Exception
+                error = str(err) or type(err).__name__
+            if error is not None:
+                gmsh.model.remove()
+        # every rank must learn of a failure on rank 0, or the others wait forever
+        error = self.comm.bcast(error, root=0)
+        if error is not None:
+            raise MeshingError(f"gmsh could not mesh the fluid: {error}")
         t1 = time.perf_counter()
         try:
             mesh1 = self._to_dolfinx()

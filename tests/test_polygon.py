@@ -1,0 +1,120 @@
+"""Boundary crossings: the polygon test, and the run stopping cleanly where gmsh would
+hang (a folded particle) or where particles touch."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from fsi import case as case_mod
+from fsi import polygon
+from fsi.coupler import Simulation, SimulationStopped
+
+
+def brute(a: np.ndarray, b: np.ndarray | None = None) -> list[tuple[int, int]]:
+    same = b is None
+    b = a if same else b
+    n, m = len(a), len(b)
+
+    def o(p, d, r):
+        return d[0] * (r[1] - p[1]) - d[1] * (r[0] - p[0])
+
+    out = []
+    for i in range(n):
+        for j in range(m):
+            if same and (j <= i + 1 or (i == 0 and j == m - 1)):
+                continue
+            p, r = a[i], a[(i + 1) % n] - a[i]
+            q, s = b[j], b[(j + 1) % m] - b[j]
+            if o(p, r, q) * o(p, r, q + s) < 0 and o(q, s, p) * o(q, s, p + r) < 0:
+                out.append((i, j))
+    return out
+
+
+def test_crossings():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    assert len(polygon.crossings(square)) == 0
+    bowtie = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], dtype=float)
+    assert [tuple(x) for x in polygon.crossings(bowtie)] == [(0, 2)]
+    shifted = square + [0.5, 0.5]
+    assert [tuple(x) for x in polygon.crossings(square, shifted)] == [(1, 0), (2, 3)]
+    assert len(polygon.crossings(square, square + [2.0, 0.0])) == 0
+    # a fine slender ellipse (2000 edges): no crossing; random polygons as brute force
+    th = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    assert len(polygon.crossings(np.column_stack([np.cos(th), 0.05 * np.sin(th)]))) == 0
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        a = rng.random((int(rng.integers(3, 40)), 2))
+        b = rng.random((int(rng.integers(3, 30)), 2))
+        assert [tuple(x) for x in polygon.crossings(a)] == brute(a)
+        assert [tuple(x) for x in polygon.crossings(a, b)] == brute(a, b)
+
+
+CASE = textwrap.dedent("""
+    [flow]
+    kind = "poiseuille"
+    viscosity = 17.0
+    max_speed = 0.003
+    [channel]
+    length = 0.03
+    height = 0.02
+    [[particles]]
+    shape = "rectangle"
+    length = 0.009
+    aspect_ratio = 18.0
+    center = [0.0, 0.004]
+    density = 1300.0
+    model = "svk"
+    youngs_modulus = 3.7
+    poisson_ratio = 0.49
+    [[particles]]
+    shape = "ellipse"
+    length = 0.003
+    aspect_ratio = 2.0
+    center = [0.0, -0.004]
+    density = 1300.0
+    model = "rigid"
+    [time]
+    dt = 0.025
+    end = 0.25
+    [mesh]
+    size_near = 0.00025
+    size_far = 0.002
+    [output]
+    every = 0
+    figures = false
+    progress = false
+""")
+
+
+@pytest.fixture
+def sim(tmp_path: Path):
+    f = tmp_path / "case.toml"
+    f.write_text(CASE)
+    s = Simulation(case_mod.load(f, []), MPI.COMM_WORLD)
+    yield s
+    s.close()
+
+
+def test_folded_particle_stops_cleanly(sim: Simulation):
+    """A corner of the fibre pushed through its opposite face (as the paper-settings SVK
+    fibre did at t = 1.3 s, where gmsh then never returned): a clear stop instead."""
+    p = sim.particles[0]
+    x = p.loop_points()
+    top = int(np.argmax(x[:, 1] - 1e-3 * np.abs(x[:, 0])))  # mid-top of the fibre
+    u = p.solver.u.x.array.reshape(-1, 2)
+    u[p.loop_nodes[top], 1] -= 0.001  # 2 thicknesses down: through the bottom face
+    with pytest.raises(SimulationStopped, match="particle 0's boundary crosses itself"):
+        sim.prepare()
+
+
+def test_particles_touching_stop_cleanly(sim: Simulation):
+    sim.prepare()  # as placed: apart
+    sim.particles[1].q[:2] = [0.0, 0.004 - 0.00025 - 0.0008]  # 0.05 mm below the fibre
+    with pytest.raises(SimulationStopped, match="particles 0 and 1 are closer than"):
+        sim.prepare()
