@@ -255,21 +255,25 @@ class Simulation:
         t0 = time.perf_counter()
         if self.integrator is not None:
             self.integrator.step(F0, A, dt)
-        if self.strong:
-            try:
+        start = [p.snapshot() for p in self.flexible]
+        try:
+            if self.strong:
                 self._advance_strong(dt, forces)
-            except SolverError as err:
+            else:
+                for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+                    p.step(forces[k], dt)
+        except (SolverError, SimulationStopped) as err:
+            for p, snap in zip(self.flexible, start, strict=True):
+                p.restore(snap)  # a failed step leaves the solids as they were at t
+            if isinstance(err, SimulationStopped):
+                raise
+            if self.strong:
                 raise SimulationStopped(
                     f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
                     "is straining too far in one step: lower time.dt") from err
-        else:
-            try:
-                for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-                    p.step(forces[k], dt)
-            except SolverError as err:
-                raise SimulationStopped(
-                    f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
-                    f"is stable only for dt below ~2 m/R = {self.dt_stable:.3g} s") from err
+            raise SimulationStopped(
+                f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
+                f"is stable only for dt below ~2 m/R = {self.dt_stable:.3g} s") from err
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1

@@ -60,6 +60,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         turn["last"] = a
         return abs(np.degrees(turn["total"]))
 
+    fields_time: dict[str, float | None] = {"t": None}
     watch = StepWatch()
     counts = {"newton": 0, "retries": 0}
 
@@ -103,6 +104,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
             for k, part in enumerate(s.particles):
                 if part.model != "rigid":
                     writer.solid_fields(k, rec.time, part.u)
+            fields_time["t"] = rec.time
         s.timings.add("output", time.perf_counter() - t0)
         if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
             raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
@@ -126,6 +128,11 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         done = str(msg)
     except SimulationStopped as err:
         stopped = str(err)
+        # the solids as they were when the run stopped (a fold, say), for a look
+        if case.output.fields and fields_time["t"] != sim.t:
+            for k, part in enumerate(sim.particles):
+                if part.model != "rigid":
+                    writer.solid_fields(k, sim.t, part.u)
     finally:
         bar.done()
         writer.close()

@@ -118,3 +118,36 @@ def test_particles_touching_stop_cleanly(sim: Simulation):
     sim.particles[1].q[:2] = [0.0, 0.004 - 0.00025 - 0.0008]  # 0.05 mm below the fibre
     with pytest.raises(SimulationStopped, match="particles 0 and 1 are closer than"):
         sim.prepare()
+
+
+def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path):
+    """The stability study's rectangle, explicit, at 230 times its stable step: the
+    second step's Newton fails. The run stops with the message, keeps its rows, and
+    writes the solid as it was at the stop: the last row's state, not an iterate."""
+    import pyvista
+
+    from fsi.output import read_timeseries
+    from fsi.plots import _pvd_times
+    from fsi.runner import run_case
+
+    demo = Path(__file__).parent.parent / "demos" / "coupling_stability" / "case.toml"
+    case = case_mod.load(demo, ["coupling.scheme=explicit", "output.every=100",
+                                "output.fields=true"])
+    out = tmp_path / "out"
+    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is not None and "explicit step failed" in summary.stopped
+    ts = read_timeseries(out / "timeseries.csv")
+    assert list(ts["time"]) == [0.0, 0.03]
+    pvd = out / "fields" / "solid_0.pvd"
+    assert _pvd_times(pvd) == [0.0, 0.03]  # step 0 (an output step) and the stop
+    assert pvd.read_text().count("<DataSet") == 2
+    grid = pyvista.read(out / "fields" / "solid_0_000001.vtu")
+    X = np.asarray(grid.points)[:, :2]
+    x = X + np.asarray(grid["displacement"])[:, :2]
+    assert np.all(np.isfinite(x))
+    # the state of the last row (not the failed Newton iterate): its rigid-fit angle
+    X0, x0 = X - X.mean(axis=0), x - x.mean(axis=0)
+    angle = np.arctan2(np.sum(X0[:, 0] * x0[:, 1] - X0[:, 1] * x0[:, 0]),
+                       np.sum(X0 * x0))
+    print("angle at the stop", angle, "last row", ts["angle"][-1])
+    assert abs(angle - ts["angle"][-1]) < 1e-6
