@@ -37,8 +37,9 @@ def say(comm: MPI.Comm, text: str) -> None:
 
 
 def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
-             progress: bool | None = None) -> RunSummary:
-    """Run ``case``; results go to ``outdir`` as the run goes."""
+             progress: bool | None = None, slow_step: float = 60.0) -> RunSummary:
+    """Run ``case``; results go to ``outdir`` as the run goes. A strongly coupled step
+    running over ``slow_step`` seconds says where it is, every ``slow_step`` seconds."""
     show = case.output.progress if progress is None else progress
     sim = Simulation(case, comm)
     writer = ResultWriter(outdir, case, comm)
@@ -61,7 +62,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         return abs(np.degrees(turn["total"]))
 
     fields_time: dict[str, float | None] = {"t": None}
-    watch = StepWatch()
+    watch = StepWatch(after=slow_step, every=slow_step)
     counts = {"newton": 0, "retries": 0}
 
     def solid_counts() -> tuple[int, int]:
@@ -69,7 +70,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
                 sum(p.solver.newton_retries for p in sim.flexible))
 
     def on_iteration(it: int, resid: float) -> None:
-        """A step running for over a minute says where it is, every minute."""
+        """A slow step says where it is."""
         if (wall := watch.due()) is None:
             return
         newton, retries = solid_counts()

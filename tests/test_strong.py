@@ -119,3 +119,16 @@ def test_unconverged_step_stops_cleanly(tmp_path: Path, capsys):
     assert "strong coupling did not converge in 1 iterations" in text
     assert "lower time.dt or raise coupling.max_iterations" in text
     assert (out / "timeseries.csv").read_text().count("\n") == 2  # header + t = 0
+
+
+def test_slow_step_says_where_it_is(tmp_path: Path, capsys):
+    """With the slow-step threshold at 0 s every coupling iteration is 'slow': the run
+    prints the iteration, residual and the solid's Newton work (as a stuck step would
+    every minute)."""
+    case = load(tmp_path, ["time.end=0.5"])
+    summary = run_case(case, tmp_path / "out", MPI.COMM_WORLD, progress=False, slow_step=0.0)
+    assert summary.stopped is None
+    said = [ln for ln in capsys.readouterr().out.splitlines() if "this step has run" in ln]
+    log = np.loadtxt(tmp_path / "out" / "coupling.csv", delimiter=",", skiprows=1)
+    assert len(said) == int(log[:, 1].sum())  # one line per coupling iteration
+    assert "coupling iteration 1 (max" in said[0] and "Newton took" in said[0]
