@@ -205,8 +205,16 @@ class Simulation:
         return np.array([F[0], F[1], T])
 
     def _stable_dt(self) -> float:
-        """Explicit-coupling limit ~ 2 m / R (translation and rotation), min over svk;
-        R from one multi-right-hand-side solve of the unit rigid modes."""
+        """The explicit scheme's stable step 3 m/R, min over the svk particles.
+
+        Rigid-mode test equation m a = -R v with the fluid's force taken at v_n and held
+        over the step. Bathe's first substep (trapezoidal) uses the acceleration a_n of
+        the previous step, so with x = R dt / m:
+        v_{n+1/2} = v_n - x/4 (v_{n-1} + v_n), 3 v_{n+1} = 4 v_{n+1/2} - v_n - x v_n,
+        i.e. v_{n+1} = (1 - 2x/3) v_n - (x/3) v_{n-1}. By the Jury conditions
+        (|x/3| < 1, x > 0, 2 - x/3 > 0) it is stable iff x < 3: dt < 3 m/R, 1.5 times
+        forward Euler's 2 m/R. R/m is the largest eigenvalue of M^-1 R over the three
+        rigid modes (R from one multi-right-hand-side solve, M = diag(m, m, I))."""
         if not self.flexible:
             return np.inf
         n = len(self.particles)
@@ -219,9 +227,10 @@ class Simulation:
         res = self.fluid.solve_many(problems)
         best = np.inf
         for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            R = np.array([-self._wrench(res[3 * j + c][k], k)[c] for c in range(3)])
-            inertia = np.array([p.mass, p.mass, p.inertia])
-            best = min(best, float(np.min(2.0 * inertia / R)))
+            R = np.column_stack([-self._wrench(res[3 * j + c][k], k) for c in range(3)])
+            s = 1.0 / np.sqrt(np.array([p.mass, p.mass, p.inertia]))
+            rate = float(np.linalg.eigvalsh(0.5 * (R + R.T) * np.outer(s, s)).max())
+            best = min(best, 3.0 / rate)
         return best
 
     def record(self, forces: list[np.ndarray], F0: np.ndarray | None,
@@ -273,7 +282,7 @@ class Simulation:
                     "is straining too far in one step: lower time.dt") from err
             raise SimulationStopped(
                 f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
-                f"is stable only for dt below ~2 m/R = {self.dt_stable:.3g} s") from err
+                f"is stable only for dt below ~3 m/R = {self.dt_stable:.3g} s") from err
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1
@@ -354,8 +363,8 @@ class Simulation:
         if split == "motion":
             self.fluid.factor_free(self.flexible_idx)
         fresh = [not p.solver.accelerated for p in self.flexible]
-        if self.step_index == 0 and all(fresh) and self.dt_stable < 0.1 * dt:
-            # released at rest into the flow, inertia negligible (2 m/R < dt/10): start
+        if self.step_index == 0 and all(fresh) and self.dt_stable < 0.15 * dt:
+            # released at rest into the flow, inertia negligible (m/R < dt/20): start
             # with the force-free rigid motion, which the particle takes up within
             # ~m/R, a velocity jump no step resolves; heavier particles start at rest
             for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):

@@ -87,10 +87,10 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
             say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
-                      f"estimated stable time step 2 m/R = {s.dt_stable:.4g} s; "
+                      f"estimated stable time step 3 m/R = {s.dt_stable:.4g} s; "
                       f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
-            say(comm, f"explicit coupling: estimated stable time step 2 m/R = "
+            say(comm, f"explicit coupling: estimated stable time step 3 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
             if case.time.dt > s.dt_stable:
                 say(comm, f"WARNING: dt = {case.time.dt:g} s exceeds the explicit scheme's "

@@ -86,7 +86,7 @@ def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
 
 
 def test_svk_explicit_agrees_with_rigid(tmp_path: Path):
-    """Heavy ellipse (density 1.3e7, where dt = 0.5 s < 2 m/R ~ 1 s is stable) in the
+    """Heavy ellipse (density 1.3e7, where dt = 0.5 s < 3 m/R ~ 1.4 s is stable) in the
     bounded channel: the half-turn times of the svk and rigid models agree within 1 %."""
     times = {}
     for model in ("svk", "rigid"):
@@ -185,3 +185,27 @@ def test_two_svk_particles_converge_to_rigid(tmp_path: Path):
     print("relative angle difference svk vs rigid at dt = 0.2, 0.1:", errs)
     assert errs[1] < 0.02
     assert errs[1] < 0.6 * errs[0]
+
+
+def test_explicit_limit_is_the_printed_3m_over_R(tmp_path: Path):
+    """The stability study's rectangle at density 1.3e6, explicit: at 0.9 times the
+    printed stable step (3 m/R, derived for Bathe with the load held over the step)
+    the start-up oscillation of the angular velocity decays over 40 steps, at 1.1
+    times it grows."""
+    demo = Path(__file__).parents[1] / "demos" / "coupling_stability" / "case.toml"
+    base = ["coupling.scheme=explicit", "particles.0.density=1.3e6"]
+    first = run_case(case_mod.load(demo, [*base, "time.end=0.001", "time.dt=0.001"]),
+                     tmp_path / "probe", MPI.COMM_WORLD, progress=False)
+    growth = {}
+    for f in (0.9, 1.1):
+        dt = f * first.dt_stable
+        case = case_mod.load(demo, [*base, f"time.dt={dt!r}", f"time.end={40 * dt!r}"])
+        out = tmp_path / f"x{f}"
+        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+        assert summary.stopped is None
+        w = read_timeseries(out / "timeseries.csv")["angular_velocity"]
+        d2 = np.abs(np.diff(w, 2))  # the numerical mode alternates from step to step
+        growth[f] = d2[-10:].max() / d2[:10].max()
+    print("dt_stable", first.dt_stable, "growth over 40 steps", growth)
+    assert growth[0.9] < 0.5
+    assert growth[1.1] > 2.0

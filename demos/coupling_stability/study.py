@@ -16,7 +16,7 @@
 # The rectangle (9 mm, aspect 3, E = 37 GPa) in bounded double Couette flow at
 # densities 1300 x {1, 10, 50, 100, 1000}, with the paper's explicit staggered scheme
 # and with fsi's strongly coupled one, at the paper's dt = 0.03 s. Then the measured
-# stable-dt limit of the explicit scheme against the estimate 2 m/R the run prints.
+# stable-dt limit of the explicit scheme against the estimate 3 m/R the run prints.
 #
 # `python demos/coupling_stability/study.py [--quick]` writes the runs to
 # `results/coupling_stability/` and the figures to `docs/images/`.
@@ -143,7 +143,7 @@ for f in ([100] if quick else [50, 100, 1000]):
             hi = mid
     limits[f] = {"estimate": est, "measured_low": lo, "measured_high": hi,
                  "ratio": np.sqrt(lo * hi) / est}
-    print(f"density 1300 x {f}: estimate 2 m/R = {est:.4g} s, measured limit in "
+    print(f"density 1300 x {f}: estimate 3 m/R = {est:.4g} s, measured limit in "
           f"[{lo:.4g}, {hi:.4g}] s (ratio {np.sqrt(lo * hi) / est:.3f})", flush=True)
 
 (out / "summary.json").write_text(json.dumps({"runs": results, "limits": limits}, indent=1))
