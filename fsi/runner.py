@@ -127,6 +127,10 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         sim.run(on_step)
     except RunComplete as msg:
         done = str(msg)
+    except KeyboardInterrupt:
+        if comm.size > 1:  # the ranks cannot agree where they were: just go
+            raise
+        stopped = f"t = {sim.t:g} s: interrupted (Ctrl-C)"
     except SimulationStopped as err:
         stopped = str(err)
         # the solids as they were when the run stopped (a fold, say), for a look

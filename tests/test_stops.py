@@ -151,3 +151,27 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
                        np.sum(X0 * x0))
     print("angle at the stop", angle, "last row", ts["angle"][-1])
     assert abs(angle - ts["angle"][-1]) < 1e-6
+
+
+def test_ctrl_c_keeps_the_results_and_draws_the_figures(tmp_path: Path, monkeypatch):
+    """Ctrl-C (KeyboardInterrupt) in the third step of a serial run: a clean stop, the
+    rows so far and the figures."""
+    from fsi.output import read_timeseries
+    from fsi.runner import run_case
+
+    demo = Path(__file__).parent.parent / "demos" / "jeffery" / "coarse.toml"
+    case = case_mod.load(demo, ["output.figures=true", "time.end=10"])
+    advance = Simulation.advance
+
+    def interrupted(self, *args):
+        if self.step_index == 2:
+            raise KeyboardInterrupt
+        return advance(self, *args)
+
+    monkeypatch.setattr(Simulation, "advance", interrupted)
+    out = tmp_path / "out"
+    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is not None and "interrupted" in summary.stopped
+    ts = read_timeseries(out / "timeseries.csv")
+    assert sorted(set(ts["time"])) == [0.0, case.time.dt, 2 * case.time.dt]
+    assert (out / "figures" / "angle.png").is_file()
