@@ -115,3 +115,42 @@ def test_other_mumps_ordering_matches(tmp_path: Path):
     amd = run(tmp_path, "rigid", text, 1, "-fsi_stokes_mat_mumps_icntl_7 0")
     assert len(ref["time"]) == len(amd["time"]) == 2 * 9
     compare(ref, amd, "amd ordering")
+
+
+GMSH_FAILS = textwrap.dedent("""
+    import sys
+    from mpi4py import MPI
+    import fsi.remesh as remesh
+    from fsi import case as case_mod
+    from fsi.coupler import Simulation, SimulationStopped
+
+    def broken(self, *args):
+        raise RuntimeError("simulated gmsh failure")
+
+    if MPI.COMM_WORLD.rank == 0:  # gmsh runs (and fails) on rank 0 only
+        remesh.Remesher._model = broken
+    sim = Simulation(case_mod.load(sys.argv[1], []), MPI.COMM_WORLD)
+    try:
+        sim.prepare()
+    except SimulationStopped as err:
+        print(f"rank {MPI.COMM_WORLD.rank}: stopped: {err}", flush=True)
+    finally:
+        sim.close()
+""")
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_gmsh_failure_on_rank_0_stops_every_rank(tmp_path: Path):
+    """A gmsh error on rank 0 reaches the other rank (which would otherwise wait in the
+    mesh distribution forever): both stop with the message."""
+    case = tmp_path / "case.toml"
+    case.write_text(CASE.replace("KIND", "poiseuille").replace("MODEL", "rigid"))
+    script = tmp_path / "fail.py"
+    script.write_text(GMSH_FAILS)
+    res = subprocess.run([MPIRUN, "-n", "2", sys.executable, str(script), str(case)],
+                         capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert res.returncode == 0, res.stdout + res.stderr
+    for rank in (0, 1):
+        assert (f"rank {rank}: stopped: t = 0 s: gmsh could not mesh the fluid: "
+                "simulated gmsh failure") in res.stdout, res.stdout
