@@ -133,17 +133,20 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
     steps = sorted({f.name.rsplit("_r", 1)[0] for f in fdir.glob("fluid_*_r*.vtu")})
     times = _pvd_times(fdir / "fluid.pvd")
     n = min(n, len(steps))
-    picks = np.unique(np.linspace(0, len(steps) - 1, n).round().astype(int))
+    picks = [int(j) for j in np.unique(np.linspace(0, len(steps) - 1, n).round().astype(int))]
+    ks = sorted({int(f.name.split("_")[1]) for f in solids})
+    # a run that stopped wrote its solids once more, without a fluid field: a last panel
+    stimes = _pvd_times(fdir / f"solid_{ks[0]}.pvd")
+    stop = len(stimes) - 1 if len(stimes) > len(steps) else None
+    panels = picks + ([stop] if stop is not None else [])
     case = tomllib.loads((d / "case.toml").read_text())
     size = zoom * max(p["length"] for p in case["particles"])
     pv.OFF_SCREEN = True
-    cols = 3 if len(picks) > 3 else len(picks)
-    rows = int(np.ceil(len(picks) / cols))
+    cols = 3 if len(panels) > 3 else len(panels)
+    rows = int(np.ceil(len(panels) / cols))
     plotter = pv.Plotter(off_screen=True, shape=(rows, cols), window_size=(420 * cols, 300 * rows))
-    ks = sorted({int(f.name.split("_")[1]) for f in solids})
-    for i, j in enumerate(picks):
+    for i, j in enumerate(panels):
         plotter.subplot(i // cols, i % cols)
-        grid = _fluid_grid(d, steps[j])
         parts = []
         for k in ks:  # solids are written at the same output steps as the fluid
             sf = fdir / f"solid_{k}_{j:06d}.vtu"
@@ -152,17 +155,22 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
                 parts.append(g.warp_by_vector("displacement", factor=1.0))
         cx, cy = (np.mean([p.center[0] for p in parts]), np.mean([p.center[1] for p in parts])) \
             if parts else (0.0, 0.0)
-        box = grid.clip_box([cx - size, cx + size, cy - size * 0.6, cy + size * 0.6, -1, 1],
-                            invert=False)
-        shown = box if box.n_cells else grid
-        lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
-        plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
-                         scalar_bar_args={"title": "p [Pa]", "n_labels": 3,
-                                          "title_font_size": 12, "label_font_size": 10})
+        if j == stop:
+            t = stimes[j]
+            plotter.add_text(f"t = {t:.3g} s: stopped (no fluid field)", font_size=10)
+        else:
+            grid = _fluid_grid(d, steps[j])
+            box = grid.clip_box([cx - size, cx + size, cy - size * 0.6, cy + size * 0.6, -1, 1],
+                                invert=False)
+            shown = box if box.n_cells else grid
+            lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
+            plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
+                             scalar_bar_args={"title": "p [Pa]", "n_labels": 3,
+                                              "title_font_size": 12, "label_font_size": 10})
+            t = times[j] if j < len(times) else float("nan")
+            plotter.add_text(f"t = {t:.3g} s", font_size=10)
         for g in parts:
             plotter.add_mesh(g, color="dimgray", show_edges=False)
-        t = times[j] if j < len(times) else float("nan")
-        plotter.add_text(f"t = {t:.3g} s", font_size=10)
         plotter.view_xy()
         plotter.enable_parallel_projection()
         plotter.camera.focal_point = (cx, cy, 0.0)

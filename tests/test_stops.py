@@ -141,6 +141,11 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
     pvd = out / "fields" / "solid_0.pvd"
     assert _pvd_times(pvd) == [0.0, 0.03]  # step 0 (an output step) and the stop
     assert pvd.read_text().count("<DataSet") == 2
+    # the figures show the stop too: a last panel with the solid alone
+    from fsi.plots import snapshot_sequence
+
+    png = snapshot_sequence(out)
+    assert png is not None and png.is_file()
     grid = pyvista.read(out / "fields" / "solid_0_000001.vtu")
     X = np.asarray(grid.points)[:, :2]
     x = X + np.asarray(grid["displacement"])[:, :2]
