@@ -154,6 +154,8 @@ class SVKSolver:
         self._g_ext = dolfinx.fem.Function(V)  # extend(): boundary values
         self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
         self._ksp_ext: PETSc.KSP | None = None
+        self._ext_key: tuple[np.ndarray, np.ndarray] | None = None  # (nodes, u) of _K_ext
+        self._ext_bcs: list = []
         self._setup_snes()
         self.newton_iterations = 0
         self.newton_retries = 0  # Newton solves that needed the line-search retry
@@ -389,16 +391,23 @@ class SVKSolver:
     def extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
         """A field with the given values at ``nodes`` (n, 2), extended into the body
         by the material's tangent stiffness at the current u (touches no substep state
-        but the Newton unknown, which every solve sets first)."""
+        but the Newton unknown, which every solve sets first). The stiffness and its
+        factorisation are kept while u and the nodes stay the same: through all the
+        coupling iterations and both substeps of a step."""
         self.uk.x.array[:] = self.u.x.array
         g = self._g_ext
         g.x.array[:] = 0.0
         g.x.array.reshape(-1, 2)[nodes] = values
-        bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
         A = self._K_ext
-        A.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=bcs)
-        A.assemble()
+        same = (self._ext_key is not None and np.array_equal(self._ext_key[0], nodes)
+                and np.array_equal(self._ext_key[1], self.u.x.array))
+        if not same:
+            self._ext_bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
+            A.zeroEntries()
+            dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=self._ext_bcs)
+            A.assemble()
+            self._ext_key = (nodes.copy(), self.u.x.array.copy())
+        bcs = self._ext_bcs
         b = A.createVecLeft()
         dolfinx.fem.petsc.apply_lifting(b, [self.K_form], [bcs])
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
@@ -407,7 +416,7 @@ class SVKSolver:
         if self._ksp_ext is None:
             self._ksp_ext = mumps_lu(self.mesh.comm, A, self.prefix + "extend_",
                                      "solid extension")
-        self._ksp_ext.solve(b, x)  # refactorises: A changed since the last solve
+        self._ksp_ext.solve(b, x)  # refactorises only if A was reassembled
         check(self._ksp_ext, "solid extension solve")
         out = x.array.copy()
         for obj in (b, x):
