@@ -55,7 +55,7 @@ def load(tmp_path: Path, overrides: list[str]) -> case_mod.Case:
 
 
 def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path):
-    """Density 1300 and dt = 0.25 s, over 2000 times the explicit scheme's stable step:
+    """Density 1300 and dt = 0.25 s, over 1500 times the explicit scheme's stable step:
     the strongly coupled svk ellipse turns like the rigid one (half turn within 1 %)."""
     times, iters = {}, None
     for model in ("svk", "rigid"):
