@@ -121,7 +121,7 @@ def test_particles_touching_stop_cleanly(sim: Simulation):
 
 
 def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path):
-    """The stability study's rectangle, explicit, at 230 times its stable step: the
+    """The stability study's rectangle, explicit, at 150 times its stable step 3 m/R: the
     second step's Newton fails. The run stops with the message, keeps its rows, and
     writes the solid as it was at the stop: the last row's state, not an iterate."""
     import pyvista
