@@ -54,6 +54,8 @@ class Material:
 class SVKSolver:
     """SVK dynamics (or statics) on a fixed reference mesh, Q2/P2 displacement."""
 
+    LAG = 5  # prescribed motion: Newton iterations a kept Jacobian serves (_jacobian)
+
     def __init__(
         self,
         mesh: dolfinx.mesh.Mesh,
@@ -158,6 +160,7 @@ class SVKSolver:
         self._ext_bcs: list = []
         self._setup_snes()
         self.newton_iterations = 0
+        self._step_u = np.zeros(0)  # u at the start of the step the Jacobians are for
         self.newton_retries = 0  # Newton solves that needed the line-search retry
         self.accelerated = False  # a(0) not yet made consistent
         # optional Newton start for a substep: predictor(u, v, tau) -> u guess
@@ -168,7 +171,15 @@ class SVKSolver:
 
     # ------------------------------------------------------------------ SNES
     def _setup_snes(self) -> None:
-        self.J = dolfinx.fem.petsc.create_matrix(self.J_form)
+        # one Jacobian and LU per Bathe substep (their mass terms differ), so that with
+        # prescribed motion a step's coupling iterations can reuse them (_jacobian)
+        self.Js = [dolfinx.fem.petsc.create_matrix(self.J_form) for _ in range(2)]
+        self.J = self.Js[0]
+        self._sub = 0
+        self._built = [False, False]  # Js[i] assembled in this step
+        self._age = [0, 0]  # Newton iterations Js[i] has served since it was built
+        self._fresh = False  # rebuild the Jacobian at every Newton iteration
+        self._stale = False  # the last Newton iteration used a kept Jacobian
         self.b = dolfinx.fem.petsc.create_vector(self.V)
         snes = PETSc.SNES().create(self.mesh.comm)
         snes.setOptionsPrefix(self.prefix)
@@ -182,12 +193,15 @@ class SVKSolver:
         ksp.setType("preonly")
         # LU of the solid Jacobian, corrected by Woodbury for the low-rank implicit
         # fluid load when there is one (strong coupling)
-        self._lu = PETSc.KSP().create(self.mesh.comm)
-        self._lu.setOptionsPrefix(self.prefix + "lu_")
-        self._lu.setType("preonly")
-        self._lu.getPC().setType("lu")
-        self._lu.getPC().setFactorSolverType("mumps")
-        self._lu.setFromOptions()
+        self._lus = []
+        for _ in range(2):
+            lu = PETSc.KSP().create(self.mesh.comm)
+            lu.setOptionsPrefix(self.prefix + "lu_")
+            lu.setType("preonly")
+            lu.getPC().setType("lu")
+            lu.getPC().setFactorSolverType("mumps")
+            lu.setFromOptions()
+            self._lus.append(lu)
         pc = ksp.getPC()
         pc.setType("python")
         pc.setPythonContext(_Woodbury(self))
@@ -212,7 +226,24 @@ class SVKSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.active_bcs, x, -1.0)
 
+    def _use_jacobian(self, i: int) -> None:
+        """Substep i's Jacobian and LU for the next Newton solves."""
+        self._sub = i
+        self.J = self.Js[i]
+        self.snes.setJacobian(self._jacobian, self.J)
+
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
+        """With prescribed motion (the motion split), substep i's Jacobian is built
+        once a step and kept (modified Newton): the step's coupling iterations solve
+        nearly the same problem. Elsewhere, and in a retry, Newton is exact."""
+        i = self._sub
+        self._stale = (self.prescribed is not None and self.lowrank is None
+                       and self._built[i] and not self._fresh and self._age[i] < self.LAG)
+        if self._stale:
+            self._age[i] += 1
+            return  # J unchanged: the LU is reused
+        self._built[i] = True
+        self._age[i] = 1
         J.zeroEntries()
         dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.active_bcs)
         J.assemble()
@@ -228,7 +259,8 @@ class SVKSolver:
         # before the relative test): 1e-14 E L is ~50 eps E L
         if fnorm <= 1e-14 * self.material.youngs_modulus * self.length_scale:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_ABS)
-        if snorm <= 1e-11 * self.length_scale:
+        # a small step means convergence only for an exact (fresh) Jacobian
+        if snorm <= 1e-11 * self.length_scale and not self._stale:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE)
         if it >= snes.getTolerances()[3]:
             return int(PETSc.SNES.ConvergedReason.DIVERGED_MAX_IT)
@@ -240,6 +272,18 @@ class SVKSolver:
         self.snes.solve(None, x)
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
+        if reason > 0 and self.snes.getIterationNumber() > 6:
+            self._built[self._sub] = False  # slow with the kept Jacobian: a new one next
+        if reason <= 0 and self._stale:
+            # the kept Jacobian did not do: exact Newton from the same start
+            self._fresh = True
+            x.array[:] = guess[: x.getLocalSize()]
+            try:
+                self.snes.solve(None, x)
+                reason = self.snes.getConvergedReason()
+                self.newton_iterations += self.snes.getIterationNumber()
+            finally:
+                self._fresh = False
         if reason <= 0:
             # retry once from the same start with a backtracking line search (large
             # strains: plain Newton can overshoot into compressed, unstable SVK states)
@@ -248,6 +292,7 @@ class SVKSolver:
             ls.setType("bt")
             x.array[:] = guess[: x.getLocalSize()]
             self.snes.setTolerances(max_it=100)
+            self._fresh = True
             try:
                 self.snes.solve(None, x)
                 reason = self.snes.getConvergedReason()
@@ -255,6 +300,7 @@ class SVKSolver:
             finally:
                 ls.setType("basic")
                 self.snes.setTolerances(max_it=30)
+                self._fresh = False
         if reason <= 0:
             x.destroy()
             raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")
@@ -301,12 +347,16 @@ class SVKSolver:
             self.initialize_acceleration()
         self.inertia_on.value = 1.0
         self.reactions = []
+        if not np.array_equal(self.u.x.array, self._step_u):
+            self._built = [False, False]  # a new step (not a coupling iteration's redo)
+            self._step_u = self.u.x.array.copy()
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
         self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + 0.5 * dt)
         self._use_substep(0)
+        self._use_jacobian(0)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
         if self.prescribed is not None:  # the boundary move, extended elastically
@@ -325,6 +375,7 @@ class SVKSolver:
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + dt)
         self._use_substep(1)
+        self._use_jacobian(1)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
         if self.prescribed is not None:
@@ -440,7 +491,8 @@ class SVKSolver:
         return float(np.sqrt(max(val, 0.0) / self.area))
 
     def destroy(self) -> None:
-        for obj in (self.snes, self._lu, self.J, self.b, self.M, self._K_ext, self._ksp_ext):
+        for obj in (self.snes, *self._lus, *self.Js, self.b, self.M, self._K_ext,
+                    self._ksp_ext):
             if obj is not None:
                 obj.destroy()
 
@@ -454,7 +506,7 @@ class _Woodbury:
 
     def setUp(self, pc: PETSc.PC) -> None:
         A, _ = pc.getOperators()
-        lu = self.s._lu
+        lu = self.s._lus[self.s._sub]
         lu.setOperators(A)
         lu.setUp()
         self.Z = None
@@ -474,7 +526,7 @@ class _Woodbury:
             self.Q = Q
 
     def apply(self, pc: PETSc.PC, x: PETSc.Vec, y: PETSc.Vec) -> None:
-        self.s._lu.solve(x, y)
+        self.s._lus[self.s._sub].solve(x, y)
         if self.Z is not None:
             y.array[:] += self.Z @ np.linalg.solve(self.C, self.Q @ y.array_r)
 
