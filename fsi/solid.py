@@ -233,9 +233,10 @@ class SVKSolver:
         self.snes.setJacobian(self._jacobian, self.J)
 
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
-        """With prescribed motion (the motion split), substep i's Jacobian is built
-        once a step and kept (modified Newton): the step's coupling iterations solve
-        nearly the same problem. Elsewhere, and in a retry, Newton is exact."""
+        """With prescribed motion (the motion split), substep i's Jacobian and LU serve
+        up to LAG Newton iterations, counted across the step's coupling iterations,
+        which solve nearly the same problem (modified Newton); rebuilt at each new
+        step. Elsewhere, and in a retry, Newton is exact."""
         i = self._sub
         self._stale = (self.prescribed is not None and self.lowrank is None
                        and self._built[i] and not self._fresh and self._age[i] < self.LAG)
