@@ -363,7 +363,7 @@ class Simulation:
         if split == "motion":
             self.fluid.factor_free(self.flexible_idx)
         fresh = [not p.solver.accelerated for p in self.flexible]
-        if self.step_index == 0 and all(fresh) and self.dt_stable < 0.15 * dt:
+        if self.step_index == 0 and all(fresh) and self.dt_stable / 3.0 < dt / 20.0:
             # released at rest into the flow, inertia negligible (m/R < dt/20): start
             # with the force-free rigid motion, which the particle takes up within
             # ~m/R, a velocity jump no step resolves; heavier particles start at rest

@@ -62,6 +62,13 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         return abs(np.degrees(turn["total"]))
 
     fields_time: dict[str, float | None] = {"t": None}
+
+    def write_solids(t: float) -> None:
+        for k, part in enumerate(sim.particles):
+            if part.model != "rigid":
+                writer.solid_fields(k, t, part.u)
+        fields_time["t"] = t
+
     watch = StepWatch(after=slow_step, every=slow_step)
     counts = {"newton": 0, "retries": 0}
 
@@ -102,10 +109,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
             u, p = s.fluid.velocity_pressure()
             writer.fluid_fields(s.step_index, rec.time, u, p)
-            for k, part in enumerate(s.particles):
-                if part.model != "rigid":
-                    writer.solid_fields(k, rec.time, part.u)
-            fields_time["t"] = rec.time
+            write_solids(rec.time)
         s.timings.add("output", time.perf_counter() - t0)
         if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
             raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
@@ -135,9 +139,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         stopped = str(err)
         # the solids as they were when the run stopped (a fold, say), for a look
         if case.output.fields and fields_time["t"] != sim.t:
-            for k, part in enumerate(sim.particles):
-                if part.model != "rigid":
-                    writer.solid_fields(k, sim.t, part.u)
+            write_solids(sim.t)
     finally:
         bar.done()
         writer.close()

@@ -156,11 +156,11 @@ class SVKSolver:
         self._g_ext = dolfinx.fem.Function(V)  # extend(): boundary values
         self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
         self._ksp_ext: PETSc.KSP | None = None
-        self._ext_key: tuple[np.ndarray, np.ndarray] | None = None  # (nodes, u) of _K_ext
+        self._ext_nodes: np.ndarray | None = None  # _K_ext is for these nodes, this step
         self._ext_bcs: list = []
         self._setup_snes()
         self.newton_iterations = 0
-        self._step_u = np.zeros(0)  # u at the start of the step the Jacobians are for
+        self._step_u = np.zeros(0)  # u at the start of the step _K_ext and Js are for
         self.newton_retries = 0  # Newton solves that needed the line-search retry
         self.accelerated = False  # a(0) not yet made consistent
         # optional Newton start for a substep: predictor(u, v, tau) -> u guess
@@ -176,8 +176,8 @@ class SVKSolver:
         self.Js = [dolfinx.fem.petsc.create_matrix(self.J_form) for _ in range(2)]
         self.J = self.Js[0]
         self._sub = 0
-        self._built = [False, False]  # Js[i] assembled in this step
-        self._age = [0, 0]  # Newton iterations Js[i] has served since it was built
+        # Newton iterations Js[i] has served since it was built (LAG: build anew)
+        self._age = [self.LAG, self.LAG]
         self._fresh = False  # rebuild the Jacobian at every Newton iteration
         self._stale = False  # the last Newton iteration used a kept Jacobian
         self.b = dolfinx.fem.petsc.create_vector(self.V)
@@ -226,12 +226,6 @@ class SVKSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dolfinx.fem.petsc.set_bc(b, self.active_bcs, x, -1.0)
 
-    def _use_jacobian(self, i: int) -> None:
-        """Substep i's Jacobian and LU for the next Newton solves."""
-        self._sub = i
-        self.J = self.Js[i]
-        self.snes.setJacobian(self._jacobian, self.J)
-
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
         """With prescribed motion (the motion split), substep i's Jacobian and LU serve
         up to LAG Newton iterations, counted across the step's coupling iterations,
@@ -239,11 +233,10 @@ class SVKSolver:
         step. Elsewhere, and in a retry, Newton is exact."""
         i = self._sub
         self._stale = (self.prescribed is not None and self.lowrank is None
-                       and self._built[i] and not self._fresh and self._age[i] < self.LAG)
+                       and not self._fresh and self._age[i] < self.LAG)
         if self._stale:
             self._age[i] += 1
             return  # J unchanged: the LU is reused
-        self._built[i] = True
         self._age[i] = 1
         J.zeroEntries()
         dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.active_bcs)
@@ -274,7 +267,7 @@ class SVKSolver:
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
         if reason > 0 and self.snes.getIterationNumber() > 6:
-            self._built[self._sub] = False  # slow with the kept Jacobian: a new one next
+            self._age[self._sub] = self.LAG  # slow with the kept Jacobian: a new one next
         if reason <= 0 and self._stale:
             # the kept Jacobian did not do: exact Newton from the same start
             self._fresh = True
@@ -349,7 +342,9 @@ class SVKSolver:
         self.inertia_on.value = 1.0
         self.reactions = []
         if not np.array_equal(self.u.x.array, self._step_u):
-            self._built = [False, False]  # a new step (not a coupling iteration's redo)
+            # a new step (not a coupling iteration's redo): new Jacobians and extension
+            self._age = [self.LAG, self.LAG]
+            self._ext_nodes = None
             self._step_u = self.u.x.array.copy()
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
@@ -357,16 +352,9 @@ class SVKSolver:
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + 0.5 * dt)
         self._use_substep(0)
-        self._use_jacobian(0)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
-        if self.prescribed is not None:  # the boundary move, extended elastically
-            guess = self._impose(un, 0)
-        elif self.predictor is not None:
-            guess = self.predictor(un, vn, 0.5 * dt)
-        else:
-            guess = un + 0.5 * dt * vn
-        self._newton(guess, "first Bathe substep")
+        self._newton(self._start(un, vn, 0, dt), "first Bathe substep")
         self._react()
         uh = self.uk.x.array.copy()
         vh = 4.0 / dt * (uh - un) - vn
@@ -376,16 +364,9 @@ class SVKSolver:
         if self.body_force_at is not None:
             self.g.value = self.body_force_at(self.t + dt)
         self._use_substep(1)
-        self._use_jacobian(1)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
-        if self.prescribed is not None:
-            guess = self._impose(uh, 1)
-        elif self.predictor is not None:
-            guess = self.predictor(uh, vh, 0.5 * dt)
-        else:
-            guess = uh + 0.5 * dt * vh
-        self._newton(guess, "second Bathe substep")
+        self._newton(self._start(uh, vh, 1, dt), "second Bathe substep")
         self._react()
         u1 = self.uk.x.array.copy()
         v1 = (un - 4.0 * uh + 3.0 * u1) / dt
@@ -393,13 +374,23 @@ class SVKSolver:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
         self.t += dt
 
+    def _start(self, u: np.ndarray, v: np.ndarray, i: int, dt: float) -> np.ndarray:
+        """Newton start for substep i from the substep's start state (u, v): the
+        boundary move extended elastically (prescribed motion), else the predictor,
+        else u + v dt/2."""
+        if self.prescribed is not None:
+            return self._impose(u, i)
+        if self.predictor is not None:
+            return self.predictor(u, v, 0.5 * dt)
+        return u + 0.5 * dt * v
+
     def _impose(self, start: np.ndarray, i: int) -> np.ndarray:
         """Newton start for substep i with prescribed displacements: ``start`` with the
         boundary's move carried into the body (linear elastic extension), so Newton
         does not start from elements squashed against the moved boundary."""
         nodes, values = self.prescribed
         out = start.reshape(-1, 2)
-        out = out + self.extend(nodes, values[i] - out[nodes]).reshape(-1, 2)
+        out = out + self._extend(nodes, values[i] - out[nodes]).reshape(-1, 2)
         out[nodes] = values[i]
         return out.ravel()
 
@@ -415,6 +406,10 @@ class SVKSolver:
         b.destroy()
 
     def _use_substep(self, i: int) -> None:
+        """Substep i's boundary data, loads and its own Jacobian and LU."""
+        self._sub = i
+        self.J = self.Js[i]
+        self.snes.setJacobian(self._jacobian, self.J)
         if self.prescribed is not None:
             nodes, values = self.prescribed
             g = self._g_bc.x.array.reshape(-1, 2)
@@ -440,25 +435,23 @@ class SVKSolver:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
         self.t, self.accelerated = st[3], st[4]
 
-    def extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
+    def _extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
         """A field with the given values at ``nodes`` (n, 2), extended into the body
-        by the material's tangent stiffness at the current u (touches no substep state
-        but the Newton unknown, which every solve sets first). The stiffness and its
-        factorisation are kept while u and the nodes stay the same: through all the
-        coupling iterations and both substeps of a step."""
+        by the material's tangent stiffness at the step's start u (touches no substep
+        state but the Newton unknown, which every solve sets first). The stiffness and
+        its factorisation serve all coupling iterations and both substeps of a step:
+        step() drops them at a new step."""
         self.uk.x.array[:] = self.u.x.array
         g = self._g_ext
         g.x.array[:] = 0.0
         g.x.array.reshape(-1, 2)[nodes] = values
         A = self._K_ext
-        same = (self._ext_key is not None and np.array_equal(self._ext_key[0], nodes)
-                and np.array_equal(self._ext_key[1], self.u.x.array))
-        if not same:
+        if self._ext_nodes is None or not np.array_equal(self._ext_nodes, nodes):
             self._ext_bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
             A.zeroEntries()
             dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=self._ext_bcs)
             A.assemble()
-            self._ext_key = (nodes.copy(), self.u.x.array.copy())
+            self._ext_nodes = nodes.copy()
         bcs = self._ext_bcs
         b = A.createVecLeft()
         dolfinx.fem.petsc.apply_lifting(b, [self.K_form], [bcs])
