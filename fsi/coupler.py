@@ -1,13 +1,18 @@
-"""The time loop: remesh, fluid, transfer, particles, output (paper Fig. 3.2).
+"""The time loop of one case (paper Fig. 3.2): remesh, fluid, transfer, particles, output.
 
-Per step, on the configuration at t_n:
-  1. gmsh builds the fluid mesh around every particle's current interface loop;
-  2. one factorisation of the Stokes matrix on it;
-  3. a solve with the walls moving and the flexible (svk) particles at their
-     current surface velocity, the rigid particles held still (F0), plus one
-     solve per rigid mode (the resistance A): F_rigid(v) = F0 + A v;
-  4. rigid particles advance implicitly (:mod:`fsi.rigid`); svk particles take a
-     Bathe step under the interface forces (explicit staggered scheme, paper §3.3).
+Per step, on the configuration at t_n (:meth:`Simulation.run`):
+  1. every particle's interface loop (rounded, :meth:`Simulation.loops`) is checked
+     and gmsh builds the fluid mesh around them (:mod:`fsi.remesh`);
+  2. one factorisation of the Stokes matrix on it (:mod:`fsi.fluid`);
+  3. a solve with the walls moving and the deformable particles at their current
+     surface velocity, the rigid bodies held still (F0), plus one solve per rigid
+     mode (the resistance A): F_rigid(v) = F0 + A v (:meth:`Simulation.prepare`);
+  4. the state at t_n is recorded (:meth:`Simulation.record`);
+  5. rigid bodies advance implicitly (:class:`fsi.rigid.RigidIntegrator`), deformable
+     particles by the case's coupling scheme (:mod:`fsi.coupling`): explicit (§3.3)
+     or strong (load or motion split) (:meth:`Simulation.advance`).
+
+The coupler knows particles only through the protocols of :mod:`fsi.particle`.
 """
 
 from __future__ import annotations
@@ -15,19 +20,30 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from mpi4py import MPI
 
 import numpy as np
 
-from fsi import flows, polygon
+from fsi import flows, models, polygon
 from fsi.case import Case
-from fsi.fluid import StokesSolver, total_force_torque
-from fsi.iqn import IQNILS
+from fsi.coupling import (
+    CouplingDiverged,
+    CouplingResult,
+    CouplingScheme,
+    Explicit,
+    LoadSplit,
+    MotionSplit,
+    StepInput,
+    StrongScheme,
+    wrench,
+)
+from fsi.fluid import StokesSolver
 from fsi.linalg import SolverError
+from fsi.particle import Deformable, Particle, RigidBody
 from fsi.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
-from fsi.rigid import RigidIntegrator, RigidParticle
-from fsi.svk_particle import SVKParticle, n_boundary
+from fsi.rigid import RigidIntegrator
 
 
 class SimulationStopped(RuntimeError):
@@ -52,24 +68,21 @@ class StepRecord:
     dissipation: float  # viscous dissipation rate of the whole fluid at this time [W/m]
 
 
-def make_particles(case: Case, comm: MPI.Comm) -> list:
-    """The case's particles as rigid or svk models."""
-    out: list = []
-    for k, p in enumerate(case.particles):
-        shape = p.shape_object()
-        q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
-        if p.model == "rigid":
-            n = n_boundary(shape.perimeter(), case.mesh.size_near)
-            out.append(RigidParticle(shape, p.density, n, q))
-        else:
-            out.append(SVKParticle.from_case(p, case.mesh, comm, f"fsi_svk_{k}_"))
-    return out
+class FluidLoads(NamedTuple):
+    """The fluid's loads at t_n on this step's mesh."""
+
+    forces: list[np.ndarray]  # nodal forces on every particle at the current velocities
+    F0: np.ndarray | None  # rigid bodies: wrench with them held still (3 per body)
+    A: np.ndarray | None  # and the resistance, F = F0 + A v
 
 
 class Simulation:
-    """A case being run: owns the remesher, the fluid solver and the particles."""
+    """A case being run: owns the remesher, the fluid solver, the particles and the
+    coupling scheme. ``particles`` (default: the case's, :func:`fsi.models.make`) may
+    be any objects implementing :mod:`fsi.particle`'s protocols."""
 
-    def __init__(self, case: Case, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    def __init__(self, case: Case, comm: MPI.Comm = MPI.COMM_WORLD,
+                 particles: list[Particle] | None = None) -> None:
         self.case = case
         self.comm = comm
         self.timings = Timings()
@@ -80,28 +93,44 @@ class Simulation:
         # mesh.curved = false is handled by straightening the loops (see loops())
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
         self.fluid = StokesSolver(comm, self.flow, self.timings)
-        self.particles = make_particles(case, comm)
-        self.rigid_idx = [k for k, p in enumerate(self.particles) if p.model == "rigid"]
-        self.flexible_idx = [k for k, p in enumerate(self.particles) if p.model != "rigid"]
-        self.rigid = [self.particles[k] for k in self.rigid_idx]
-        self.flexible = [self.particles[k] for k in self.flexible_idx]
+        self.particles = models.make(case) if particles is None else particles
+        self.rigid_idx = [k for k, p in enumerate(self.particles) if p.coupling == "rigid"]
+        self.flexible_idx = [k for k, p in enumerate(self.particles)
+                             if p.coupling == "deformable"]
+        self.rigid: list[RigidBody] = [self.particles[k] for k in self.rigid_idx]  # type: ignore[misc]
+        self.flexible: list[Deformable] = [self.particles[k] for k in self.flexible_idx]  # type: ignore[misc]
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
-        self.strong = case.coupling.scheme == "strong" and bool(self.flexible)
-        self.iqn = IQNILS(case.coupling.reuse) if self.strong else None
-        self.split = self._split() if self.strong else None
+        self.scheme: CouplingScheme | None = self._scheme() if self.flexible else None
+        self.strong = isinstance(self.scheme, StrongScheme)
+        self.split = self.scheme.name if self.strong else None  # type: ignore[union-attr]
         self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
+        self.last_coupling: CouplingResult | None = None
         # strong coupling: called after every coupling iteration with (iteration,
         # residual), e.g. to report a slow step
         self.on_iteration: Callable[[int, float], None] | None = None
-        self._geo_prev: list | None = None  # strong: last mesh's background/mode forces
         self.t = 0.0
         self.step_index = 0
         self.window_center = 0.0
         self.dt_stable: float | None = None
+        self.loops_now: list[np.ndarray] = []
+
+    def _scheme(self) -> CouplingScheme:
+        cp = self.case.coupling
+        if cp.scheme == "explicit":
+            return Explicit(self.fluid, self.flexible, self.flexible_idx)
+        split = {"load": LoadSplit, "motion": MotionSplit}[self._split()]
+        return split(self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
+                     cp.max_iterations, cp.reuse, self._velocity_scale(), self._iteration)
+
+    def _iteration(self, it: int, resid: float) -> None:
+        if self.on_iteration is not None:
+            self.on_iteration(it, resid)
 
     def close(self) -> None:
         self.fluid.destroy()
         self.remesher.close()
+        for p in self.particles:
+            p.close()
 
     # ------------------------------------------------------------------ geometry
     def _snap(self, a: np.ndarray | float) -> np.ndarray | float:
@@ -160,8 +189,8 @@ class Simulation:
                     f"[{x0:g}, {x1:g}] m (use channel.follow = true for a long run)")
 
     # ------------------------------------------------------------------ one step
-    def prepare(self) -> tuple[list[np.ndarray], np.ndarray | None, np.ndarray | None]:
-        """Mesh and factorise at t_n; return nodal forces and the rigid F0, A."""
+    def prepare(self) -> FluidLoads:
+        """Mesh and factorise at t_n; the nodal forces and the rigid bodies' F0, A."""
         loops = self.loops()
         x0, x1 = self._window()
         self._check_geometry(loops, x0, x1)
@@ -175,12 +204,13 @@ class Simulation:
         datum = float(self._snap(np.mean([p.center[0] for p in self.particles])))
         self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
         self.loops_now = loops
-        vel = [None if p.model == "rigid" else p.loop_velocity(lp)
-               for p, lp in zip(self.particles, loops, strict=True)]
+        # rigid bodies held still (but for a surface velocity of their own), deformable
+        # particles at their nodes' velocity; then one solve per rigid mode
+        vel = [self._held(k) for k in range(len(self.particles))]
         problems = [(vel, True)]
         for i in self.rigid_idx:
             for c in range(3):
-                mode = [None] * len(self.particles)
+                mode: list[np.ndarray | None] = [None] * len(self.particles)
                 mode[i] = self.particles[i].mode_velocity(np.eye(3)[c], loops[i])
                 problems.append((mode, False))
         results = self.fluid.solve_many(problems, keep=True)
@@ -191,21 +221,37 @@ class Simulation:
             F0 = np.concatenate([self._wrench(forces[i], i) for i in idx])
             A = np.column_stack([np.concatenate([self._wrench(fm[k], k) for k in idx])
                                  for fm in results[1:]])
-            # nodal forces of the actual (current-velocity) flow, for the flexible ones
+            # nodal forces of the actual (current-velocity) flow, for the deformable ones
             vr = np.concatenate([p.v for p in self.rigid])
             for fm, w in zip(results[1:], vr, strict=True):
                 for k in range(len(forces)):
                     forces[k] = forces[k] + w * fm[k]
         if self.dt_stable is None:
             self.dt_stable = self._stable_dt()
-        return forces, F0, A
+        return FluidLoads(forces, F0, A)
+
+    def _held(self, k: int) -> np.ndarray | None:
+        """Particle k's fluid Dirichlet data with the rigid bodies held still."""
+        p = self.particles[k]
+        if p.coupling == "rigid":
+            return p.surface_velocity(self.loops_now[k])  # type: ignore[attr-defined]
+        return p.loop_velocity()
+
+    def _moving(self, k: int) -> np.ndarray | None:
+        """Rigid body k's fluid Dirichlet data at its velocity; None for the others."""
+        p = self.particles[k]
+        if p.coupling != "rigid":
+            return None
+        lp = self.loops_now[k]
+        v = p.mode_velocity(p.v, lp)
+        slip = p.surface_velocity(lp)  # type: ignore[attr-defined]
+        return v if slip is None else v + slip
 
     def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
-        F, T = total_force_torque(f, self.loops_now[k], self.particles[k].center)
-        return np.array([F[0], F[1], T])
+        return wrench(f, self.loops_now[k], self.particles[k].center)
 
     def _stable_dt(self) -> float:
-        """The explicit scheme's stable step 3 m/R, min over the svk particles.
+        """The explicit scheme's stable step 3 m/R, min over the deformable particles.
 
         Rigid-mode test equation m a = -R v with the fluid's force taken at v_n and held
         over the step. Bathe's first substep (trapezoidal) uses the acceleration a_n of
@@ -221,7 +267,7 @@ class Simulation:
         problems = []
         for k, p in zip(self.flexible_idx, self.flexible, strict=True):
             for c in range(3):
-                vel = [None] * n
+                vel: list[np.ndarray | None] = [None] * n
                 vel[k] = p.mode_velocity(np.eye(3)[c], self.loops_now[k])
                 problems.append((vel, False))
         res = self.fluid.solve_many(problems)
@@ -233,98 +279,68 @@ class Simulation:
             best = min(best, 3.0 / rate)
         return best
 
-    def record(self, forces: list[np.ndarray], F0: np.ndarray | None,
-               A: np.ndarray | None) -> StepRecord:
+    def record(self, loads: FluidLoads) -> StepRecord:
         """The state at t_n with the hydrodynamic loads on it."""
-        wrenches = [self._wrench(forces[k], k) for k in range(len(self.particles))]
+        wrenches = [self._wrench(loads.forces[k], k) for k in range(len(self.particles))]
         self.solve_actual()
-        energies = [p.energies() for p in self.particles]
+        rows = [p.row() for p in self.particles]
         work = [np.nan] * len(self.particles)
-        if self.strong and self.step_index > 0:
+        if self.last_coupling is not None:
             for j, k in enumerate(self.flexible_idx):
-                work[k] = self.last_coupling["work"][j]
+                work[k] = self.last_coupling.work[j]
         return StepRecord(
             time=self.t,
-            center=[p.center for p in self.particles],
-            angle=[p.angle for p in self.particles],
-            velocity=[p.v.copy() for p in self.particles],
-            acceleration=[p.a.copy() for p in self.particles],
+            center=[r.center for r in rows],
+            angle=[r.angle for r in rows],
+            velocity=[r.velocity for r in rows],
+            acceleration=[r.acceleration for r in rows],
             force=wrenches,
-            deformation=[p.deformation() for p in self.particles],
-            end_to_end=[p.end_to_end() for p in self.particles],
-            elastic_energy=[e[0] for e in energies],
-            kinetic_energy=[e[1] for e in energies],
+            deformation=[r.deformation for r in rows],
+            end_to_end=[r.end_to_end for r in rows],
+            elastic_energy=[r.elastic_energy for r in rows],
+            kinetic_energy=[r.kinetic_energy for r in rows],
             fluid_work=work,
             dissipation=self.fluid.dissipation(),
         )
 
-    def advance(self, forces: list[np.ndarray], F0: np.ndarray | None,
-                A: np.ndarray | None) -> None:
+    def advance(self, loads: FluidLoads) -> None:
+        """t_n -> t_n+1: the rigid bodies (implicit), then the deformable particles by
+        the coupling scheme; a failed step leaves the deformable particles at t_n."""
         dt = self.case.time.dt
         t0 = time.perf_counter()
         if self.integrator is not None:
-            self.integrator.step(F0, A, dt)
-        start = [p.snapshot() for p in self.flexible]
-        try:
-            if self.strong:
-                self._advance_strong(dt, forces)
-            else:
-                for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-                    p.step(forces[k], dt)
-        except (SolverError, SimulationStopped) as err:
-            for p, snap in zip(self.flexible, start, strict=True):
-                p.restore(snap)  # a failed step leaves the solids as they were at t
-            if isinstance(err, SimulationStopped):
-                raise
-            if self.strong:
-                raise SimulationStopped(
-                    f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
-                    "is straining too far in one step: lower time.dt") from err
-            raise SimulationStopped(
-                f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
-                f"is stable only for dt below ~3 m/R = {self.dt_stable:.3g} s") from err
+            assert loads.F0 is not None and loads.A is not None
+            self.integrator.step(loads.F0, loads.A, dt, self.t)
+        if self.scheme is not None:
+            start = [p.snapshot() for p in self.flexible]
+            step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
+                             [self._moving(k) for k in range(len(self.particles))],
+                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf)
+            try:
+                result = self.scheme.advance(step)
+            except (SolverError, CouplingDiverged, SimulationStopped) as err:
+                for p, snap in zip(self.flexible, start, strict=True):
+                    p.restore(snap)
+                raise self._stopped(err) from err
+            self.last_coupling = result
+            if result.iterations > 0:
+                self.coupling_log.append((result.iterations, result.residual))
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1
 
-    def _geometry(self) -> tuple[list, list, list, Callable]:
-        """Rigid-mode data of the svk particles on this step's mesh, for both splits.
-
-        Returns the Dirichlet velocities of the other particles (rigid ones at their
-        velocity), the rank-3 rigid-mode loads (F, Q) per svk particle, its background
-        force and rigid-mode responses on this mesh, and ``geometric(j, frac, v)``: the
-        change of the fluid load over the step from the change of configuration,
-        extrapolated from the last two meshes as for rigid particles (second order):
-        background force and rigid-mode responses at the same material nodes.
-        """
-        loops = self.loops_now
-        n = len(self.particles)
-        base = [p.loop_velocity(lp) if p.model == "rigid" else None
-                for p, lp in zip(self.particles, loops, strict=True)]
-        problems = [(base, True)]  # background: walls (and rigid particles) moving
-        for k in self.flexible_idx:
-            for c in range(3):
-                vel = [None] * n
-                vel[k] = self.particles[k].mode_velocity(np.eye(3)[c], loops[k])
-                problems.append((vel, False))
-        res = self.fluid.solve_many(problems)
-        lowrank, geo = [], []
-        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            modes = [res[1 + 3 * j + c][k] for c in range(3)]
-            F = np.column_stack([p.embed(m) for m in modes])
-            Q = p.rigid_fit_rows(loops[k])
-            lowrank.append((F, Q))
-            geo.append((res[0][k], np.stack(modes)))
-        prev, self._geo_prev = self._geo_prev, geo
-
-        def geometric(j: int, frac: float, v: np.ndarray) -> np.ndarray:
-            if prev is None:
-                return np.zeros_like(geo[j][0])
-            d_bg = geo[j][0] - prev[j][0]
-            d_modes = geo[j][1] - prev[j][1]
-            q = lowrank[j][1] @ self.flexible[j].embed(v)
-            return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
-        return base, lowrank, geo, geometric
+    def _stopped(self, err: Exception) -> SimulationStopped:
+        if isinstance(err, SimulationStopped):
+            return err
+        if isinstance(err, CouplingDiverged):
+            return SimulationStopped(f"t = {self.t:g} s: {err}")
+        if self.strong:
+            return SimulationStopped(
+                f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
+                "is straining too far in one step: lower time.dt")
+        return SimulationStopped(
+            f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
+            f"is stable only for dt below ~3 m/R = {self.dt_stable:.3g} s")
 
     def _split(self) -> str:
         """Which side takes which interface condition (case key coupling.split).
@@ -335,143 +351,14 @@ class Simulation:
         its reaction, which the fluid takes as the interface force (soft particles:
         the fluid's resistance 4 mu / dt to any interface mode dwarfs the solid's E, so
         the load split would amplify every mode by ~4 mu / (E dt)). "auto" picks
-        "motion" when 4 mu / (E dt) > 1 for some svk particle.
+        "motion" when 4 mu / (E dt) > 1 for some deformable particle.
         """
         cp = self.case.coupling
         if cp.split != "auto":
             return cp.split
         mu, dt = self.case.flow.viscosity, self.case.time.dt
-        ratio = max(4.0 * mu / (p.solver.material.youngs_modulus * dt) for p in self.flexible)
+        ratio = max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
         return "motion" if ratio > 1.0 else "load"
-
-    def _advance_strong(self, dt: float, forces: list[np.ndarray]) -> None:
-        """Strongly coupled step for the svk particles (on this step's mesh).
-
-        Unknowns: the interface velocities at t + dt/2 and t + dt, both Bathe substeps.
-        Each iteration is one two-right-hand-side Stokes solve (the factorisation is
-        shared by all iterations) and one Bathe step of every svk particle from the
-        state at t. IQN-ILS accelerates the fixed point. With split "load" the solid
-        takes the fluid load at the iterate's velocities plus, implicit in its Newton
-        solve, its own rigid-mode resistance (rank 3); with split "motion" the solid
-        takes the iterate's interface motion, and the fluid (interfaces free, second
-        factorisation) the solid's reaction. Rigid particles enter at their velocity.
-        """
-        loops = self.loops_now
-        cp = self.case.coupling
-        split = self.split
-        base, lowrank, geo, geometric = self._geometry()
-        if split == "motion":
-            self.fluid.factor_free(self.flexible_idx)
-        fresh = [not p.solver.accelerated for p in self.flexible]
-        if self.step_index == 0 and all(fresh) and self.dt_stable / 3.0 < dt / 20.0:
-            # released at rest into the flow, inertia negligible (m/R < dt/20): start
-            # with the force-free rigid motion, which the particle takes up within
-            # ~m/R, a velocity jump no step resolves; heavier particles start at rest
-            for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-                if np.any(p.solver.v.x.array):
-                    continue
-                bg, modes = geo[j]
-                A = np.column_stack([self._wrench(m, k) for m in modes])
-                q = np.linalg.solve(A, -self._wrench(bg, k))
-                p.set_rigid_velocity(q)
-                forces[k] = bg + np.tensordot(q, modes, axes=1)
-        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            if not p.solver.accelerated:
-                if split == "motion":
-                    # soft particle: the load's local imbalance at release relaxes on
-                    # the viscous time mu/E, not through inertia; an a(0) balancing it
-                    # (M a = imbalance, M tiny) would hand the whole imbalance to the
-                    # first substep again, so start from a(0) = 0
-                    p.solver.a.x.array[:] = 0.0
-                    p.solver.accelerated = True
-                else:  # a(0) from the fluid load at the current velocity
-                    p.set_loads(forces[k])
-                    p.solver.initialize_acceleration()
-        snaps = [p.snapshot() for p in self.flexible]
-        sizes = [2 * len(loops[k]) for k in self.flexible_idx]
-
-        def pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:
-            return np.concatenate([a.ravel() for a in halves] + [b.ravel() for b in fulls])
-
-        def unpack(x: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-            parts = np.split(x, np.cumsum(sizes + sizes)[:-1])
-            m = len(sizes)
-            return ([q.reshape(-1, 2) for q in parts[:m]], [q.reshape(-1, 2) for q in parts[m:]])
-
-        v_now = [p.loop_velocity() for p in self.flexible]
-        x = pack(v_now, v_now)
-        self.iqn.start_step()
-        scale = max(np.abs(x).max(), self._velocity_scale())
-        for it in range(1, cp.max_iterations + 1):
-            vh, v1 = unpack(x)
-            if split == "load":
-                vel_h, vel_1 = list(base), list(base)
-                for j, k in enumerate(self.flexible_idx):
-                    vel_h[k], vel_1[k] = vh[j], v1[j]
-                fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
-                new_h, new_1 = [], []
-                for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-                    p.restore(snaps[j])
-                    F, Q = lowrank[j]
-                    refs = (p.embed(vh[j]), p.embed(v1[j]))
-                    a, b = p.step_substep_loads(fh[k] + geometric(j, 0.5, vh[j]),
-                                                f1[k] + geometric(j, 1.0, v1[j]), dt,
-                                                (F, Q, refs))
-                    new_h.append(a)
-                    new_1.append(b)
-            else:
-                need_h, need_1, react = [], [], []
-                for j, p in enumerate(self.flexible):
-                    p.restore(snaps[j])
-                    rh, r1 = p.step_prescribed(vh[j], v1[j], dt)
-                    react.append(r1)
-                    # the fluid on this mesh must supply the reaction less the
-                    # extrapolated geometric change
-                    need_h.append(rh - geometric(j, 0.5, vh[j]))
-                    need_1.append(r1 - geometric(j, 1.0, v1[j]))
-                new_h, new_1 = self.fluid.solve_free([(base, True, need_h),
-                                                      (base, True, need_1)])
-            hx = pack(new_h, new_1)
-            # relative to the flow's velocity scale, or the particle's own motion
-            # (quiescent fluid)
-            resid = float(np.abs(hx - x).max()) / max(scale, float(np.abs(hx).max()))
-            iterations = it
-            if self.on_iteration is not None:
-                self.on_iteration(it, resid)
-            if resid <= cp.tolerance:
-                break
-            x = self.iqn.update(x, hx)
-        else:
-            raise SimulationStopped(
-                f"t = {self.t:g} s: strong coupling did not converge in {cp.max_iterations} "
-                f"iterations (residual {resid:.3g} > tolerance {cp.tolerance:g}); "
-                "lower time.dt or raise coupling.max_iterations")
-        self.iqn.end_step()
-        self.coupling_log.append((iterations, resid))
-        # what the solids received at t + dt, and the work the fluid did on them over
-        # the step (Simpson's rule on t, t + dt/2, t + dt)
-        applied, geometry, work = [], [], []
-        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            geometry.append(geometric(j, 1.0, new_1[j]))
-            if split == "load":
-                F, Q = lowrank[j]
-                corr = F @ (Q @ (p.embed(new_1[j]) - p.embed(v1[j])))
-                corr_h = F @ (Q @ (p.embed(new_h[j]) - p.embed(vh[j])))
-                applied.append(f1[k] + geometric(j, 1.0, v1[j]) + p.restrict(corr))
-                applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.restrict(corr_h)
-                wh, w1 = new_h[j], new_1[j]
-            else:
-                applied.append(react[j])
-                applied_h = need_h[j] + geometric(j, 0.5, vh[j])
-                wh, w1 = vh[j], v1[j]
-            p0 = float(np.sum(forces[k] * v_now[j]))
-            ph = float(np.sum(applied_h * wh))
-            p1 = float(np.sum(applied[-1] * w1))
-            work.append(dt / 6.0 * (p0 + 4.0 * ph + p1))
-        self.last_coupling = {"velocity": new_1 if split == "load" else v1,
-                              "fluid_velocity": v1 if split == "load" else new_1,
-                              "applied": applied, "geometric": geometry,
-                              "background": [g[0] for g in geo], "work": work}
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""
@@ -488,16 +375,17 @@ class Simulation:
         dt = self.case.time.dt
         first = True
         while True:
-            forces, F0, A = self.prepare()
+            loads = self.prepare()  # remesh at t_n, Stokes: nodal forces, F0 + A v
             if first and self.integrator is not None and self.step_index == 0:
-                self.integrator.initial_acceleration(F0, A)
+                assert loads.F0 is not None and loads.A is not None
+                self.integrator.initial_acceleration(loads.F0, loads.A, self.t)
             first = False
-            rec = self.record(forces, F0, A)
+            rec = self.record(loads)  # the state at t_n
             if on_step is not None:
                 on_step(rec, self)
             if self.t >= end - 1e-9 * dt:
                 break
-            self.advance(forces, F0, A)
+            self.advance(loads)  # bodies implicit, deformables by the coupling scheme
 
     def solve_actual(self) -> None:
         """Fluid solution for the current velocities of all particles (for output): the

@@ -9,6 +9,7 @@ x_new = H(x_k) + W c with c the least-squares solution of V c = -r_k.
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +33,15 @@ class IQNILS:
             V = np.column_stack([self.r_hist[-1] - r for r in self.r_hist[:-1]])
             W = np.column_stack([self.h_hist[-1] - h for h in self.h_hist[:-1]])
             self.old.appendleft((V, W))
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The secant pairs kept from past steps (between steps this is all it holds)."""
+        return {"old": [(V.copy(), W.copy()) for V, W in self.old]}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        self.old.clear()
+        self.old.extend((np.array(V), np.array(W)) for V, W in state["old"])
+        self.start_step()
 
     def update(self, x: np.ndarray, hx: np.ndarray) -> np.ndarray:
         """Next iterate from the current one and its image H(x)."""

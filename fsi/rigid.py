@@ -14,10 +14,12 @@ keeps the scheme second order with one mesh per step.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 import geometries
+from fsi.particle import ParticleRow, RigidBody
 
 
 def rigid_velocity(mode: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.ndarray:
@@ -33,7 +35,8 @@ def rotation(angle: float) -> np.ndarray:
 
 @dataclass(eq=False)
 class RigidParticle:
-    """A rigid particle: body-frame interface loop plus state (x, y, angle)."""
+    """A rigid particle (the case's ``model = "rigid"``): body-frame interface loop plus
+    state (x, y, angle); free, force- and torque-balanced by the fluid."""
 
     shape: geometries.Shape
     density: float
@@ -42,7 +45,7 @@ class RigidParticle:
     v: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (vx, vy, omega)
     a: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-    model = "rigid"
+    coupling = "rigid"
 
     def __post_init__(self) -> None:
         verts, mids = self.shape.sample(self.n_vertices)
@@ -70,25 +73,49 @@ class RigidParticle:
         return rigid_velocity(mode, self.loop_points() if points is None else points,
                               self.q[:2])
 
-    def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
-        return self.mode_velocity(self.v, points)
+    def loop_velocity(self) -> np.ndarray:
+        return self.mode_velocity(self.v)
 
-    def energies(self) -> tuple[float, float]:
-        """Stored (none) and kinetic energy per unit depth [J/m]."""
-        return 0.0, 0.5 * float(self.v @ self.M @ self.v)
+    def surface_velocity(self, points: np.ndarray) -> np.ndarray | None:
+        return None
 
-    def deformation(self) -> float:
-        return 0.0
+    def prescribed_velocity(self, t: float) -> np.ndarray:
+        return np.full(3, np.nan)
 
     def end_to_end(self) -> np.ndarray:
         """Tip-to-tip vector of the long axis [m]."""
         return self.shape.length * np.array([np.cos(self.q[2]), np.sin(self.q[2])])
 
+    def row(self) -> ParticleRow:
+        kinetic = 0.5 * float(self.v @ self.M @ self.v)
+        return ParticleRow(self.center, self.angle, self.v.copy(), self.a.copy(), 0.0,
+                           self.end_to_end(), 0.0, kinetic)
+
+    def turn_angle(self) -> float:
+        return self.angle
+
+    def displacement(self) -> None:
+        return None
+
+    def solver_work(self) -> tuple[int, int]:
+        return 0, 0
+
+    def checkpoint(self) -> dict[str, Any]:
+        return {"q": self.q.copy(), "v": self.v.copy(), "a": self.a.copy()}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        self.q, self.v, self.a = (np.array(state[k], dtype=float) for k in "qva")
+
+    def close(self) -> None:
+        pass
+
 
 class RigidIntegrator:
-    """Bathe two-substep integration of all rigid particles, jointly (3N dofs)."""
+    """Bathe two-substep integration of all rigid bodies, jointly (3N dofs); a body's
+    prescribed velocities (:meth:`RigidBody.prescribed_velocity`) replace its equations
+    for those dofs, the others see them through the resistance A."""
 
-    def __init__(self, particles: list[RigidParticle]) -> None:
+    def __init__(self, particles: list[RigidBody]) -> None:
         self.particles = particles
         n = 3 * len(particles)
         self.M = np.zeros((n, n))
@@ -103,12 +130,30 @@ class RigidIntegrator:
         for i, p in enumerate(self.particles):
             setattr(p, name, values[3 * i : 3 * i + 3].copy())
 
-    def initial_acceleration(self, F0: np.ndarray, A: np.ndarray) -> None:
-        v = self._gather("v")
-        self._scatter("a", np.linalg.solve(self.M, F0 + A @ v))
+    def _prescribed(self, t: float) -> np.ndarray:
+        return np.concatenate([p.prescribed_velocity(t) for p in self.particles])
 
-    def step(self, F0: np.ndarray, A: np.ndarray, dt: float) -> None:
-        """Advance q, v, a by dt given F(v) = F0 + A v on the current configuration."""
+    def initial_acceleration(self, F0: np.ndarray, A: np.ndarray, t: float = 0.0) -> None:
+        v = self._gather("v")
+        fixed = ~np.isnan(self._prescribed(t))
+        v[fixed] = self._prescribed(t)[fixed]
+        self._scatter("v", v)
+        a = np.zeros_like(v)
+        free = ~fixed
+        if free.any():
+            a[free] = np.linalg.solve(self.M[np.ix_(free, free)], (F0 + A @ v)[free])
+        self._scatter("a", a)
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The extrapolation history (the last mesh's F0, A)."""
+        return {} if self.previous is None else {"F0": self.previous[0].copy(),
+                                                 "A": self.previous[1].copy()}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        self.previous = (np.array(state["F0"]), np.array(state["A"])) if state else None
+
+    def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0) -> None:
+        """Advance q, v, a from t by dt given F(v) = F0 + A v on the current configuration."""
         if self.previous is None:
             F0h, Ah, F01, A1 = F0, A, F0, A
         else:
@@ -119,12 +164,27 @@ class RigidIntegrator:
         M = self.M
         q0, v0 = self._gather("q"), self._gather("v")
         # substep 1: trapezoidal rule over dt/2
-        vh = np.linalg.solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h))
+        vh = _solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h),
+                    self._prescribed(t + 0.5 * dt))
         qh = q0 + 0.25 * dt * (v0 + vh)
         # substep 2: three-point backward Euler over the whole step
-        v1 = np.linalg.solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt)
+        v1 = _solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt,
+                    self._prescribed(t + dt))
         q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
         a1 = (v0 - 4.0 * vh + 3.0 * v1) / dt
         self._scatter("q", q1)
         self._scatter("v", v1)
         self._scatter("a", a1)
+
+
+def _solve(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:
+    """K v = b for the free dofs, v = prescribed where that is not NaN."""
+    fixed = ~np.isnan(prescribed)
+    if not fixed.any():
+        return np.linalg.solve(K, b)
+    v = np.where(fixed, prescribed, 0.0)
+    free = ~fixed
+    if free.any():
+        v[free] = np.linalg.solve(K[np.ix_(free, free)],
+                                  b[free] - K[np.ix_(free, fixed)] @ v[fixed])
+    return v

@@ -50,12 +50,9 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
 
     turn = {"last": None, "total": 0.0}
 
-    def turned(rec: StepRecord) -> float:
-        """How far particle 0 has turned [deg]: its end-to-end vector (svk), its angle
-        (rigid), unwrapped."""
-        e = rec.end_to_end[0]
-        a = float(np.arctan2(e[1], e[0])) if sim.particles[0].model != "rigid" \
-            else rec.angle[0]
+    def turned() -> float:
+        """How far particle 0 has turned [deg] (its turn_angle, unwrapped)."""
+        a = sim.particles[0].turn_angle()
         if turn["last"] is not None:
             turn["total"] += (a - turn["last"] + np.pi) % (2 * np.pi) - np.pi
         turn["last"] = a
@@ -65,16 +62,16 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
 
     def write_solids(t: float) -> None:
         for k, part in enumerate(sim.particles):
-            if part.model != "rigid":
-                writer.solid_fields(k, t, part.u)
+            if (u := part.displacement()) is not None:
+                writer.solid_fields(k, t, u)
         fields_time["t"] = t
 
     watch = StepWatch(after=slow_step, every=slow_step)
     counts = {"newton": 0, "retries": 0}
 
     def solid_counts() -> tuple[int, int]:
-        return (sum(p.solver.newton_iterations for p in sim.flexible),
-                sum(p.solver.newton_retries for p in sim.flexible))
+        work = [p.solver_work() for p in sim.particles]
+        return sum(w[0] for w in work), sum(w[1] for w in work)
 
     def on_iteration(it: int, resid: float) -> None:
         """A slow step says where it is."""
@@ -120,7 +117,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
             extra += f"  coupling {its} it, residual {res:.1e}"
         bar.update(s.step_index, rec.time, extra)
         limit = case.time.stop_after_turn
-        if limit > 0 and (deg := turned(rec)) >= limit:
+        if limit > 0 and (deg := turned()) >= limit:
             raise RunComplete(f"particle 0 has turned by {deg:.1f} degrees "
                               f"(time.stop_after_turn = {limit:g}) at t = {rec.time:g} s")
         watch.start()

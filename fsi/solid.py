@@ -1,10 +1,10 @@
-"""Total-Lagrangian St. Venant-Kirchhoff solid with the Bathe integrator (paper §3.2).
+"""Total-Lagrangian hyperelastic solid with the Bathe integrator (paper §3.2).
 
-``F = I + grad u``, ``E = (F^T F - I)/2``, ``S = lambda tr(E) I + 2 mu E``, ``P = F S``
-(plane strain unless asked for plane stress), consistent mass
-``M = int rho N^T N`` (Eq. 3.13), Rayleigh damping ``C = alpha M + beta K`` (Eq. 3.14)
-with the stiffness part acting on the rate of Green strain (objective: rigid
-motions are not damped). Time stepping: Bathe (2007) two substeps (Eq. 3.15),
+``F = I + grad u``, ``C = F^T F``, ``S = 2 dW/dC`` from the law's strain energy
+(:mod:`fsi.materials`; St. Venant-Kirchhoff is the paper's), ``P = F S``, consistent
+mass ``M = int rho N^T N`` (Eq. 3.13), Rayleigh damping ``C = alpha M + beta K``
+(Eq. 3.14) with the stiffness part acting on the rate of Green strain (objective:
+rigid motions are not damped). Time stepping: Bathe (2007) two substeps (Eq. 3.15),
 each a SNES Newton solve:
 
   substep 1 (trapezoidal, dt/2): v_h = 4 (u_h - u_n)/dt - v_n, a_h = 4 (v_h - v_n)/dt - a_n
@@ -12,12 +12,14 @@ each a SNES Newton solve:
 
 Each substep solves ``rho (A0 u + a_k) . w + C(B0 u + v_k) + P(u) : grad w = f_ext``
 for u with the constants A0, B0 and known fields a_k, v_k of that substep, so one
-compiled form serves both substeps and every step.
+compiled form serves both substeps and every step. A step's inputs (interface loads
+per substep, an implicit low-rank load, prescribed boundary motion) are arguments of
+:meth:`Solid.step`, which returns what the step produced (:class:`SolidStep`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from mpi4py import MPI
@@ -28,50 +30,98 @@ import numpy as np
 import ufl
 from petsc4py import PETSc
 
+from fsi import materials
 from fsi.linalg import SolverError, check, mumps_lu
+from fsi.petsc_options import OptionsScope, OptionValue, merged
 
 
 @dataclass(frozen=True)
-class Material:
-    """St. Venant-Kirchhoff material, SI units."""
+class LowRankLoad:
+    """An implicit load F Q (v(u) - v_ref) on the solid dofs: the fluid's resistance to
+    the particle's rigid modes (F (n, r) their nodal forces, Q (r, n) the rigid fit of
+    the interface velocity), v_ref per substep (the velocity the explicit part is at)."""
 
-    youngs_modulus: float
-    poisson_ratio: float
-    density: float
-    plane: str = "strain"  # strain | stress
-    law: str = "svk"  # svk (St. Venant-Kirchhoff, the paper's) | neo_hookean
-
-    @property
-    def lame(self) -> tuple[float, float]:
-        E, nu = self.youngs_modulus, self.poisson_ratio
-        mu = E / (2.0 * (1.0 + nu))
-        lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
-        if self.plane == "stress":
-            lam = 2.0 * lam * mu / (lam + 2.0 * mu)
-        return lam, mu
+    F: np.ndarray
+    Q: np.ndarray
+    v_ref: tuple[np.ndarray, np.ndarray]
 
 
-class SVKSolver:
-    """SVK dynamics (or statics) on a fixed reference mesh, Q2/P2 displacement."""
+@dataclass(frozen=True)
+class SubstepLoads:
+    """Nodal loads (solid dof vectors) at t + dt/2 and t + dt, optional implicit part."""
+
+    half: np.ndarray
+    full: np.ndarray
+    lowrank: LowRankLoad | None = None
+
+    @classmethod
+    def held(cls, f: np.ndarray) -> SubstepLoads:
+        """One load held over the whole step (the explicit scheme)."""
+        return cls(f, f)
+
+
+@dataclass(frozen=True)
+class PrescribedMotion:
+    """Displacements (n_nodes, 2) of some nodes at t + dt/2 and t + dt (the solid taking
+    the fluid's interface motion); the step returns the reactions there."""
+
+    nodes: np.ndarray
+    u_half: np.ndarray
+    u_full: np.ndarray
+
+
+@dataclass(frozen=True)
+class SolidStep:
+    """What one Bathe step produced."""
+
+    v_half: np.ndarray  # velocity dofs at t + dt/2
+    reactions: tuple[np.ndarray, np.ndarray] | None  # prescribed: nodal forces (n, 2)
+    newton_iterations: int
+    newton_retries: int
+
+
+@dataclass
+class _Call:
+    """The inputs of the step being taken, read by the SNES callbacks (private)."""
+
+    loads: SubstepLoads | None
+    prescribed: PrescribedMotion | None
+    substep: int = 0
+    lowrank: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+
+class Solid:
+    """A hyperelastic solid's dynamics (or statics) on a fixed reference mesh, Q2/P2."""
 
     LAG = 5  # prescribed motion: Newton iterations a kept Jacobian serves (_jacobian)
 
     def __init__(
         self,
         mesh: dolfinx.mesh.Mesh,
-        material: Material,
+        law: materials.HyperelasticLaw,
+        density: float,
         degree: int = 2,
         clamp: Callable[[np.ndarray], np.ndarray] | None = None,
-        body_force: tuple[float, float] = (0.0, 0.0),
+        body_force: tuple[float, float] | Callable[[float], np.ndarray] = (0.0, 0.0),
         damping: tuple[float, float] = (0.0, 0.0),
         length_scale: float = 1.0,
         prefix: str = "fsi_svk_",
+        predictor: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None,
+        petsc_options: Mapping[str, OptionValue] | None = None,
     ) -> None:
         """PETSc options go under ``prefix`` (the simulation gives particle k
-        ``fsi_svk_k_``): SNES options directly, its LU ``lu_``, mass ``mass_``."""
+        ``fsi_svk_k_``): SNES options directly, its LU ``lu_``, mass ``mass_``,
+        extension ``extend_``, eigensolver ``eps_``/``st_`` (:meth:`default_petsc_options`,
+        overridden by ``petsc_options`` and by PETSC_OPTIONS). ``body_force`` [m/s^2]
+        is constant or a function of time (evaluated at the substep times).
+        ``predictor(u, v, tau)`` is an optional Newton start for a substep."""
         self.mesh = mesh
-        self.material = material
+        self.law = law
+        self.density = density
         self.prefix = prefix
+        self.predictor = predictor
+        self._options = OptionsScope(prefix, merged(self.default_petsc_options(),
+                                                    petsc_options))
         V = dolfinx.fem.functionspace(mesh, ("Lagrange", degree, (2,)))
         self.V = V
         self.bcs = []
@@ -87,30 +137,18 @@ class SVKSolver:
         alpha, beta = damping
         self.alpha = dolfinx.fem.Constant(mesh, float(alpha))
         self.beta = dolfinx.fem.Constant(mesh, float(beta))
-        self.g = dolfinx.fem.Constant(mesh, np.array(body_force, dtype=float))
+        self._body_force_at = body_force if callable(body_force) else None
+        g0 = body_force(0.0) if callable(body_force) else body_force
+        self.g = dolfinx.fem.Constant(mesh, np.array(g0, dtype=float))
         self.length_scale = length_scale
-        lam, mu = material.lame
-        rho = material.density
+        rho = density
         w = ufl.TestFunction(V)
         u = self.uk
         I2 = ufl.Identity(2)
         F = I2 + ufl.grad(u)
         E = 0.5 * (F.T * F - I2)
-
-        def S(Em: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
-            return lam * ufl.tr(Em) * I2 + 2.0 * mu * Em
-
-        C = F.T * F
-        J = ufl.det(F)
-        if material.law == "neo_hookean":
-            # compressible neo-Hookean, S = mu (I - C^-1) + lam ln(J) C^-1: the same
-            # small-strain limit as SVK, but it stays stable in strong compression
-            Ci = ufl.inv(C)
-            S_el = mu * (I2 - Ci) + lam * ufl.ln(J) * Ci
-            W = 0.5 * mu * (ufl.tr(C) - 2.0) - mu * ufl.ln(J) + 0.5 * lam * ufl.ln(J) ** 2
-        else:
-            S_el = S(E)
-            W = 0.5 * lam * ufl.tr(E) ** 2 + mu * ufl.inner(E, E)
+        S_el = materials.second_piola(law, F)
+        W = law.strain_energy(F.T * F)
 
         # 3 x 3 Gauss points per quadratic quad (degree 5), the standard full
         # integration for 9-node elements (UFL's estimate for SVK would be far higher)
@@ -123,7 +161,7 @@ class SVKSolver:
             self.inertia_on * rho * ufl.inner(acc, w) * dx
             + self.alpha * self.inertia_on * rho * ufl.inner(vel, w) * dx
             + ufl.inner(S_el, dE) * dx
-            + self.beta * ufl.inner(S(Edot), dE) * dx
+            + self.beta * ufl.inner(materials.small_strain_stress(law, Edot), dE) * dx
             - rho * ufl.inner(self.g, w) * dx
         )
         self.R_form = dolfinx.fem.form(R)
@@ -140,34 +178,47 @@ class SVKSolver:
         self.energy_form = dolfinx.fem.form(W * dx)
         self.area = mesh.comm.allreduce(
             dolfinx.fem.assemble_scalar(dolfinx.fem.form(1.0 * ufl.dx(domain=mesh))), MPI.SUM)
-        self.f_ext = dolfinx.fem.Function(V)  # nodal external loads
-        # optional loads per substep (f_half, f_full), and an implicit low-rank load
-        # F Q (v - v_ref) with F (n, r), Q (r, n), v_ref (n,) per substep
-        self.substep_loads: tuple[np.ndarray, np.ndarray] | None = None
-        self.substep_lowrank: tuple | None = None
-        self.lowrank: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        # optional prescribed displacements per substep on some nodes (the solid
-        # taking the fluid's interface motion): (node indices, (u_half, u_full)),
-        # values (n_nodes, 2); the reactions there are kept in ``reactions``
-        self.prescribed: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
-        self.reactions: list[np.ndarray] = []
+        self.f_ext = dolfinx.fem.Function(V)  # nodal external loads of the substep
+        self._call = _Call(None, None)
         self._g_bc = dolfinx.fem.Function(V)
-        self.active_bcs = self.bcs
-        self._g_ext = dolfinx.fem.Function(V)  # extend(): boundary values
+        self._active_bcs = self.bcs
+        self._g_ext = dolfinx.fem.Function(V)  # _extend(): boundary values
         self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
         self._ksp_ext: PETSc.KSP | None = None
         self._ext_nodes: np.ndarray | None = None  # _K_ext is for these nodes, this step
         self._ext_bcs: list = []
         self._setup_snes()
-        self.newton_iterations = 0
-        self._step_u = np.zeros(0)  # u at the start of the step _K_ext and Js are for
+        self.newton_iterations = 0  # Newton iterations so far (all solves)
         self.newton_retries = 0  # Newton solves that needed the line-search retry
-        self.accelerated = False  # a(0) not yet made consistent
-        # optional Newton start for a substep: predictor(u, v, tau) -> u guess
-        self.predictor: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None
+        self._step_u = np.zeros(0)  # u at the start of the step _K_ext and Js are for
+        self._initialized = False  # a(0) made consistent
+        self._reactions: list[np.ndarray] = []
+        self.v_half = np.zeros(0)
         self.t = 0.0
-        # optional time-dependent body force g(t) [m/s^2], evaluated at the substep times
-        self.body_force_at: Callable[[float], np.ndarray] | None = None
+
+    @staticmethod
+    def default_petsc_options() -> dict[str, OptionValue]:
+        """Newton (SNES, exact but for the kept Jacobian of prescribed motion), its LU,
+        the mass and extension LUs, and the eigensolver for the damping frequencies."""
+        lu = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+        return {
+            "snes_type": "newtonls", "snes_linesearch_type": "basic", "snes_rtol": 1e-10,
+            "snes_atol": 1e-300, "snes_stol": 0.0, "snes_max_it": 30,
+            **{f"lu_{k}": v for k, v in lu.items()},
+            **{f"mass_{k}": v for k, v in lu.items()},
+            **{f"extend_{k}": v for k, v in lu.items()},
+            "eps_type": "krylovschur", "eps_nev": 6, "st_type": "sinvert",
+            **{f"st_{k}": v for k, v in lu.items()},
+        }
+
+    @property
+    def initialized(self) -> bool:
+        """Whether a(0) has been set (:meth:`initialize_acceleration`)."""
+        return self._initialized
+
+    def set_damping(self, alpha: float, beta: float) -> None:
+        """Rayleigh coefficients of C = alpha M + beta K (Eq. 3.14)."""
+        self.alpha.value, self.beta.value = alpha, beta
 
     # ------------------------------------------------------------------ SNES
     def _setup_snes(self) -> None:
@@ -175,7 +226,6 @@ class SVKSolver:
         # prescribed motion a step's coupling iterations can reuse them (_jacobian)
         self.Js = [dolfinx.fem.petsc.create_matrix(self.J_form) for _ in range(2)]
         self.J = self.Js[0]
-        self._sub = 0
         # Newton iterations Js[i] has served since it was built (LAG: build anew)
         self._age = [self.LAG, self.LAG]
         self._fresh = False  # rebuild the Jacobian at every Newton iteration
@@ -185,9 +235,6 @@ class SVKSolver:
         snes.setOptionsPrefix(self.prefix)
         snes.setFunction(self._residual, self.b)
         snes.setJacobian(self._jacobian, self.J)
-        snes.setType("newtonls")
-        snes.getLineSearch().setType("basic")
-        snes.setTolerances(rtol=1e-10, atol=1e-300, stol=0.0, max_it=30)
         snes.setConvergenceTest(self._converged)
         ksp = snes.getKSP()
         ksp.setType("preonly")
@@ -197,15 +244,13 @@ class SVKSolver:
         for _ in range(2):
             lu = PETSc.KSP().create(self.mesh.comm)
             lu.setOptionsPrefix(self.prefix + "lu_")
-            lu.setType("preonly")
-            lu.getPC().setType("lu")
-            lu.getPC().setFactorSolverType("mumps")
             lu.setFromOptions()
             self._lus.append(lu)
         pc = ksp.getPC()
         pc.setType("python")
         pc.setPythonContext(_Woodbury(self))
         snes.setFromOptions()
+        self._max_it = snes.getTolerances()[3]
         self.snes = snes
         self._f0 = 0.0
 
@@ -216,30 +261,30 @@ class SVKSolver:
             bl.set(0.0)
         dolfinx.fem.petsc.assemble_vector(b, self.R_form)
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
-        if self.lowrank is not None:
+        if self._call.lowrank is not None:
             # implicit part of the fluid load: F (Q (v(u) - v_ref)), v(u) = B0 u + v_known
-            F, Q, vref = self.lowrank
+            F, Q, vref = self._call.lowrank
             vel = self.B0.value * self.uk.x.array + self.v_known.x.array
             b.array[:] -= (F @ (Q @ (vel - vref)))[: b.getLocalSize()]
-        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self.active_bcs], x0=[x],
+        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self._active_bcs], x0=[x],
                                         alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        dolfinx.fem.petsc.set_bc(b, self.active_bcs, x, -1.0)
+        dolfinx.fem.petsc.set_bc(b, self._active_bcs, x, -1.0)
 
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
         """With prescribed motion (the motion split), substep i's Jacobian and LU serve
         up to LAG Newton iterations, counted across the step's coupling iterations,
         which solve nearly the same problem (modified Newton); rebuilt at each new
         step. Elsewhere, and in a retry, Newton is exact."""
-        i = self._sub
-        self._stale = (self.prescribed is not None and self.lowrank is None
+        i = self._call.substep
+        self._stale = (self._call.prescribed is not None and self._call.lowrank is None
                        and not self._fresh and self._age[i] < self.LAG)
         if self._stale:
             self._age[i] += 1
             return  # J unchanged: the LU is reused
         self._age[i] = 1
         J.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self.active_bcs)
+        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self._active_bcs)
         J.assemble()
 
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> int:
@@ -247,11 +292,12 @@ class SVKSolver:
         if it == 0:
             self._f0 = fnorm
             return 0
-        if fnorm <= 1e-10 * self._f0 or fnorm == 0.0:
+        rtol = snes.getTolerances()[0]
+        if fnorm <= rtol * self._f0 or fnorm == 0.0:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_RELATIVE)
         # round-off floor of the internal forces, ~ eps E L (stiff solids reach it
         # before the relative test): 1e-14 E L is ~50 eps E L
-        if fnorm <= 1e-14 * self.material.youngs_modulus * self.length_scale:
+        if fnorm <= 1e-14 * self.law.youngs_modulus * self.length_scale:
             return int(PETSc.SNES.ConvergedReason.CONVERGED_FNORM_ABS)
         # a small step means convergence only for an exact (fresh) Jacobian
         if snorm <= 1e-11 * self.length_scale and not self._stale:
@@ -267,7 +313,7 @@ class SVKSolver:
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
         if reason > 0 and self.snes.getIterationNumber() > 6:
-            self._age[self._sub] = self.LAG  # slow with the kept Jacobian: a new one next
+            self._age[self._call.substep] = self.LAG  # slow with the kept Jacobian: anew
         if reason <= 0 and self._stale:
             # the kept Jacobian did not do: exact Newton from the same start
             self._fresh = True
@@ -283,17 +329,18 @@ class SVKSolver:
             # strains: plain Newton can overshoot into compressed, unstable SVK states)
             self.newton_retries += 1
             ls = self.snes.getLineSearch()
+            kind = ls.getType()
             ls.setType("bt")
             x.array[:] = guess[: x.getLocalSize()]
-            self.snes.setTolerances(max_it=100)
+            self.snes.setTolerances(max_it=max(100, self._max_it))
             self._fresh = True
             try:
                 self.snes.solve(None, x)
                 reason = self.snes.getConvergedReason()
                 self.newton_iterations += self.snes.getIterationNumber()
             finally:
-                ls.setType("basic")
-                self.snes.setTolerances(max_it=30)
+                ls.setType(kind)
+                self.snes.setTolerances(max_it=self._max_it)
                 self._fresh = False
         if reason <= 0:
             x.destroy()
@@ -303,8 +350,9 @@ class SVKSolver:
         x.destroy()
 
     # ------------------------------------------------------------------ solves
-    def solve_static(self) -> None:
+    def solve_static(self, loads: np.ndarray | None = None) -> None:
         """Equilibrium under the body force and nodal loads (no inertia)."""
+        self.f_ext.x.array[:] = 0.0 if loads is None else loads
         self.inertia_on.value = 0.0
         self.A0.value = self.B0.value = 0.0
         self.a_known.x.array[:] = 0.0
@@ -312,8 +360,14 @@ class SVKSolver:
         self._newton(self.u.x.array.copy(), "static solve")
         self.u.x.array[:] = self.uk.x.array
 
-    def initialize_acceleration(self) -> None:
-        """Consistent a(0): M a = f_ext + body force - f_int(u) - C v (Eq. 3.15 at t = 0)."""
+    def initialize_acceleration(self, loads: np.ndarray | None) -> None:
+        """Consistent a(0): M a = f_ext + body force - f_int(u) - C v (Eq. 3.15 at t = 0)
+        under the nodal ``loads``; None: start from a(0) = 0."""
+        self._initialized = True
+        if loads is None:
+            self.a.x.array[:] = 0.0
+            return
+        self.f_ext.x.array[:] = loads
         self.inertia_on.value = 0.0
         self.A0.value = self.B0.value = 0.0
         self.uk.x.array[:] = self.u.x.array
@@ -329,18 +383,33 @@ class SVKSolver:
         ksp.solve(b, self.a.x.petsc_vec)
         check(ksp, "mass-matrix solve for the initial acceleration")
         self.a.x.scatter_forward()
-        self.accelerated = True
         for obj in (ksp, M, b):
             obj.destroy()
 
-    def step(self, dt: float) -> None:
-        """One Bathe step of size dt under the current nodal loads ``f_ext``."""
-        if self.body_force_at is not None:
-            self.g.value = self.body_force_at(self.t)
-        if not self.accelerated:
-            self.initialize_acceleration()
+    def step(self, dt: float, loads: SubstepLoads | None = None,
+             prescribed: PrescribedMotion | None = None) -> SolidStep:
+        """One Bathe step of size dt under ``loads`` (None: no external loads) with the
+        ``prescribed`` boundary motion, if any. A first step without a consistent a(0)
+        makes it from the first substep's loads."""
+        if self._body_force_at is not None:
+            self.g.value = self._body_force_at(self.t)
+        if not self._initialized:
+            self.initialize_acceleration(np.zeros_like(self.u.x.array) if loads is None
+                                         else loads.half)
+        iterations, retries = self.newton_iterations, self.newton_retries
+        self._call = _Call(loads, prescribed)
+        try:
+            self._bathe(dt)
+        finally:
+            self._call = _Call(None, None)
+            self._active_bcs = self.bcs
+        reactions = (self._reactions[0], self._reactions[1]) if prescribed else None
+        return SolidStep(self.v_half, reactions, self.newton_iterations - iterations,
+                         self.newton_retries - retries)
+
+    def _bathe(self, dt: float) -> None:
         self.inertia_on.value = 1.0
-        self.reactions = []
+        self._reactions = []
         if not np.array_equal(self.u.x.array, self._step_u):
             # a new step (not a coupling iteration's redo): new Jacobians and extension
             self._age = [self.LAG, self.LAG]
@@ -349,8 +418,8 @@ class SVKSolver:
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
         self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
-        if self.body_force_at is not None:
-            self.g.value = self.body_force_at(self.t + 0.5 * dt)
+        if self._body_force_at is not None:
+            self.g.value = self._body_force_at(self.t + 0.5 * dt)
         self._use_substep(0)
         self.v_known.x.array[:] = -4.0 / dt * un - vn
         self.a_known.x.array[:] = -16.0 / dt**2 * un - 8.0 / dt * vn - an
@@ -361,8 +430,8 @@ class SVKSolver:
         self.v_half = vh
         # substep 2: three-point backward Euler
         self.A0.value, self.B0.value = 9.0 / dt**2, 3.0 / dt
-        if self.body_force_at is not None:
-            self.g.value = self.body_force_at(self.t + dt)
+        if self._body_force_at is not None:
+            self.g.value = self._body_force_at(self.t + dt)
         self._use_substep(1)
         self.v_known.x.array[:] = (un - 4.0 * uh) / dt
         self.a_known.x.array[:] = (vn - 4.0 * vh) / dt + 3.0 / dt * self.v_known.x.array
@@ -378,69 +447,75 @@ class SVKSolver:
         """Newton start for substep i from the substep's start state (u, v): the
         boundary move extended elastically (prescribed motion), else the predictor,
         else u + v dt/2."""
-        if self.prescribed is not None:
+        if self._call.prescribed is not None:
             return self._impose(u, i)
         if self.predictor is not None:
             return self.predictor(u, v, 0.5 * dt)
         return u + 0.5 * dt * v
 
+    def _targets(self, i: int) -> np.ndarray:
+        pm = self._call.prescribed
+        assert pm is not None
+        return pm.u_half if i == 0 else pm.u_full
+
     def _impose(self, start: np.ndarray, i: int) -> np.ndarray:
         """Newton start for substep i with prescribed displacements: ``start`` with the
         boundary's move carried into the body (linear elastic extension), so Newton
         does not start from elements squashed against the moved boundary."""
-        nodes, values = self.prescribed
+        nodes = self._call.prescribed.nodes  # type: ignore[union-attr]
+        target = self._targets(i)
         out = start.reshape(-1, 2)
-        out = out + self._extend(nodes, values[i] - out[nodes]).reshape(-1, 2)
-        out[nodes] = values[i]
+        out = out + self._extend(nodes, target - out[nodes]).reshape(-1, 2)
+        out[nodes] = target
         return out.ravel()
 
     def _react(self) -> None:
         """With prescribed nodes: the nodal forces the outside must exert there, the
         residual of the substep's equation at the solution without the constraints."""
-        if self.prescribed is None:
+        if self._call.prescribed is None:
             return
         b = dolfinx.fem.petsc.assemble_vector(self.R_form)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
-        self.reactions.append(b.array.reshape(-1, 2)[self.prescribed[0]].copy())
+        self._reactions.append(b.array.reshape(-1, 2)[self._call.prescribed.nodes].copy())
         b.destroy()
 
     def _use_substep(self, i: int) -> None:
         """Substep i's boundary data, loads and its own Jacobian and LU."""
-        self._sub = i
+        call = self._call
+        call.substep = i
         self.J = self.Js[i]
         self.snes.setJacobian(self._jacobian, self.J)
-        if self.prescribed is not None:
-            nodes, values = self.prescribed
+        if call.prescribed is not None:
+            nodes = call.prescribed.nodes
             g = self._g_bc.x.array.reshape(-1, 2)
-            g[nodes] = values[i]
-            if self.active_bcs is self.bcs:
-                self.active_bcs = self.bcs + [dolfinx.fem.dirichletbc(
+            g[nodes] = self._targets(i)
+            if self._active_bcs is self.bcs:
+                self._active_bcs = self.bcs + [dolfinx.fem.dirichletbc(
                     self._g_bc, nodes.astype(np.int32))]
         else:
-            self.active_bcs = self.bcs
-        if self.substep_loads is not None:
-            self.f_ext.x.array[:] = self.substep_loads[i]
-        if self.substep_lowrank is not None:
-            F, Q, vrefs = self.substep_lowrank
-            self.lowrank = (F, Q, vrefs[i])
+            self._active_bcs = self.bcs
+        if call.loads is None:
+            self.f_ext.x.array[:] = 0.0
         else:
-            self.lowrank = None
+            self.f_ext.x.array[:] = call.loads.half if i == 0 else call.loads.full
+        lr = call.loads.lowrank if call.loads is not None else None
+        call.lowrank = None if lr is None else (lr.F, lr.Q, lr.v_ref[i])
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
         return (self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy(), self.t,
-                self.accelerated)
+                self._initialized)
 
     def set_state(self, st: tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]) -> None:
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = st[0], st[1], st[2]
-        self.t, self.accelerated = st[3], st[4]
+        self.t, self._initialized = st[3], st[4]
 
     def _extend(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
         """A field with the given values at ``nodes`` (n, 2), extended into the body
         by the material's tangent stiffness at the step's start u (touches no substep
         state but the Newton unknown, which every solve sets first). The stiffness and
         its factorisation serve all coupling iterations and both substeps of a step:
-        step() drops them at a new step."""
+        _bathe() drops them at a new step."""
         self.uk.x.array[:] = self.u.x.array
         g = self._g_ext
         g.x.array[:] = 0.0
@@ -468,8 +543,32 @@ class SVKSolver:
             obj.destroy()
         return out
 
+    def natural_frequencies(self, scale_length: float) -> list[float]:
+        """The lowest elastic natural frequencies [rad/s] of the free solid at its
+        reference state (SLEPc shift-invert, options ``eps_``, ``st_``; rigid modes skipped)."""
+        from slepc4py import SLEPc
+
+        self.inertia_on.value = 0.0
+        self.A0.value = self.B0.value = 0.0
+        self.uk.x.array[:] = 0.0
+        K = dolfinx.fem.petsc.assemble_matrix(self.J_form)
+        K.assemble()
+        eps = SLEPc.EPS().create(MPI.COMM_SELF)
+        eps.setOptionsPrefix(self.prefix)
+        eps.setOperators(K, self.M)
+        eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+        scale = self.law.youngs_modulus / (self.density * scale_length**2)
+        eps.setTarget(-1e-3 * scale)
+        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+        eps.setFromOptions()
+        eps.solve()
+        vals = sorted(eps.getEigenvalue(i).real for i in range(eps.getConverged()))
+        K.destroy()
+        eps.destroy()
+        return [float(np.sqrt(v)) for v in vals if v > 1e-6 * scale]
+
     def energies(self) -> tuple[float, float]:
-        """Stored (SVK) and kinetic energy per unit depth [J/m] of the current state."""
+        """Stored and kinetic energy per unit depth [J/m] of the current state."""
         self.uk.x.array[:] = self.u.x.array
         w = self.mesh.comm.allreduce(dolfinx.fem.assemble_scalar(self.energy_form), MPI.SUM)
         tmp = self.M.createVecRight()
@@ -489,23 +588,24 @@ class SVKSolver:
                     self._ksp_ext):
             if obj is not None:
                 obj.destroy()
+        self._options.close()
 
 
 class _Woodbury:
     """PC for J - U V^T: the LU of J plus a Woodbury correction for the low-rank
     implicit fluid load (U = B0 F, V^T = Q), so Newton stays exact with it."""
 
-    def __init__(self, solver: SVKSolver) -> None:
+    def __init__(self, solver: Solid) -> None:
         self.s = solver
 
     def setUp(self, pc: PETSc.PC) -> None:
         A, _ = pc.getOperators()
-        lu = self.s._lus[self.s._sub]
+        lu = self.s._lus[self.s._call.substep]
         lu.setOperators(A)
         lu.setUp()
         self.Z = None
-        if self.s.lowrank is not None:
-            F, Q, _ = self.s.lowrank
+        if self.s._call.lowrank is not None:
+            F, Q, _ = self.s._call.lowrank
             U = self.s.B0.value * F
             x, y = A.createVecs()
             Z = np.zeros_like(U)
@@ -520,7 +620,7 @@ class _Woodbury:
             self.Q = Q
 
     def apply(self, pc: PETSc.PC, x: PETSc.Vec, y: PETSc.Vec) -> None:
-        self.s._lus[self.s._sub].solve(x, y)
+        self.s._lus[self.s._call.substep].solve(x, y)
         if self.Z is not None:
             y.array[:] += self.Z @ np.linalg.solve(self.C, self.Q @ y.array_r)
 

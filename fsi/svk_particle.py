@@ -13,6 +13,10 @@ velocity field, ``omega = int rho x' x v' / int rho |x'|^2``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
 from mpi4py import MPI
 
 import dolfinx
@@ -20,9 +24,13 @@ import gmsh
 import numpy as np
 from dolfinx.io import gmsh as gmshio
 
+import geometries
 from fsi import case as case_mod
-from fsi.rigid import rigid_velocity
-from fsi.solid import Material, SVKSolver, rayleigh_coefficients
+from fsi import materials
+from fsi.particle import InterfaceLoads, InterfaceMotion, InterfaceStep, ParticleRow
+from fsi.petsc_options import OptionValue
+from fsi.rigid import rigid_velocity, rotation
+from fsi.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads, rayleigh_coefficients
 
 
 def n_boundary(perimeter: float, size: float) -> int:
@@ -40,8 +48,7 @@ def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolf
             break
         verts, mids = shape.sample(n + extra)
     n = len(verts)
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.array([[c, -s], [s, c]])
+    R = rotation(angle)
     verts = verts @ R.T + center
     mids = mids @ R.T + center
     own = not gmsh.isInitialized()
@@ -83,20 +90,33 @@ def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolf
     return data.mesh
 
 
+@dataclass(frozen=True)
+class _RigidModeLoad:
+    """The implicit rigid-mode load in solid dofs: F (n, 3) the unit modes' nodal forces,
+    Q (3, n) the rigid fit of the interface velocity."""
+
+    F: np.ndarray
+    Q: np.ndarray
+
+
 class SVKParticle:
-    """A deformable particle: SVK solid + interface loop + rigid-fit kinematics."""
+    """A deformable particle (the case's ``model = "svk"``, any hyperelastic law): a
+    Total-Lagrangian solid, its interface loop and rigid-fit kinematics."""
 
-    model = "svk"
+    coupling = "deformable"
 
-    def __init__(self, shape, material: Material, size: float, center: np.ndarray,
-                 angle: float, damping_ratio: float = 0.0, prefix: str = "fsi_svk_") -> None:
+    def __init__(self, shape: geometries.Shape, law: materials.HyperelasticLaw,
+                 density: float, size: float, center: np.ndarray, angle: float,
+                 damping_ratio: float = 0.0, prefix: str = "fsi_svk_",
+                 petsc_options: Mapping[str, OptionValue] | None = None) -> None:
         self.shape = shape
+        self.youngs_modulus = law.youngs_modulus
         mesh = reference_mesh(shape, size, angle, center)
-        self.solver = SVKSolver(mesh, material, length_scale=shape.length, prefix=prefix)
+        self.solver = Solid(mesh, law, density, length_scale=shape.length, prefix=prefix,
+                            predictor=self._rigid_predictor, petsc_options=petsc_options)
         if damping_ratio > 0.0:
             w1, w2 = self.solver_frequencies()
-            self.solver.alpha.value, self.solver.beta.value = rayleigh_coefficients(
-                w1, w2, damping_ratio)
+            self.solver.set_damping(*rayleigh_coefficients(w1, w2, damping_ratio))
         V = self.solver.V
         self.X = V.tabulate_dof_coordinates()[:, :2].copy()
         self.loop_nodes = self._boundary_loop(mesh, V)
@@ -110,30 +130,26 @@ class SVKParticle:
         self.angle0 = angle
         self._angle = angle
         self._fit = 0.0
-        self.solver.predictor = self._rigid_predictor
         # the material points at the tips of the long axis
         axis = np.array([np.cos(angle), np.sin(angle)]) * 0.5 * shape.length
         self.tips = [int(np.argmin(np.linalg.norm(self.X - (center + sgn * axis), axis=1)))
                      for sgn in (1.0, -1.0)]
 
     @classmethod
-    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, comm: MPI.Comm,
-                  prefix: str = "fsi_svk_") -> SVKParticle:
-        mat = Material(p.youngs_modulus, p.poisson_ratio, p.density, p.plane, p.law)
+    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, prefix: str = "fsi_svk_",
+                  petsc_options: Mapping[str, OptionValue] | None = None) -> SVKParticle:
+        law = materials.make_law(p.law, p.youngs_modulus, p.poisson_ratio, p.plane)
         # default: size_near, but at least four elements through the thickness so a
         # slender particle can bend
         shape = p.shape_object()
         size = mesh.solid_size if mesh.solid_size > 0 else min(mesh.size_near,
                                                                 0.25 * shape.width)
-        out = cls(p.shape_object(), mat, size, np.array(p.center), np.radians(p.angle),
-                  p.damping_ratio, prefix)
+        out = cls(shape, law, p.density, size, np.array(p.center), np.radians(p.angle),
+                  p.damping_ratio, prefix, petsc_options)
         out.bend(p.curvature)
         return out
 
     # ------------------------------------------------------------------ helpers
-    @property
-    def u(self) -> dolfinx.fem.Function:
-        return self.solver.u
 
     def _arr(self, f: dolfinx.fem.Function) -> np.ndarray:
         return f.x.array.reshape(-1, 2)
@@ -200,7 +216,7 @@ class SVKParticle:
     def loop_points(self) -> np.ndarray:
         return self.positions()[self.loop_nodes]
 
-    def loop_velocity(self, points: np.ndarray | None = None) -> np.ndarray:
+    def loop_velocity(self) -> np.ndarray:
         return self._arr(self.solver.v)[self.loop_nodes].copy()
 
     def mode_velocity(self, mode: np.ndarray, points: np.ndarray | None = None) -> np.ndarray:
@@ -259,7 +275,7 @@ class SVKParticle:
         return self._rigid_fit(self._arr(self.solver.a))
 
     def energies(self) -> tuple[float, float]:
-        """Stored (SVK) and kinetic energy per unit depth [J/m]."""
+        """Stored and kinetic energy per unit depth [J/m]."""
         return self.solver.energies()
 
     def deformation(self) -> float:
@@ -270,13 +286,88 @@ class SVKParticle:
         x = self.positions()
         return x[self.tips[0]] - x[self.tips[1]]
 
-    # ------------------------------------------------------------------ strong coupling
+    def row(self) -> ParticleRow:
+        elastic, kinetic = self.energies()
+        return ParticleRow(self.center, self.angle, self.v.copy(), self.a.copy(),
+                           self.deformation(), self.end_to_end(), elastic, kinetic)
+
+    def turn_angle(self) -> float:
+        """Direction of the end-to-end vector (a bending fibre's own angle lags it)."""
+        e = self.end_to_end()
+        return float(np.arctan2(e[1], e[0]))
+
+    def displacement(self) -> dolfinx.fem.Function:
+        return self.solver.u
+
+    def solver_work(self) -> tuple[int, int]:
+        return self.solver.newton_iterations, self.solver.newton_retries
+
+    def checkpoint(self) -> dict[str, Any]:
+        u, v, a, t, initialized = self.solver.state()
+        return {"u": u, "v": v, "a": a, "t": t, "initialized": initialized,
+                "angle": self._angle, "fit": self._fit}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        self.restore(((state["u"], state["v"], state["a"], state["t"],
+                       bool(state["initialized"])), state["angle"], state["fit"]))
+
+    def close(self) -> None:
+        self.solver.destroy()
+
+    # ------------------------------------------------------------------ coupling
+    @property
+    def initialized(self) -> bool:
+        return self.solver.initialized
+
+    def initialize(self, loads: np.ndarray | None) -> None:
+        self.solver.initialize_acceleration(None if loads is None else self.embed(loads))
+
+    def at_rest(self) -> bool:
+        return not np.any(self.solver.v.x.array)
+
     def snapshot(self) -> tuple:
         return self.solver.state(), self._angle, self._fit
 
     def restore(self, snap: tuple) -> None:
         self.solver.set_state(snap[0])
         self._angle, self._fit = snap[1], snap[2]
+
+    def rigid_mode_load(self, mode_forces: np.ndarray, points: np.ndarray) -> _RigidModeLoad:
+        F = np.column_stack([self.embed(m) for m in mode_forces])
+        return _RigidModeLoad(F, self.rigid_fit_rows(points))
+
+    def rigid_rates(self, load: _RigidModeLoad, v: np.ndarray) -> np.ndarray:
+        return load.Q @ self.embed(v)
+
+    def rigid_mode_force(self, load: _RigidModeLoad, dv: np.ndarray) -> np.ndarray:
+        return self.restrict(load.F @ (load.Q @ self.embed(dv)))
+
+    def step(self, dt: float, loads: InterfaceLoads | None = None,
+             motion: InterfaceMotion | None = None) -> InterfaceStep:
+        """One Bathe step under interface ``loads`` (per substep, loop order, with the
+        implicit rigid-mode part if given) or with the interface moving at ``motion``'s
+        velocities at t + dt/2 and t + dt (then the reactions are returned)."""
+        s = self.solver
+        sub = None
+        if loads is not None:
+            lowrank = None
+            if loads.rigid_modes is not None:
+                assert loads.v_ref is not None
+                refs = (self.embed(loads.v_ref[0]), self.embed(loads.v_ref[1]))
+                lowrank = LowRankLoad(loads.rigid_modes.F, loads.rigid_modes.Q, refs)
+            sub = SubstepLoads(self.embed(loads.half), self.embed(loads.full), lowrank)
+        prescribed = None
+        if motion is not None:
+            nodes = self.loop_nodes
+            un = self._arr(s.u)[nodes]
+            vn = self._arr(s.v)[nodes]
+            uh = un + 0.25 * dt * (vn + motion.v_half)  # trapezoidal rule over dt/2
+            u1 = (dt * motion.v_full - un + 4.0 * uh) / 3.0  # three-point backward
+            prescribed = PrescribedMotion(nodes, uh, u1)
+        res = s.step(dt, sub, prescribed)
+        self._update_angle()
+        return InterfaceStep(self.restrict(res.v_half), self.restrict(s.v.x.array),
+                             res.reactions, res.newton_iterations, res.newton_retries)
 
     def embed(self, loop_values: np.ndarray) -> np.ndarray:
         """Loop-ordered nodal values (2n, 2) as a solid dof vector."""
@@ -305,41 +396,6 @@ class SVKParticle:
         rows[:, dofs] = fit
         return rows
 
-    def step_substep_loads(self, f_half: np.ndarray, f_full: np.ndarray, dt: float,
-                           lowrank: tuple | None) -> tuple[np.ndarray, np.ndarray]:
-        """A Bathe step with its own interface load per substep (loop-ordered nodal
-        forces) and an optional implicit low-rank load; returns the interface
-        velocities (loop order) at t + dt/2 and t + dt."""
-        s = self.solver
-        s.substep_loads = (self.embed(f_half), self.embed(f_full))
-        s.substep_lowrank = lowrank
-        try:
-            s.step(dt)
-        finally:
-            s.substep_loads = s.substep_lowrank = s.lowrank = None
-        self._update_angle()
-        return self.restrict(s.v_half), self.restrict(s.v.x.array)
-
-    def step_prescribed(self, v_half: np.ndarray, v_full: np.ndarray,
-                        dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """A Bathe step with the interface moving at the given velocities (loop order)
-        at t + dt/2 and t + dt; returns the nodal forces the fluid must exert on the
-        interface in each substep (the solid's reactions, loop order)."""
-        s = self.solver
-        nodes = self.loop_nodes
-        un = self._arr(s.u)[nodes]
-        vn = self._arr(s.v)[nodes]
-        uh = un + 0.25 * dt * (vn + v_half)  # trapezoidal rule over dt/2
-        u1 = (dt * v_full - un + 4.0 * uh) / 3.0  # three-point backward difference
-        s.prescribed = (nodes, (uh, u1))
-        try:
-            s.step(dt)
-        finally:
-            s.prescribed = None
-            s.active_bcs = s.bcs
-        self._update_angle()
-        return s.reactions[0], s.reactions[1]
-
     def set_rigid_velocity(self, q: np.ndarray) -> None:
         """Velocity field of the rigid motion q = (U, V, Omega) about the centroid."""
         self.solver.v.x.array[:] = rigid_velocity(q, self.positions(), self.center).ravel()
@@ -350,8 +406,7 @@ class SVKParticle:
         stressed; the centroid stays."""
         if curvature == 0.0:
             return
-        c, s = np.cos(self.angle0), np.sin(self.angle0)
-        Rm = np.array([[c, -s], [s, c]])
+        Rm = rotation(self.angle0)
         loc = (self.X - self.Xc) @ Rm  # (along, across) the long axis
         R = 1.0 / curvature
         th = loc[:, 0] / R
@@ -361,50 +416,12 @@ class SVKParticle:
         u = (bent - loc) @ Rm.T
         u -= self._centroid(u)
         self.solver.u.x.array[:] = u.ravel()
-        self.solver.accelerated = False
         self._fit = 0.0
-        self._update_angle()
-
-    # ------------------------------------------------------------------ dynamics
-    def set_loads(self, loop_forces: np.ndarray) -> None:
-        """Interface nodal forces (loop order) as the solid's external loads."""
-        f = np.zeros_like(self.X)
-        np.add.at(f, self.loop_nodes, loop_forces)
-        self.solver.f_ext.x.array[:] = f.ravel()
-
-    def step(self, loop_forces: np.ndarray, dt: float) -> None:
-        """One Bathe step under the given interface forces (held over the step)."""
-        self.set_loads(loop_forces)
-        self.solver.step(dt)
         self._update_angle()
 
     def solver_frequencies(self) -> tuple[float, float]:
         """The two lowest elastic natural frequencies [rad/s] (SLEPc, rigid modes skipped)."""
-        from slepc4py import SLEPc
-
-        s = self.solver
-        s.inertia_on.value = 0.0
-        s.A0.value = s.B0.value = 0.0
-        s.uk.x.array[:] = 0.0
-        K = dolfinx.fem.petsc.assemble_matrix(s.J_form)
-        K.assemble()
-        eps = SLEPc.EPS().create(MPI.COMM_SELF)
-        eps.setOperators(K, s.M)
-        eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
-        eps.setDimensions(6)
-        st = eps.getST()
-        st.setType("sinvert")
-        st.getKSP().setType("preonly")
-        st.getKSP().getPC().setType("lu")
-        st.getKSP().getPC().setFactorSolverType("mumps")
-        scale = s.material.youngs_modulus / (s.material.density * self.shape.length**2)
-        eps.setTarget(-1e-3 * scale)
-        eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
-        eps.solve()
-        vals = sorted(eps.getEigenvalue(i).real for i in range(eps.getConverged()))
-        elastic = [v for v in vals if v > 1e-6 * scale]
-        K.destroy()
-        eps.destroy()
+        elastic = self.solver.natural_frequencies(self.shape.length)
         if len(elastic) < 2:
             raise RuntimeError("could not find two elastic natural frequencies")
-        return float(np.sqrt(elastic[0])), float(np.sqrt(elastic[1]))
+        return elastic[0], elastic[1]

@@ -58,8 +58,7 @@ def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
     try:
         forces, _, _ = sim.prepare()
         p = sim.particles[0]
-        p.set_loads(forces[0])
-        f_ext = p.solver.f_ext.x.array.reshape(-1, 2)
+        f_ext = p.embed(forces[0]).reshape(-1, 2)  # the solid's nodal load
         x = p.positions()
         c = p.center
         F_solid = f_ext.sum(axis=0)

@@ -133,8 +133,7 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     try:
         assert sim.split == "motion"
         for _ in range(10):
-            forces, F0, A = sim.prepare()
-            sim.advance(forces, F0, A)
+            sim.advance(sim.prepare())
         its = np.array([c[0] for c in sim.coupling_log])
         print("iterations", its)
         assert its.mean() <= 10
@@ -142,9 +141,9 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
         loop, c = sim.loops_now[0], sim.particles[0].center
         # the fluid's Dirichlet response at the velocity its Neumann solve returned,
         # plus the extrapolated geometric change, is exactly what the solid received
-        geo_solid = last["geometric"][0]  # evaluated at the solid's velocity
-        fluid = sim.fluid.solve([last["fluid_velocity"][0]])[0]
-        applied = last["applied"][0]
+        geo_solid = last.geometric[0]  # evaluated at the solid's velocity
+        fluid = sim.fluid.solve([last.fluid_velocity[0]])[0]
+        applied = last.applied[0]
         scale = np.abs(applied).max()
         Fa, Ta = total_force_torque(applied, loop, c)
         print("applied force", Fa, "torque", Ta, "nodal force scale", scale)
@@ -153,8 +152,8 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
         print("transfer error", err)
         assert err < 1e-6
         # and the two velocities agree to the coupling tolerance
-        dv = np.abs(last["velocity"][0] - last["fluid_velocity"][0]).max()
-        vscale = max(np.abs(last["velocity"][0]).max(), case.flow.max_speed)
+        dv = np.abs(last.velocity[0] - last.fluid_velocity[0]).max()
+        vscale = max(np.abs(last.velocity[0]).max(), case.flow.max_speed)
         assert dv <= case.coupling.tolerance * vscale
     finally:
         sim.close()

@@ -13,7 +13,8 @@ import dolfinx
 import numpy as np
 import pytest
 
-from fsi.solid import Material, SVKSolver
+from fsi.materials import make_law
+from fsi.solid import PrescribedMotion, Solid
 
 X0 = 0.2 + np.sqrt(0.05**2 - 0.01**2)
 CSM1 = np.array([-7.187e-3, -66.10e-3])
@@ -22,11 +23,11 @@ CSM3_AMP = np.array([14.305e-3, 65.160e-3])
 CSM3_FREQ = 1.0995
 
 
-def beam(nx: int, ny: int) -> tuple[SVKSolver, int]:
+def beam(nx: int, ny: int, body_force=(0.0, -2.0)) -> tuple[Solid, int]:
     mesh = dolfinx.mesh.create_rectangle(
         MPI.COMM_SELF, [[X0, 0.19], [0.6, 0.21]], [nx, ny], dolfinx.mesh.CellType.quadrilateral)
-    s = SVKSolver(mesh, Material(1.4e6, 0.4, 1000.0), clamp=lambda x: np.isclose(x[0], X0),
-                  body_force=(0.0, -2.0), length_scale=0.35)
+    s = Solid(mesh, make_law("svk", 1.4e6, 0.4), 1000.0, clamp=lambda x: np.isclose(x[0], X0),
+              body_force=body_force, length_scale=0.35)
     xyz = s.V.tabulate_dof_coordinates()
     return s, int(np.argmin(np.linalg.norm(xyz[:, :2] - [0.6, 0.2], axis=1)))
 
@@ -89,8 +90,7 @@ def test_bathe_second_order_in_time():
     """Beam under gravity ramped smoothly, g(t) = -2 sin^2(pi t / 0.8) m/s^2, from rest:
     tip displacement at t = 0.4 s; the error vs a dt/64 reference falls as dt^2."""
     def tip(dt: float) -> np.ndarray:
-        s, iA = beam(10, 1)
-        s.body_force_at = lambda t: np.array([0.0, -2.0 * np.sin(np.pi * t / 0.8) ** 2])
+        s, iA = beam(10, 1, lambda t: np.array([0.0, -2.0 * np.sin(np.pi * t / 0.8) ** 2]))
         for _ in range(int(round(0.4 / dt))):
             s.step(dt)
         return s.u.x.array.reshape(-1, 2)[iA].copy()
@@ -111,7 +111,7 @@ def test_lowest_elastic_frequency_free_free_beam():
     from fsi.svk_particle import SVKParticle
 
     shape = geometries.make("rectangle", 0.1, 10.0)
-    p = SVKParticle(shape, Material(1e6, 0.0, 1000.0), 0.0025, np.zeros(2), 0.0,
+    p = SVKParticle(shape, make_law("svk", 1e6, 0.0), 1000.0, 0.0025, np.zeros(2), 0.0,
                     damping_ratio=0.02)
     w1, w2 = p.solver_frequencies()
     eb1 = 4.730**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))
@@ -133,15 +133,14 @@ def test_homogeneous_deformation_stress_and_reactions(law: str):
     SVK S = lam tr(E) I + 2 mu E; neo-Hookean S = mu (I - C^-1) + lam ln(J) C^-1."""
     mesh = dolfinx.mesh.create_rectangle(MPI.COMM_SELF, [[0.0, 0.0], [1.0, 1.0]], [4, 4],
                                          dolfinx.mesh.CellType.quadrilateral)
-    mat = Material(1000.0, 0.3, 1e-9, law=law)  # negligible inertia
-    s = SVKSolver(mesh, mat)
+    mat = make_law(law, 1000.0, 0.3)
+    s = Solid(mesh, mat, 1e-9)  # negligible inertia
     F0 = np.array([[1.45, 0.2], [0.1, 0.75]])
     X = s.V.tabulate_dof_coordinates()[:, :2]
     on = np.nonzero(np.isclose(X[:, 0], 0) | np.isclose(X[:, 0], 1)
                     | np.isclose(X[:, 1], 0) | np.isclose(X[:, 1], 1))[0]
     U = X @ (F0 - np.eye(2)).T
-    s.prescribed = (on, (0.5 * U[on], U[on]))
-    s.step(1.0)
+    res = s.step(1.0, prescribed=PrescribedMotion(on, 0.5 * U[on], U[on]))
     assert np.abs(s.u.x.array.reshape(-1, 2) - U).max() < 1e-10
     lam, mu = mat.lame
     C = F0.T @ F0
@@ -152,7 +151,14 @@ def test_homogeneous_deformation_stress_and_reactions(law: str):
         Ci = np.linalg.inv(C)
         S = mu * (np.eye(2) - Ci) + lam * np.log(np.linalg.det(F0)) * Ci
     P = F0 @ S
-    work = float(np.sum(s.reactions[1] * U[on]))
+    work = float(np.sum(res.reactions[1] * U[on]))
     expected = float(np.sum(P * (F0 - np.eye(2))))
     print(law, work, expected)
     assert abs(work / expected - 1) < 1e-8
+    # the energy column is the same law's: W(C) in closed form over the unit square
+    if law == "svk":
+        W = 0.5 * lam * np.trace(E) ** 2 + mu * np.sum(E * E)
+    else:
+        J = np.linalg.det(F0)
+        W = 0.5 * mu * (np.trace(C) - 2) - mu * np.log(J) + 0.5 * lam * np.log(J) ** 2
+    assert abs(s.energies()[0] / W - 1) < 1e-10

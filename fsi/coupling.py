@@ -1,0 +1,367 @@
+"""How the deformable particles and the fluid exchange interface data in a step.
+
+Three schemes, one interface (:class:`CouplingScheme`): ``advance(step) ->``
+:class:`CouplingResult`, on the step's mesh and factorisation (paper Fig. 3.2, the
+"transfer" and "solid" boxes):
+
+- :class:`Explicit` (paper §3.3): each solid takes the fluid's force at t_n, held over
+  the step; stable only for dt below ~3 m/R.
+- :class:`LoadSplit` (strong): the fixed point on the interface velocities at
+  t + dt/2 and t + dt; the solid takes the fluid's load at the iterate's velocities,
+  with its own rigid-mode resistance implicit (stiff or heavy particles).
+- :class:`MotionSplit` (strong): the solid takes the iterate's interface motion and
+  returns its reaction, which the fluid (interfaces free) takes as the interface force
+  (soft particles).
+
+Both strong splits are a fixed point x = H(x) accelerated by IQN-ILS (:mod:`fsi.iqn`);
+they differ only in H (:meth:`StrongScheme.evaluate`) and in what the solids received.
+Rigid bodies are not coupled here: they enter at their velocity (their implicit
+coupling is :class:`fsi.rigid.RigidIntegrator`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fsi.fluid import StokesSolver, total_force_torque
+from fsi.iqn import IQNILS
+from fsi.particle import Deformable, InterfaceLoads, InterfaceMotion
+
+
+class CouplingDiverged(RuntimeError):
+    """The strong coupling did not converge in its iterations."""
+
+
+def wrench(forces: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """(Fx, Fy, torque about ``center``) of nodal forces (n, 2) at ``points``."""
+    F, T = total_force_torque(forces, points, center)
+    return np.array([F[0], F[1], T])
+
+
+@dataclass
+class StepInput:
+    """What the fluid gave at t_n on this step's mesh, for every particle k."""
+
+    t: float
+    dt: float
+    index: int  # step counter (0: the first step)
+    loops: list[np.ndarray]  # interface loops the mesh was made of
+    forces: list[np.ndarray]  # nodal forces at the current velocities
+    base: list[np.ndarray | None]  # fluid Dirichlet data: rigid bodies' velocity, else None
+    inertia_time: float  # min m/R of the deformable particles [s] (inf: none)
+
+
+@dataclass
+class CouplingResult:
+    """What a step's coupling did, per deformable particle (loop order)."""
+
+    iterations: int  # coupling iterations (0: explicit)
+    residual: float  # final relative interface velocity residual (NaN: explicit)
+    work: list[float]  # work of the fluid on each solid over the step [J/m] (NaN: explicit)
+    velocity: list[np.ndarray] = field(default_factory=list)  # solid's loop velocity, t+dt
+    fluid_velocity: list[np.ndarray] = field(default_factory=list)  # fluid's, at t + dt
+    applied: list[np.ndarray] = field(default_factory=list)  # forces the solid took, t+dt
+    geometric: list[np.ndarray] = field(default_factory=list)  # their configuration part
+    background: list[np.ndarray] = field(default_factory=list)  # fluid force, solid still
+
+
+class CouplingScheme:
+    """Advances the deformable particles ``solids`` (indices ``idx`` among all) a step."""
+
+    name = ""
+
+    def __init__(self, fluid: StokesSolver, solids: list[Deformable], idx: list[int]) -> None:
+        self.fluid = fluid
+        self.solids = solids
+        self.idx = idx
+
+    def advance(self, step: StepInput) -> CouplingResult:
+        raise NotImplementedError
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The history the scheme keeps across steps."""
+        return {}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`checkpoint`'s state."""
+
+
+class Explicit(CouplingScheme):
+    """Each solid takes the fluid's nodal forces at t_n, held over the step (§3.3)."""
+
+    name = "explicit"
+
+    def advance(self, step: StepInput) -> CouplingResult:
+        for k, p in zip(self.idx, self.solids, strict=True):
+            p.step(step.dt, InterfaceLoads.held(step.forces[k]))
+        return CouplingResult(0, float("nan"), [float("nan")] * len(self.solids))
+
+
+@dataclass
+class _Modes:
+    """The deformable particles' rigid-mode data on one mesh."""
+
+    background: list[np.ndarray]  # fluid force with the solid held still (rigid bodies moving)
+    modes: list[np.ndarray]  # (3, 2n, 2) forces of the unit rigid modes
+    loads: list[Any]  # the particles' implicit rigid-mode loads
+
+
+class GeometricChange:
+    """The change of the fluid load over the step from the change of configuration,
+    extrapolated from the last two meshes as for rigid particles (second order):
+    background force and rigid-mode responses at the same material nodes."""
+
+    def __init__(self, solids: list[Deformable], now: _Modes, prev: _Modes | None) -> None:
+        self.solids, self.now, self.prev = solids, now, prev
+
+    def __call__(self, j: int, frac: float, v: np.ndarray) -> np.ndarray:
+        if self.prev is None:
+            return np.zeros_like(self.now.background[j])
+        d_bg = self.now.background[j] - self.prev.background[j]
+        d_modes = self.now.modes[j] - self.prev.modes[j]
+        q = self.solids[j].rigid_rates(self.now.loads[j], v)
+        return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
+
+
+class StrongScheme(CouplingScheme):
+    """Strongly coupled step (on this step's mesh): the fixed point on the interface
+    velocities at t + dt/2 and t + dt, both Bathe substeps. Each iteration is one
+    two-right-hand-side Stokes solve (the factorisation is shared by all iterations)
+    and one Bathe step of every solid from the state at t; IQN-ILS accelerates it."""
+
+    def __init__(self, fluid: StokesSolver, solids: list[Deformable], idx: list[int],
+                 tolerance: float, max_iterations: int, reuse: int, velocity_scale: float,
+                 on_iteration: Callable[[int, float], None] | None = None) -> None:
+        super().__init__(fluid, solids, idx)
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.iqn = IQNILS(reuse)
+        self.velocity_scale = velocity_scale
+        # called after every coupling iteration with (iteration, residual)
+        self.on_iteration = on_iteration
+        self._prev: _Modes | None = None  # the last mesh's rigid-mode data
+
+    # ------------------------------------------------------------------ one step
+    def advance(self, step: StepInput) -> CouplingResult:
+        modes = self._rigid_modes(step)
+        geometric = GeometricChange(self.solids, modes, self._prev)
+        self._prev = modes
+        self.before(step)
+        self._release(step, modes)
+        snaps = [p.snapshot() for p in self.solids]
+        sizes = [2 * len(step.loops[k]) for k in self.idx]
+        v_now = [p.loop_velocity() for p in self.solids]
+        x = _pack(v_now, v_now)
+        self.iqn.start_step()
+        scale = max(np.abs(x).max(), self.velocity_scale)
+        for it in range(1, self.max_iterations + 1):
+            vh, v1 = _unpack(x, sizes)
+            for p, snap in zip(self.solids, snaps, strict=True):
+                p.restore(snap)
+            new_h, new_1 = self.evaluate(step, modes, geometric, vh, v1)
+            hx = _pack(new_h, new_1)
+            # relative to the flow's velocity scale, or the particle's own motion
+            # (quiescent fluid)
+            resid = float(np.abs(hx - x).max()) / max(scale, float(np.abs(hx).max()))
+            if self.on_iteration is not None:
+                self.on_iteration(it, resid)
+            if resid <= self.tolerance:
+                break
+            x = self.iqn.update(x, hx)
+        else:
+            raise CouplingDiverged(
+                f"strong coupling did not converge in {self.max_iterations} iterations "
+                f"(residual {resid:.3g} > tolerance {self.tolerance:g}); lower time.dt or "
+                "raise coupling.max_iterations")
+        self.iqn.end_step()
+        return self.result(step, modes, geometric, v_now, (vh, v1), (new_h, new_1), it, resid)
+
+    def before(self, step: StepInput) -> None:
+        """Split-specific work once per mesh, before the iterations."""
+
+    def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
+                 vh: list[np.ndarray], v1: list[np.ndarray]
+                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """H(x): the interface velocities (half, full) one fluid and solid pass gives."""
+        raise NotImplementedError
+
+    def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What solid j received at t + dt/2 and t + dt, and the velocities it moved at."""
+        raise NotImplementedError
+
+    def initial(self, p: Deformable, forces: np.ndarray) -> None:
+        """The initial acceleration of a particle not yet started."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ parts
+    def _rigid_modes(self, step: StepInput) -> _Modes:
+        """Background force (walls and rigid bodies moving) and rigid-mode responses of
+        every solid on this mesh: one multi-right-hand-side solve."""
+        n = len(step.loops)
+        problems: list[tuple[list[np.ndarray | None], bool]] = [(step.base, True)]
+        for k, p in zip(self.idx, self.solids, strict=True):
+            for c in range(3):
+                vel: list[np.ndarray | None] = [None] * n
+                vel[k] = p.mode_velocity(np.eye(3)[c], step.loops[k])
+                problems.append((vel, False))
+        res = self.fluid.solve_many(problems)
+        bg, mds, loads = [], [], []
+        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+            m = np.stack([res[1 + 3 * j + c][k] for c in range(3)])
+            loads.append(p.rigid_mode_load(m, step.loops[k]))
+            bg.append(res[0][k])
+            mds.append(m)
+        return _Modes(bg, mds, loads)
+
+    def _release(self, step: StepInput, modes: _Modes) -> None:
+        """Released at rest into the flow with negligible inertia (m/R < dt/20), a
+        particle starts with its force-free rigid motion, which it would take up within
+        ~m/R, a velocity jump no step resolves; heavier particles start at rest. Then
+        the initial acceleration of particles not yet started."""
+        forces = step.forces
+        fresh = [not p.initialized for p in self.solids]
+        if step.index == 0 and all(fresh) and step.inertia_time < step.dt / 20.0:
+            for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+                if not p.at_rest():
+                    continue
+                bg, m = modes.background[j], modes.modes[j]
+                A = np.column_stack([wrench(mc, step.loops[k], p.center) for mc in m])
+                q = np.linalg.solve(A, -wrench(bg, step.loops[k], p.center))
+                p.set_rigid_velocity(q)
+                forces[k] = bg + np.tensordot(q, m, axes=1)
+        for k, p in zip(self.idx, self.solids, strict=True):
+            if not p.initialized:
+                self.initial(p, forces[k])
+
+    def result(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
+               v_now: list[np.ndarray], x: tuple, hx: tuple, iterations: int,
+               resid: float) -> CouplingResult:
+        """What the solids received at t + dt, and the work the fluid did on them over
+        the step (Simpson's rule on t, t + dt/2, t + dt)."""
+        out = CouplingResult(iterations, resid, [], background=list(modes.background))
+        for j, k in enumerate(self.idx):
+            out.geometric.append(geometric(j, 1.0, hx[1][j]))
+            applied_h, applied_1, wh, w1 = self.received(j, k, geometric, x, hx)
+            out.applied.append(applied_1)
+            p0 = float(np.sum(step.forces[k] * v_now[j]))
+            ph = float(np.sum(applied_h * wh))
+            p1 = float(np.sum(applied_1 * w1))
+            out.work.append(step.dt / 6.0 * (p0 + 4.0 * ph + p1))
+        return out
+
+    def checkpoint(self) -> dict[str, Any]:
+        return {"iqn": self.iqn.checkpoint(), "modes": self._prev}
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        self.iqn.restore_checkpoint(state["iqn"])
+        self._prev = state["modes"]
+
+
+class LoadSplit(StrongScheme):
+    """The solid takes the fluid load at the iterate's velocities plus, implicit in its
+    Newton solve, its own rigid-mode resistance (rank 3); the fluid takes the solid's
+    velocities. Stiff or heavy particles (4 mu / (E dt) < 1)."""
+
+    name = "load"
+
+    def initial(self, p: Deformable, forces: np.ndarray) -> None:
+        p.initialize(forces)  # a(0) from the fluid load at the current velocity
+
+    def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
+                 vh: list[np.ndarray], v1: list[np.ndarray]
+                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        vel_h, vel_1 = list(step.base), list(step.base)
+        for j, k in enumerate(self.idx):
+            vel_h[k], vel_1[k] = vh[j], v1[j]
+        fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
+        self._fluid = (fh, f1)
+        new_h, new_1 = [], []
+        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+            loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]),
+                                   f1[k] + geometric(j, 1.0, v1[j]),
+                                   modes.loads[j], (vh[j], v1[j]))
+            res = p.step(step.dt, loads)
+            new_h.append(res.v_half)
+            new_1.append(res.v_full)
+        return new_h, new_1
+
+    def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        p = self.solids[j]
+        fh, f1 = self._fluid
+        (vh, v1), (new_h, new_1) = x, hx
+        load = geometric.now.loads[j]
+        applied_1 = f1[k] + geometric(j, 1.0, v1[j]) + p.rigid_mode_force(
+            load, new_1[j] - v1[j])
+        applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.rigid_mode_force(
+            load, new_h[j] - vh[j])
+        return applied_h, applied_1, new_h[j], new_1[j]
+
+    def result(self, *args: Any, **kwargs: Any) -> CouplingResult:
+        out = super().result(*args, **kwargs)
+        x, hx = args[4], args[5]
+        out.velocity, out.fluid_velocity = list(hx[1]), list(x[1])
+        return out
+
+
+class MotionSplit(StrongScheme):
+    """The solid takes the iterate's interface motion and returns its reaction; the
+    fluid (interfaces free, its second factorisation) takes that as the interface
+    force. Soft particles: the fluid's resistance 4 mu / dt to any interface mode
+    dwarfs the solid's E, which would amplify every mode in the load split."""
+
+    name = "motion"
+
+    def before(self, step: StepInput) -> None:
+        self.fluid.factor_free(self.idx)
+
+    def initial(self, p: Deformable, forces: np.ndarray) -> None:
+        # soft particle: the load's local imbalance at release relaxes on the viscous
+        # time mu/E, not through inertia; an a(0) balancing it (M a = imbalance, M tiny)
+        # would hand the whole imbalance to the first substep again: start from a(0) = 0
+        p.initialize(None)
+
+    def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
+                 vh: list[np.ndarray], v1: list[np.ndarray]
+                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        need_h, need_1, react = [], [], []
+        for j, p in enumerate(self.solids):
+            res = p.step(step.dt, motion=InterfaceMotion(vh[j], v1[j]))
+            assert res.reactions is not None
+            rh, r1 = res.reactions
+            react.append(r1)
+            # the fluid on this mesh must supply the reaction less the extrapolated
+            # geometric change
+            need_h.append(rh - geometric(j, 0.5, vh[j]))
+            need_1.append(r1 - geometric(j, 1.0, v1[j]))
+        self._solid = (need_h, react)
+        new_h, new_1 = self.fluid.solve_free([(step.base, True, need_h),
+                                              (step.base, True, need_1)])
+        return new_h, new_1
+
+    def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        need_h, react = self._solid
+        (vh, v1) = x
+        return need_h[j] + geometric(j, 0.5, vh[j]), react[j], vh[j], v1[j]
+
+    def result(self, *args: Any, **kwargs: Any) -> CouplingResult:
+        out = super().result(*args, **kwargs)
+        x, hx = args[4], args[5]
+        out.velocity, out.fluid_velocity = list(x[1]), list(hx[1])
+        return out
+
+
+def _pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate([a.ravel() for a in halves] + [b.ravel() for b in fulls])
+
+
+def _unpack(x: np.ndarray, sizes: list[int]) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    parts = np.split(x, np.cumsum(sizes + sizes)[:-1])
+    m = len(sizes)
+    return ([q.reshape(-1, 2) for q in parts[:m]], [q.reshape(-1, 2) for q in parts[m:]])

@@ -1,0 +1,43 @@
+"""The particle models a case file can name (``particles.model``), and their factory.
+
+A model is a class implementing :class:`fsi.particle.RigidBody` or
+:class:`fsi.particle.Deformable`; this module maps the case's names to constructors.
+Models used from Python need no entry here: pass them to
+:class:`fsi.coupler.Simulation` as ``particles=`` (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from fsi import case as case_mod
+from fsi.particle import Particle
+from fsi.rigid import RigidParticle
+from fsi.svk_particle import SVKParticle, n_boundary
+
+Factory = Callable[[case_mod.Case, int], Particle]
+
+
+def _rigid(case: case_mod.Case, k: int) -> Particle:
+    p = case.particles[k]
+    shape = p.shape_object()
+    q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
+    return RigidParticle(shape, p.density, n_boundary(shape.perimeter(), case.mesh.size_near), q)
+
+
+def _svk(case: case_mod.Case, k: int) -> Particle:
+    return SVKParticle.from_case(case.particles[k], case.mesh, f"fsi_svk_{k}_",
+                                 getattr(case, "solver", None) and case.solver.svk)
+
+
+def catalogue() -> dict[str, Factory]:
+    """Case-file model name -> factory(case, particle index)."""
+    return {"rigid": _rigid, "svk": _svk}
+
+
+def make(case: case_mod.Case) -> list[Particle]:
+    """The case's particles."""
+    models = catalogue()
+    return [models[p.model](case, k) for k, p in enumerate(case.particles)]

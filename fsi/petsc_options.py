@@ -1,0 +1,50 @@
+"""PETSc options as dicts, the dolfinx way: a solver's defaults merged with the user's.
+
+Each solver has a ``default_petsc_options()`` (names without the prefix). The case's
+``[solver]`` tables override them, and options already in PETSc's database (the
+``PETSC_OPTIONS`` environment variable, the command line) win over both. The merged
+options live in the database under the solver's prefix while the solver does (MUMPS
+reads its ICNTLs at every factorisation) and are removed at :meth:`OptionsScope.close`,
+so one run's choices never leak into the next one in the same process.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from petsc4py import PETSc
+
+OptionValue = str | int | float | bool
+
+
+def merged(defaults: Mapping[str, OptionValue],
+           user: Mapping[str, OptionValue] | None = None) -> dict[str, OptionValue]:
+    """``defaults`` overridden by ``user`` (the case's [solver] table)."""
+    return {**defaults, **(user or {})}
+
+
+def _text(value: OptionValue) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+class OptionsScope:
+    """The options of one solver under ``prefix`` in PETSc's database, for its lifetime."""
+
+    def __init__(self, prefix: str, options: Mapping[str, OptionValue]) -> None:
+        self.prefix = prefix
+        self._db = PETSc.Options()
+        self._mine: list[str] = []
+        for key, value in options.items():
+            name = prefix + key
+            if self._db.hasName(name):
+                continue  # given on the command line or in PETSC_OPTIONS: that wins
+            self._db.setValue(name, _text(value))
+            self._mine.append(name)
+
+    def close(self) -> None:
+        for name in self._mine:
+            if self._db.hasName(name):
+                self._db.delValue(name)
+        self._mine = []
