@@ -1,4 +1,8 @@
-"""Case files: dataclasses, TOML loading, defaults and validation.
+"""Case files: the schema's declarations, TOML loading, defaults and validation.
+
+Every key is declared once, below, with :func:`fsi.schema.option` (type, default,
+unit, help, allowed values or range); validation, the ``case.toml`` a run writes and
+``docs/case-format.md`` are all generated from these declarations (:mod:`fsi.schema`).
 
 Every key is checked before any work starts. A problem raises :class:`CaseError`
 whose message names the file, the key, the value given and what is allowed;
@@ -9,50 +13,93 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import geometries
-from fsi import polygon
+from fsi import layout, schema
+from fsi.schema import CaseError, Scalar, fail, option, section
+
+__all__ = [
+    "Case", "CaseError", "Channel", "Coupling", "Flow", "Mesh", "Output", "Particle",
+    "Solver", "Time", "apply_override", "from_dict", "load", "parse_override", "to_toml",
+]
 
 
-class CaseError(ValueError):
-    """A case file (or override) that cannot be run."""
+def _shapes() -> tuple[str, ...]:
+    return tuple(geometries.catalogue())
 
 
 @dataclass
 class Flow:
-    kind: str = "double_couette"  # double_couette | poiseuille
-    viscosity: float = 17.0  # Pa s
-    wall_speed: float = 0.0015  # m/s, Couette: top wall +wall_speed, bottom -wall_speed
-    max_speed: float = 0.006  # m/s, Poiseuille centreline speed at the inlet
+    kind: str = option(
+        "double_couette", help="background flow", choices=("double_couette", "poiseuille"))
+    viscosity: float = option(17.0, help="dynamic viscosity mu", unit="Pa s", gt=0.0)
+    wall_speed: float = option(
+        0.0015, unit="m/s", ge=0.0,
+        help="Couette: top wall moves at +wall_speed, bottom at -wall_speed",
+        doc="Shear rate = wall_speed / h")
+    max_speed: float = option(
+        0.006, unit="m/s", ge=0.0,
+        help="Poiseuille: centreline speed of the parabolic inlet profile")
 
 
 @dataclass
 class Channel:
-    length: float = 0.06  # m, window length
-    height: float = 0.02  # m, full height 2h; walls at y = -h and y = +h
-    follow: bool = False  # re-centre the window on the particles at every remesh
+    length: float = option(0.06, help="window length", unit="m", gt=0.0)
+    height: float = option(
+        0.02, help="full height 2h; walls at y = -h and y = +h", unit="m", gt=0.0)
+    follow: bool = option(
+        False, help="re-centre the window on the mean particle x at every remesh",
+        doc="An infinitely long channel. Stokes flow has no memory, so the window length "
+            "only matters through the inlet/outlet conditions; keep it at least two "
+            "channel heights (the test `tests/test_follow.py` shows 0.04 m and 0.08 m "
+            "windows agree to 1e-5 of the travel for 2h = 0.02 m)")
 
 
 @dataclass
 class Particle:
-    shape: str = "ellipse"
-    length: float = 0.009  # m, long axis
-    aspect_ratio: float = 3.0
-    center: list[float] = field(default_factory=lambda: [0.0, 0.0])  # m
-    angle: float = 0.0  # degrees, long axis from +x, counter-clockwise
-    density: float = 1300.0  # kg/m^3
-    model: str = "rigid"  # rigid | svk
-    youngs_modulus: float = 37e9  # Pa
-    poisson_ratio: float = 0.3
-    damping_ratio: float = 0.0
-    plane: str = "strain"  # strain | stress
-    curvature: float = 0.0  # 1/m, svk: start bent to this centreline curvature, at rest
-    law: str = "svk"  # svk model's material law: svk | neo_hookean
+    shape: str = option(
+        "ellipse", help="outline, a file in geometries/", choices=_shapes,
+        doc="`fiber` is a stadium: a rectangle with semicircular ends")
+    length: float = option(0.009, help="long axis", unit="m", gt=0.0,
+                           also="short axis length / aspect_ratio >= 2 `mesh.size_near`")
+    aspect_ratio: float = option(
+        3.0, help="long axis / short axis", ge=1.0, le=1000.0,
+        doc="A square has 1 (it may be omitted)")
+    center: list[float] = option(factory=lambda: [0.0, 0.0], help="centroid", unit="m")
+    angle: float = option(0.0, help="long axis from +x, counter-clockwise", unit="degrees",
+                          ge=-1e6, le=1e6)
+    density: float = option(1300.0, help="density (mass per unit depth = density x area)",
+                            unit="kg/m^3", gt=0.0)
+    model: str = option(
+        "rigid", help="particle model", choices=("rigid", "svk"),
+        doc="rigid: 3 dof, implicit resistance coupling, stable at any density and dt. "
+            "svk: deformable, Total-Lagrangian solid (St. Venant-Kirchhoff unless `law` "
+            "says otherwise) with the Bathe integrator, coupled as `[coupling]` says")
+    youngs_modulus: float = option(37e9, help="svk: Young's modulus E", unit="Pa", gt=0.0)
+    poisson_ratio: float = option(
+        0.3, help="svk: Poisson's ratio nu", gt=-1.0, lt=0.5,
+        note="the incompressible limit 0.5 is not supported")
+    damping_ratio: float = option(
+        0.0, help="svk: Rayleigh damping ratio zeta at the two lowest elastic frequencies",
+        ge=0.0, le=1.0,
+        doc="Frequencies from SLEPc; the stiffness part acts on the Green-strain rate, so "
+            "rigid motion is not damped")
+    plane: str = option("strain", help="svk: 2D assumption", choices=("strain", "stress"))
+    curvature: float = option(
+        0.0, help="svk only: start bent to this centreline curvature, at rest", unit="1/m",
+        ge=-1e12, le=1e12, also="|curvature| length < 0.9 x 2 pi",
+        doc="The straight reference is mapped onto a circular arc, stressed (a released "
+            "bent fibre, or an imperfection that seeds buckling)")
+    law: str = option(
+        "svk", help="svk model's material law", choices=("svk", "neo_hookean"),
+        doc="St. Venant-Kirchhoff (the paper's), or compressible neo-Hookean "
+            "S = mu (I - C^-1) + lambda ln(J) C^-1 (same small-strain limit; stays stable "
+            "under strong compression, where SVK's stress turns over)")
 
     def shape_object(self) -> geometries.Shape:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
@@ -60,46 +107,110 @@ class Particle:
 
 @dataclass
 class Time:
-    dt: float = 0.025  # s
-    end: float = 10.0  # s
-    stop_after_turn: float = 0.0  # degrees; > 0: stop once particle 0 has turned this far
+    dt: float = option(0.025, help="time step", unit="s", gt=0.0, le="end")
+    end: float = option(10.0, help="final time", unit="s", gt=0.0)
+    stop_after_turn: float = option(
+        0.0, help="> 0: end the run (normally, status 0) once particle 0 has turned this far",
+        unit="degrees", ge=0.0,
+        doc="Its end-to-end vector for an svk particle, its angle for a rigid one "
+            "(unwrapped)")
 
 
 @dataclass
 class Coupling:
-    scheme: str = "strong"  # strong | explicit (svk); rigid particles are always implicit
-    split: str = "auto"  # strong: auto | load (solid takes force) | motion (takes velocity)
-    tolerance: float = 1e-6  # strong: relative interface velocity residual
-    max_iterations: int = 50  # strong: coupling iterations per step
-    reuse: int = 2  # strong: IQN-ILS keeps this many past steps' secant information
+    scheme: str = option(
+        "strong", help="svk particles' coupling scheme", choices=("strong", "explicit"),
+        doc="explicit: the paper's staggered scheme (fluid with the current surface "
+            "velocity, forces to the solid, one Bathe step); stable only for dt below "
+            "3 m/R (derived for Bathe's scheme with the load held over the step, the run "
+            "prints it; measured limit 1.00 x that, docs/coupling-stability.md). strong: "
+            "per step, IQN-ILS iterations on the interface velocities at t + dt/2 and "
+            "t + dt, both Bathe substeps; one factorisation serves all iterations; the "
+            "change of geometry over the step is extrapolated from the last two meshes; "
+            "iterations and residual per step go to `coupling.csv`. Rigid particles "
+            "always use the implicit resistance coupling")
+    split: str = option(
+        "auto", help="strong: which side takes which interface condition",
+        choices=("auto", "load", "motion"),
+        doc="load: the solid takes the fluid's force (its own rigid-mode resistance "
+            "implicit in its Newton solve), the fluid the solid's velocity: stiff or heavy "
+            "particles. motion: the solid takes the fluid's interface motion and returns "
+            "its reaction, which the fluid takes as the interface force on a second, "
+            "free-interface factorisation: soft particles. auto: motion when "
+            "4 mu / (E dt) > 1 for an svk particle (the load split amplifies every "
+            "interface mode by about that factor)")
+    tolerance: float = option(
+        1e-6, help="strong: relative interface velocity residual", gt=0.0, le=1.0,
+        doc="Converged when the interface velocity changes by less than this, relative to "
+            "the flow velocity scale (wall speed or max speed) or the particle's own "
+            "speed, whichever is larger (quiescent fluid)")
+    max_iterations: int = option(
+        50, help="strong: coupling iterations per step", ge=1,
+        doc="The run stops with a message (results kept) when a step needs more")
+    reuse: int = option(
+        2, help="strong: past steps whose secant information IQN-ILS keeps", ge=0,
+        doc="Dropped when the residual grows")
 
 
 @dataclass
 class Mesh:
-    size_near: float = 3e-4  # m, fluid element size on the particle boundaries
-    size_far: float = 3e-3  # m, fluid element size far from the particles
-    refine_distance: float = 0.01  # m, distance over which the size grows near -> far
-    solid_size: float = 0.0  # m, svk element size (0: size_near)
-    curved: bool = True  # second-order (curved) particle boundaries in the fluid
+    size_near: float = option(
+        3e-4, help="fluid element size on the particle boundaries", unit="m", gt=0.0,
+        doc="Rigid particles get perimeter/size_near interface edges")
+    size_far: float = option(3e-3, help="fluid element size far from the particles",
+                             unit="m", gt=0.0, ge="size_near")
+    refine_distance: float = option(
+        0.01, help="distance over which the size grows from near to far", unit="m", ge=0.0)
+    solid_size: float = option(
+        0.0, help="svk element size (0: min(size_near, short axis / 4))", unit="m", ge=0.0,
+        doc="0 gives a slender particle four elements through its thickness; the fluid "
+            "interface nodes are the solid's boundary nodes")
+    curved: bool = option(
+        True, help="second-order (curved) particle boundaries in the fluid",
+        doc="Quadratic interface edges through the exact boundary midpoints; false: "
+            "straight edges (the paper's matching apexes)")
 
 
 @dataclass
 class Output:
-    every: int = 10  # write fields every this many steps (0: never)
-    fields: bool = True
-    figures: bool = True
-    progress: bool = True
+    every: int = option(10, help="write fields every this many steps (and at the end); "
+                                 "0: never", ge=0)
+    fields: bool = option(True, help="write fluid velocity/pressure and svk displacement "
+                                     "fields")
+    figures: bool = option(True, help="draw the figures at the end (`fsi plot DIR` redraws "
+                                      "them)")
+    progress: bool = option(
+        True, help="progress bar",
+        doc="Not on a terminal: a line per 10 % and at least one a minute. Whatever this "
+            "is, a strongly coupled step that runs over a minute says every minute which "
+            "coupling iteration it is at, its residual, and the solid's Newton iterations "
+            "and line-search retries")
+
+
+@dataclass
+class Solver:
+    stokes: dict[str, Scalar] = option(
+        factory=dict, help="PETSc options of the Stokes factorisation (MUMPS LU)",
+        doc="Prefix `fsi_stokes_`")
+    stokes_free: dict[str, Scalar] = option(
+        factory=dict, help="PETSc options of the free-interface Stokes factorisation",
+        doc="Strong coupling, motion split; prefix `fsi_stokes_free_`")
+    svk: dict[str, Scalar] = option(
+        factory=dict, help="PETSc options of every svk particle's solver",
+        doc="Prefix `fsi_svk_K_` for particle K: SNES (Newton) options directly, `lu_...` "
+            "its LU, `mass_...` its mass matrix, `extend_...` the boundary-move extension")
 
 
 @dataclass
 class Case:
-    flow: Flow = field(default_factory=Flow)
-    channel: Channel = field(default_factory=Channel)
-    particles: list[Particle] = field(default_factory=list)
-    time: Time = field(default_factory=Time)
-    coupling: Coupling = field(default_factory=Coupling)
-    mesh: Mesh = field(default_factory=Mesh)
-    output: Output = field(default_factory=Output)
+    flow: Flow = section(Flow)
+    channel: Channel = section(Channel)
+    particles: list[Particle] = section(Particle, many=True)
+    time: Time = section(Time)
+    coupling: Coupling = section(Coupling)
+    mesh: Mesh = section(Mesh)
+    output: Output = section(Output)
+    solver: Solver = section(Solver)
     source: str = "<case>"
 
     @property
@@ -113,146 +224,34 @@ class Case:
         return d
 
 
-SECTIONS: dict[str, type] = {
-    "flow": Flow,
-    "channel": Channel,
-    "time": Time,
-    "coupling": Coupling,
-    "mesh": Mesh,
-    "output": Output,
-}
-
-CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
-    ("flow", "kind"): ("double_couette", "poiseuille"),
-    ("particles", "model"): ("rigid", "svk"),
-    ("particles", "plane"): ("strain", "stress"),
-    ("particles", "law"): ("svk", "neo_hookean"),
-    ("coupling", "scheme"): ("strong", "explicit"),
-    ("coupling", "split"): ("auto", "load", "motion"),
-}
-
-# (section, key) -> (lower bound, strict?, upper bound or None)
-RANGES: dict[tuple[str, str], tuple[float, bool, float | None]] = {
-    ("flow", "viscosity"): (0.0, True, None),
-    ("flow", "wall_speed"): (0.0, False, None),
-    ("flow", "max_speed"): (0.0, False, None),
-    ("channel", "length"): (0.0, True, None),
-    ("channel", "height"): (0.0, True, None),
-    ("particles", "length"): (0.0, True, None),
-    ("particles", "aspect_ratio"): (1.0, False, 1000.0),
-    ("particles", "angle"): (-1e6, False, 1e6),
-    ("particles", "density"): (0.0, True, None),
-    ("particles", "youngs_modulus"): (0.0, True, None),
-    ("particles", "poisson_ratio"): (-1.0, True, 0.5),
-    ("particles", "damping_ratio"): (0.0, False, 1.0),
-    ("particles", "curvature"): (-1e12, False, 1e12),
-    ("time", "dt"): (0.0, True, None),
-    ("time", "end"): (0.0, True, None),
-    ("time", "stop_after_turn"): (0.0, False, None),
-    ("mesh", "size_near"): (0.0, True, None),
-    ("mesh", "size_far"): (0.0, True, None),
-    ("mesh", "refine_distance"): (0.0, False, None),
-    ("mesh", "solid_size"): (0.0, False, None),
-    ("output", "every"): (0.0, False, None),
-    ("coupling", "tolerance"): (0.0, True, 1.0),
-    ("coupling", "max_iterations"): (1.0, False, None),
-    ("coupling", "reuse"): (0.0, False, None),
-}
-
-
-def _fail(src: str, key: str, value: Any, allowed: str) -> CaseError:
-    return CaseError(f"{src}: {key} = {value!r}: {allowed}")
-
-
-def _coerce(src: str, key: str, value: Any, default: Any) -> Any:
-    """Check ``value`` has the type of ``default``; ints are accepted for floats."""
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise _fail(src, key, value, "must be true or false")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise _fail(src, key, value, "must be a number (SI units)")
-        if not math.isfinite(value):
-            raise _fail(src, key, value, "must be a finite number")
-        return float(value)
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise _fail(src, key, value, "must be an integer")
-        return value
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise _fail(src, key, value, "must be a string")
-        return value
-    if isinstance(default, list):
-        if (
-            not isinstance(value, list)
-            or len(value) != 2
-            or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
-        ):
-            raise _fail(src, key, value, "must be a list of two numbers [x, y] in m")
-        return [float(v) for v in value]
-    raise AssertionError(key)
-
-
-def _check_value(src: str, section: str, key: str, label: str, value: Any) -> None:
-    choices = CHOICES.get((section, key))
-    if choices is not None and value not in choices:
-        raise _fail(src, label, value, "allowed: " + ", ".join(repr(c) for c in choices))
-    rng = RANGES.get((section, key))
-    if rng is not None:
-        lo, strict, hi = rng
-        if (strict and value <= lo) or (not strict and value < lo):
-            raise _fail(src, label, value, f"must be {'>' if strict else '>='} {lo:g}")
-        if hi is not None and value > hi:
-            raise _fail(src, label, value, f"must be <= {hi:g}")
-
-
-def _build(src: str, cls: type, data: Any, label: str, section: str) -> Any:
-    if not isinstance(data, dict):
-        raise _fail(src, label, data, "must be a table")
-    obj = cls()
-    names = [f for f in obj.__dataclass_fields__ if f != "source"]
-    for key, value in data.items():
-        if key not in names:
-            raise _fail(src, f"{label}.{key}", value, "unknown key; allowed: " + ", ".join(names))
-        v = _coerce(src, f"{label}.{key}", value, getattr(obj, key))
-        _check_value(src, section, key, f"{label}.{key}", v)
-        setattr(obj, key, v)
-    return obj
-
-
 def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
     """Build and validate a :class:`Case` from parsed TOML."""
     src = source
-    allowed = [*SECTIONS, "particles"]
+    secs = {name: (cls, many) for name, cls, many in schema.sections(Case)}
     for key in data:
-        if key not in allowed:
-            raise _fail(src, key, data[key], "unknown section; allowed: " + ", ".join(allowed))
+        if key not in secs:
+            raise fail(src, key, data[key], "unknown section; allowed: " + ", ".join(secs))
     case = Case(source=src)
-    for name, cls in SECTIONS.items():
-        if name in data:
-            setattr(case, name, _build(src, cls, data[name], name, name))
+    for name, (cls, many) in secs.items():
+        if name in data and not many:
+            setattr(case, name, schema.build(src, cls, data[name], name))
     parts = data.get("particles")
     if parts is None or not isinstance(parts, list) or not parts:
-        raise _fail(src, "particles", parts, "need at least one [[particles]] table")
-    shapes = geometries.catalogue()
+        raise fail(src, "particles", parts, "need at least one [[particles]] table")
     for i, p in enumerate(parts):
         label = f"particles[{i}]"
-        part = _build(src, Particle, p, label, "particles")
-        if part.shape not in shapes:
-            raise _fail(src, f"{label}.shape", part.shape, "allowed: " + ", ".join(shapes))
+        part = schema.build(src, Particle, p, label)
         if part.curvature != 0.0:
             if part.model != "svk":
-                raise _fail(src, f"{label}.curvature", part.curvature,
-                            "only an svk particle can start bent (model = \"svk\")")
+                raise fail(src, f"{label}.curvature", part.curvature,
+                           "only an svk particle can start bent (model = \"svk\")")
             if abs(part.curvature) * part.length > 2.0 * math.pi * 0.9:
-                raise _fail(src, f"{label}.curvature", part.curvature,
-                            f"|curvature| * length must be < 0.9 * 2 pi (length "
-                            f"{part.length:g} m)")
+                raise fail(src, f"{label}.curvature", part.curvature,
+                           f"|curvature| * length must be < 0.9 * 2 pi (length "
+                           f"{part.length:g} m)")
         if part.shape == "square" and part.aspect_ratio != 1.0:
             if "aspect_ratio" in p:
-                raise _fail(src, f"{label}.aspect_ratio", part.aspect_ratio, "a square has 1")
+                raise fail(src, f"{label}.aspect_ratio", part.aspect_ratio, "a square has 1")
             part.aspect_ratio = 1.0
         case.particles.append(part)
     _check_case(case)
@@ -260,44 +259,38 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
 
 
 def _check_case(case: Case) -> None:
-    """Checks that involve several keys: geometry, time stepping, mesh sizes."""
+    """Checks that involve several sections: particle size and initial placement."""
     src = case.source
     h = 0.5 * case.channel.height
     half = 0.5 * case.channel.length
     gap = case.mesh.size_near
-    if case.mesh.size_far < case.mesh.size_near:
-        raise _fail(src, "mesh.size_far", case.mesh.size_far, "must be >= mesh.size_near")
-    if case.time.dt > case.time.end:
-        raise _fail(src, "time.dt", case.time.dt, f"must be <= time.end = {case.time.end:g}")
     polys = []
     for i, p in enumerate(case.particles):
-        shape = p.shape_object()
         if p.length / p.aspect_ratio < 2 * case.mesh.size_near:
-            raise _fail(
+            raise fail(
                 src, f"particles[{i}].length", p.length,
                 f"short axis {p.length / p.aspect_ratio:g} m must be >= 2 mesh.size_near",
             )
-        poly = shape.placed(np.array(p.center), math.radians(p.angle))
-        label = f"particles[{i}].center"
-        if poly[:, 1].max() > h - gap or poly[:, 1].min() < -h + gap:
-            raise _fail(
-                src, label, p.center,
-                f"particle touches or crosses a wall (walls at y = +-{h:g} m, "
-                f"keep a gap of at least mesh.size_near = {gap:g} m)",
-            )
-        if poly[:, 0].max() > half - gap or poly[:, 0].min() < -half + gap:
-            raise _fail(
-                src, label, p.center,
-                f"particle is outside the channel window x in [{-half:g}, {half:g}] m",
-            )
-        polys.append(poly)
-    for i in range(len(polys)):
-        for j in range(i):
-            if polygon.distance(polys[i], polys[j]) < gap:
-                raise _fail(
-                    src, f"particles[{i}].center", case.particles[i].center,
-                    f"overlaps particles[{j}] (or is closer than mesh.size_near = {gap:g} m)",
-                )
+        polys.append(p.shape_object().placed(np.array(p.center), math.radians(p.angle)))
+    found = layout.problems(polys, h, -half, half, gap)
+    # a particle's own placement first (in particle order), then pairs
+    found.sort(key=lambda q: q.kind == "too_close")
+    if not found:
+        return
+    q = found[0]
+    i = q.particles[-1]
+    label = f"particles[{i}].center"
+    center = case.particles[i].center
+    if q.kind == "wall":
+        raise fail(src, label, center,
+                   f"particle touches or crosses a wall (walls at y = +-{h:g} m, "
+                   f"keep a gap of at least mesh.size_near = {gap:g} m)")
+    if q.kind == "window":
+        raise fail(src, label, center,
+                   f"particle is outside the channel window x in [{-half:g}, {half:g}] m")
+    raise fail(src, label, center,
+               f"overlaps particles[{q.particles[0]}] (or is closer than mesh.size_near = "
+               f"{gap:g} m)")
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -327,7 +320,7 @@ def apply_override(data: dict[str, Any], keys: list[str], value: Any, src: str) 
         if keys[1].isdigit():
             idx = int(keys[1])
             if idx >= len(parts):
-                raise _fail(src, f"particles[{idx}]", value, f"there are {len(parts)} particles")
+                raise fail(src, f"particles[{idx}]", value, f"there are {len(parts)} particles")
             node, keys = parts[idx], keys[2:]
         else:
             for p in parts:
@@ -359,26 +352,6 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Case:
 
 
 def to_toml(d: dict[str, Any]) -> str:
-    """Write a case dict (as from :meth:`Case.to_dict`) as TOML."""
-    def fmt(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, float):
-            return repr(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(fmt(x) for x in v) + "]"
-        return str(v)
-    lines: list[str] = []
-    for sec, body in d.items():
-        if isinstance(body, list):
-            for item in body:
-                lines.append(f"[[{sec}]]")
-                lines += [f"{k} = {fmt(v)}" for k, v in item.items()]
-                lines.append("")
-        else:
-            lines.append(f"[{sec}]")
-            lines += [f"{k} = {fmt(v)}" for k, v in body.items()]
-            lines.append("")
-    return "\n".join(lines)
+    """Write a case dict (as from :meth:`Case.to_dict`) as TOML, each key with its unit
+    and help as a comment."""
+    return schema.to_toml(d, Case)

@@ -1,6 +1,7 @@
 """Results directory, written while the run goes (a run that dies keeps what it had).
 
-- ``case.toml``: the case as run (defaults filled in) plus the software versions;
+- ``case.toml``: the case as run (defaults filled in), the software versions in a
+  comment block at the top (:func:`case_toml`); ``fsi run`` runs it again as it is;
 - ``timeseries.csv``: one row per step and particle (SI units; angle unwrapped, rad);
 - ``fields/``: fluid velocity and pressure per output step (one VTK writer per mesh
   lifetime) and ``fields/fluid.pvd``, the index ParaView opens as one time series;
@@ -13,6 +14,7 @@ from __future__ import annotations
 import csv
 import platform
 import shutil
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,7 @@ import numpy as np
 from fsi import __version__
 from fsi.case import Case, to_toml
 from fsi.coupler import StepRecord
+from fsi.schema import toml_value
 
 COLUMNS = [
     "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
@@ -49,6 +52,33 @@ def versions() -> dict[str, str]:
     }
 
 
+def case_toml(case: Case, versions: dict[str, str],
+              extra: dict[str, Any] | None = None) -> str:
+    """The ``case.toml`` of a results directory: the case as run, headed by the
+    versions (and ``extra`` run facts) as commented-out TOML tables.
+
+    Comments rather than ``[versions]`` / ``[run]`` tables: the file is then a case
+    and nothing else, so :func:`fsi.case.load` reads it back without an exception for
+    non-case sections and still rejects any unknown section (a misspelt one) in a
+    case a user writes. :func:`read_header` reads the tables back."""
+    head = [f"# case as run, from {case.source}"]
+    for name, table in (("versions", versions), ("run", extra or {})):
+        if table:
+            head += [f"# [{name}]"] + [f"# {k} = {toml_value(v)}" for k, v in table.items()]
+    return "\n".join(head) + "\n\n" + to_toml(case.to_dict())
+
+
+def read_header(path: str | Path) -> dict[str, Any]:
+    """The commented tables at the top of a results ``case.toml`` ({"versions": ...})."""
+    body = []
+    for line in Path(path).read_text().splitlines():
+        if not line.startswith("#"):
+            break
+        body.append(line[1:].strip())
+    start = next((i for i, ln in enumerate(body) if ln.startswith("[")), len(body))
+    return tomllib.loads("\n".join(body[start:]))
+
+
 class ResultWriter:
     """Writes one run's results directory; rank 0 writes the shared files."""
 
@@ -67,12 +97,7 @@ class ResultWriter:
             (self.dir / "coupling.csv").unlink(missing_ok=True)
             (self.dir / "figures").mkdir(parents=True, exist_ok=True)
             self.fields_dir.mkdir(parents=True, exist_ok=True)
-            d = case.to_dict()
-            d["versions"] = versions()
-            if extra:
-                d["run"] = extra
-            (self.dir / "case.toml").write_text(
-                f"# case as run, from {case.source}\n" + to_toml(d))
+            (self.dir / "case.toml").write_text(case_toml(case, versions(), extra))
             self._csv_file = open(self.dir / "timeseries.csv", "w", newline="")  # noqa: SIM115
             self._csv = csv.writer(self._csv_file)
             self._csv.writerow(COLUMNS)

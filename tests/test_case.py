@@ -48,7 +48,19 @@ BAD = [
     # (id, case text, expected fragments of the message)
     ("unknown key", edit(GOOD, "viscosity = 17.0", "viscosity = 17.0\nviscosty = 3"),
      ["flow.viscosty", "unknown key", "allowed: kind, viscosity"]),
-    ("unknown section", GOOD + "\n[solver]\ntype = 1\n", ["solver", "unknown section"]),
+    ("unknown section", GOOD + "\n[solvers]\ntype = 1\n", ["solvers", "unknown section"]),
+    ("unknown solver table", GOOD + "\n[solver]\ntype = 1\n",
+     ["solver.type", "unknown key", "allowed: stokes, stokes_free, svk"]),
+    ("solver option name", GOOD + '\n[solver.stokes]\n"-ksp_type" = "preonly"\n',
+     ["solver.stokes.-ksp_type", "letters, digits and _"]),
+    ("solver option prefixed", GOOD + "\n[solver.svk]\nfsi_svk_0_snes_max_it = 4\n",
+     ["solver.svk.fsi_svk_0_snes_max_it", "without its prefix"]),
+    ("solver option value", GOOD + "\n[solver.svk]\nsnes_max_it = [40]\n",
+     ["solver.svk.snes_max_it", "[40]", "string, integer, float or boolean"]),
+    ("solver option nan", GOOD + "\n[solver.svk]\nsnes_rtol = nan\n",
+     ["solver.svk.snes_rtol", "finite"]),
+    ("solver not a table", GOOD + "\n[solver]\nsvk = 3\n",
+     ["solver.svk", "table of PETSc options"]),
     ("wrong type", edit(GOOD, "viscosity = 17.0", 'viscosity = "thick"'),
      ["flow.viscosity", "'thick'", "must be a number"]),
     ("wrong type bool", GOOD.replace("height = 0.02", "height = 0.02\nfollow = 1"),
@@ -58,7 +70,10 @@ BAD = [
     ("aspect ratio < 1", edit(GOOD, "aspect_ratio = 3.0", "aspect_ratio = 0.5"),
      ["particles[0].aspect_ratio", "0.5", ">= 1"]),
     ("poisson too big", edit(GOOD, "density = 1300.0", "density = 1300.0\npoisson_ratio = 0.6"),
-     ["particles[0].poisson_ratio", "<= 0.5"]),
+     ["particles[0].poisson_ratio", "must be < 0.5"]),
+    ("poisson incompressible",
+     edit(GOOD, "density = 1300.0", "density = 1300.0\npoisson_ratio = 0.5"),
+     ["particles[0].poisson_ratio", "0.5", "must be < 0.5", "incompressible"]),
     ("bad choice", edit(GOOD, 'kind = "double_couette"', 'kind = "couette"'),
      ["flow.kind", "'couette'", "'double_couette', 'poiseuille'"]),
     ("bad shape", edit(GOOD, 'shape = "ellipse"', 'shape = "blob"'),
@@ -80,6 +95,13 @@ BAD = [
      ["particles[1].aspect_ratio", "square"]),
     ("not toml", GOOD + "\n[flow\n", ["not valid TOML"]),
     ("nan", edit(GOOD, "viscosity = 17.0", "viscosity = nan"), ["finite"]),
+    ("inf", edit(GOOD, "viscosity = 17.0", "viscosity = inf"), ["flow.viscosity", "finite"]),
+    ("nan in center", edit(GOOD, "center = [0.0, 0.0]", "center = [nan, 0.0]"),
+     ["particles[0].center", "nan", "finite"]),
+    ("inf in center", edit(GOOD, "center = [0.0, 0.0]", "center = [0.0, -inf]"),
+     ["particles[0].center", "inf", "finite"]),
+    ("size_far < size_near", GOOD + "\n[mesh]\nsize_near = 0.001\nsize_far = 0.0005\n",
+     ["mesh.size_far", "0.0005", "must be >= mesh.size_near"]),
 ]
 
 
@@ -102,6 +124,7 @@ def test_bad_input(tmp_path: Path, capsys, name, text, fragments):
     ("particles.0.angle=abc", ["particles[0].angle", "'abc'", "number"]),
     ("particles.7.angle=1", ["particles[7]", "there are 2 particles"]),
     ("flow.nokey=1", ["flow.nokey", "unknown key"]),
+    ("solver.svk.-snes_max_it=4", ["solver.svk.-snes_max_it", "PETSc option name"]),
     ("viscosity", ["expected section.key=value"]),
 ])
 def test_bad_override(tmp_path: Path, capsys, override, fragments):
@@ -131,12 +154,16 @@ def test_missing_file_and_nonempty_output(tmp_path: Path, capsys):
 def test_good_case_defaults_and_overrides(tmp_path: Path):
     f = tmp_path / "case.toml"
     f.write_text(GOOD)
-    c = case_mod.load(f, ["particles.0.angle=30", "particles.density=2600", "time.dt=0.05"])
+    c = case_mod.load(f, ["particles.0.angle=30", "particles.density=2600", "time.dt=0.05",
+                          "solver.svk.snes_max_it=40", "solver.stokes.mat_mumps_icntl_7=2"])
     assert c.particles[0].angle == 30.0
     assert [p.density for p in c.particles] == [2600.0, 2600.0]
     assert c.time.dt == 0.05
     assert c.particles[1].aspect_ratio == 1.0
     assert c.shear_rate == pytest.approx(0.15)
+    assert c.solver.svk == {"snes_max_it": 40}
+    assert c.solver.stokes == {"mat_mumps_icntl_7": 2}
+    assert c.solver.stokes_free == {}
     # the written case round-trips
     again = case_mod.from_dict(
         __import__("tomllib").loads(case_mod.to_toml(c.to_dict())), "again")
