@@ -243,6 +243,8 @@ def to_toml(d: dict[str, Any], case_cls: type | None = None) -> str:
             spec = specs.get((sec, k))
             if spec is not None:
                 line += "  # " + (f"[{spec.unit}] " if spec.unit else "") + spec.help
+                if (choices := spec.allowed_choices()) is not None:
+                    line += f" ({' | '.join(choices)})"
             lines.append(line)
         lines.append("")
         for k, sub in subs.items():
