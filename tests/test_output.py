@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 
 import geometries
+from fsi.case import load
 from fsi.cli import main
-from fsi.output import COLUMNS, read_timeseries
+from fsi.output import COLUMNS, read_header, read_timeseries
 
 CASE = textwrap.dedent("""
     [flow]
@@ -48,7 +49,9 @@ def test_results_directory(tmp_path: Path, capsys):
     assert "stable time step" in printed
     run = tomllib.loads((out / "case.toml").read_text())
     assert run["particles"][0]["poisson_ratio"] == 0.3  # defaults filled in
-    assert {"fsi", "dolfinx", "petsc", "gmsh"} <= set(run["versions"])
+    assert {"fsi", "dolfinx", "petsc", "gmsh"} <= set(read_header(out / "case.toml")["versions"])
+    # the case as run is a case: it loads back to the case that ran
+    assert load(out / "case.toml").to_dict() == load(f).to_dict()
     ts = read_timeseries(out / "timeseries.csv")
     assert list(ts) == COLUMNS
     assert np.allclose(ts["time"], [0.0, 0.5, 1.0, 1.5, 2.0])
