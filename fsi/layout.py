@@ -18,7 +18,7 @@ checked for self-crossing too: ``strides=(1, 2)``)::
         x, y = q.point
         raise SimulationStopped({
             "self_crossing": f"{t}: particle {k}'s boundary crosses itself near "
-                             f"({x:.4g}, {y:.4g}) m: the solid has folded over (...)",
+                             f"({x:.4g}, {y:.4g}) m: the solid has folded over " + FOLDED,
             "too_close": f"{t}: particles {q.particles[0]} and {k} are closer than "
                          f"{gap:g} m (half of mesh.size_near); contact is not modelled",
             "wall": f"{t}: particle {k} reached a wall (gap < {gap:g} m)",
@@ -26,9 +26,10 @@ checked for self-crossing too: ``strides=(1, 2)``)::
                       "(use channel.follow = true for a long run)",
         }[q.kind])
 
-The list is ordered as the coupler checks today: every self-crossing, then every
-pair too close, then each particle's wall and window problems, so ``found[0]`` is the
-problem it reports now.
+with ``FOLDED`` the rest of today's message ("(an element turned inside out), so no
+fluid mesh can be made. A finer solid mesh ..."). The list is in the coupler's order
+of checks: every self-crossing, then every pair too close, then each particle's wall
+and window problems, so ``found[0]`` is the problem it reports now.
 """
 
 from __future__ import annotations
