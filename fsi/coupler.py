@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 from mpi4py import MPI
 
 import numpy as np
 
-from fsi import flows, models, polygon
+from fsi import flows, layout, models
 from fsi.case import Case
 from fsi.coupling import (
     CouplingDiverged,
@@ -42,8 +42,10 @@ from fsi.coupling import (
 from fsi.fluid import StokesSolver
 from fsi.linalg import SolverError
 from fsi.particle import Deformable, Particle, RigidBody
+from fsi.petsc_options import merged
 from fsi.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
 from fsi.rigid import RigidIntegrator
+from fsi.solid import Solid
 
 
 class SimulationStopped(RuntimeError):
@@ -76,6 +78,17 @@ class FluidLoads(NamedTuple):
     A: np.ndarray | None  # and the resistance, F = F0 + A v
 
 
+def with_solver_defaults(case: Case) -> Case:
+    """The case with its [solver] tables completed by the solvers' defaults (what a run
+    uses, written to the results' case.toml; PETSC_OPTIONS still wins over both)."""
+    sv = case.solver
+    stokes = StokesSolver.default_petsc_options()
+    solver = replace(sv, stokes=merged(stokes, sv.stokes),
+                     stokes_free=merged(stokes, sv.stokes_free),
+                     svk=merged(Solid.default_petsc_options(), sv.svk))
+    return replace(case, solver=solver)
+
+
 class Simulation:
     """A case being run: owns the remesher, the fluid solver, the particles and the
     coupling scheme. ``particles`` (default: the case's, :func:`fsi.models.make`) may
@@ -92,7 +105,9 @@ class Simulation:
         m = case.mesh
         # mesh.curved = false is handled by straightening the loops (see loops())
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
-        self.fluid = StokesSolver(comm, self.flow, self.timings)
+        self.fluid = StokesSolver(comm, self.flow, self.timings,
+                                  petsc_options=case.solver.stokes,
+                                  free_petsc_options=case.solver.stokes_free)
         self.particles = models.make(case) if particles is None else particles
         self.rigid_idx = [k for k, p in enumerate(self.particles) if p.coupling == "rigid"]
         self.flexible_idx = [k for k, p in enumerate(self.particles)
@@ -127,7 +142,7 @@ class Simulation:
             self.on_iteration(it, resid)
 
     def close(self) -> None:
-        self.fluid.destroy()
+        self.fluid.close()
         self.remesher.close()
         for p in self.particles:
             p.close()
@@ -158,35 +173,29 @@ class Simulation:
         return self.window_center - half, self.window_center + half
 
     def _check_geometry(self, loops: list[np.ndarray], x0: float, x1: float) -> None:
-        """Stop (cleanly) where no fluid mesh can be made: a boundary crossing itself
-        (gmsh then never returns) or another, a wall or the window's end too close."""
-        h = 0.5 * self.case.channel.height
-        gap = 0.5 * self.case.mesh.size_near
-        for k, lp in enumerate(loops):
-            # the curved boundary (all loop points) and the polygon gmsh meshes (vertices)
-            for pts in (lp, lp[0::2]):
-                if len(hit := polygon.crossings(pts)):
-                    x, y = pts[hit[0, 0]]
-                    raise SimulationStopped(
-                        f"t = {self.t:g} s: particle {k}'s boundary crosses itself near "
-                        f"({x:.4g}, {y:.4g}) m: the solid has folded over (an element "
-                        "turned inside out), so no fluid mesh can be made. A finer solid "
-                        "mesh (mesh.solid_size), a smaller time.dt or particles.law = "
-                        "'neo_hookean' (SVK softens under strong compression) may help")
-        for k in range(len(loops)):
-            for j in range(k):
-                if polygon.distance(loops[k], loops[j]) < gap:
-                    raise SimulationStopped(
-                        f"t = {self.t:g} s: particles {j} and {k} are closer than "
-                        f"{gap:g} m (half of mesh.size_near); contact is not modelled")
-        for k, lp in enumerate(loops):
-            if lp[:, 1].max() > h - gap or lp[:, 1].min() < -h + gap:
-                raise SimulationStopped(
-                    f"t = {self.t:g} s: particle {k} reached a wall (gap < {gap:g} m)")
-            if lp[:, 0].min() < x0 + gap or lp[:, 0].max() > x1 - gap:
-                raise SimulationStopped(
-                    f"t = {self.t:g} s: particle {k} left the channel window "
-                    f"[{x0:g}, {x1:g}] m (use channel.follow = true for a long run)")
+        """Stop (cleanly) where no fluid mesh can be made (:func:`fsi.layout.problems`):
+        a boundary crossing itself (gmsh then never returns), or another particle, a
+        wall or the window's end closer than half of mesh.size_near."""
+        h, gap = 0.5 * self.case.channel.height, 0.5 * self.case.mesh.size_near
+        found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2))
+        if not found:
+            return
+        q, t = found[0], f"t = {self.t:g} s"
+        k = q.particles[-1]
+        x, y = q.point
+        raise SimulationStopped({
+            "self_crossing": f"{t}: particle {k}'s boundary crosses itself near "
+                             f"({x:.4g}, {y:.4g}) m: the solid has folded over (an element "
+                             "turned inside out), so no fluid mesh can be made. A finer "
+                             "solid mesh (mesh.solid_size), a smaller time.dt or "
+                             "particles.law = 'neo_hookean' (SVK softens under strong "
+                             "compression) may help",
+            "too_close": f"{t}: particles {q.particles[0]} and {k} are closer than "
+                         f"{gap:g} m (half of mesh.size_near); contact is not modelled",
+            "wall": f"{t}: particle {k} reached a wall (gap < {gap:g} m)",
+            "window": f"{t}: particle {k} left the channel window [{x0:g}, {x1:g}] m "
+                      "(use channel.follow = true for a long run)",
+        }[q.kind])
 
     # ------------------------------------------------------------------ one step
     def prepare(self) -> FluidLoads:
@@ -374,6 +383,8 @@ class Simulation:
         end = self.case.time.end if end is None else end
         dt = self.case.time.dt
         first = True
+        if self.integrator is not None and self.step_index == 0:
+            self.integrator.impose(self.t)
         while True:
             loads = self.prepare()  # remesh at t_n, Stokes: nodal forces, F0 + A v
             if first and self.integrator is not None and self.step_index == 0:

@@ -13,7 +13,7 @@ Because Stokes is linear, many right-hand sides share one factorisation.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from mpi4py import MPI
@@ -31,6 +31,7 @@ from fsi import remesh
 from fsi.flows import Flow
 from fsi.linalg import SolverError, check, mumps_lu
 from fsi.matching import match_points
+from fsi.petsc_options import OptionsScope, OptionValue, merged
 from fsi.remesh import Timings
 
 
@@ -62,6 +63,8 @@ class StokesSolver:
         timings: Timings | None = None,
         body_force: Callable[[np.ndarray], np.ndarray] | None = None,
         prefix: str = "fsi_stokes_",
+        petsc_options: Mapping[str, OptionValue] | None = None,
+        free_petsc_options: Mapping[str, OptionValue] | None = None,
     ) -> None:
         """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions).
         PETSc options for its factorisations go under ``prefix`` (and ``prefix``
@@ -71,6 +74,9 @@ class StokesSolver:
         self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
         self.prefix = prefix
+        defaults = self.default_petsc_options()
+        self._options = [OptionsScope(prefix, merged(defaults, petsc_options)),
+                         OptionsScope(prefix + "free_", merged(defaults, free_petsc_options))]
         # gmsh meshes carry an equispaced P2 coordinate element
         coord = basix.ufl.element(
             "Lagrange", "triangle", 2, basix.LagrangeVariant.equispaced, shape=(2,)
@@ -114,6 +120,18 @@ class StokesSolver:
         self.ksp: PETSc.KSP | None = None
         self.K: PETSc.Mat | None = None
         self.K_bc: PETSc.Mat | None = None
+
+    @staticmethod
+    def default_petsc_options() -> dict[str, OptionValue]:
+        """A direct solve, MUMPS LU (for both factorisations, the Dirichlet one under
+        ``fsi_stokes_`` and the free-interface one under ``fsi_stokes_free_``)."""
+        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+
+    def close(self) -> None:
+        """Free this mesh's objects and the solver's PETSc options."""
+        self.destroy()
+        for scope in self._options:
+            scope.close()
 
     # ------------------------------------------------------------------ per mesh
     def set_mesh(

@@ -29,7 +29,7 @@ def _rigid(case: case_mod.Case, k: int) -> Particle:
 
 def _svk(case: case_mod.Case, k: int) -> Particle:
     return SVKParticle.from_case(case.particles[k], case.mesh, f"fsi_svk_{k}_",
-                                 getattr(case, "solver", None) and case.solver.svk)
+                                 case.solver.svk)
 
 
 def catalogue() -> dict[str, Factory]:

@@ -133,11 +133,18 @@ class RigidIntegrator:
     def _prescribed(self, t: float) -> np.ndarray:
         return np.concatenate([p.prescribed_velocity(t) for p in self.particles])
 
+    def impose(self, t: float) -> None:
+        """Set the prescribed velocities at time t (before the first fluid solve)."""
+        v, given = self._gather("v"), self._prescribed(t)
+        fixed = ~np.isnan(given)
+        if fixed.any():
+            v[fixed] = given[fixed]
+            self._scatter("v", v)
+
     def initial_acceleration(self, F0: np.ndarray, A: np.ndarray, t: float = 0.0) -> None:
+        """a(0) = M^-1 (F0 + A v) for the free dofs (prescribed ones: 0)."""
         v = self._gather("v")
         fixed = ~np.isnan(self._prescribed(t))
-        v[fixed] = self._prescribed(t)[fixed]
-        self._scatter("v", v)
         a = np.zeros_like(v)
         free = ~fixed
         if free.any():

@@ -12,7 +12,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fsi.case import Case
-from fsi.coupler import Simulation, SimulationStopped, StepRecord
+from fsi.coupler import Simulation, SimulationStopped, StepRecord, with_solver_defaults
 from fsi.output import ResultWriter
 from fsi.progress import Progress, StepWatch
 
@@ -41,6 +41,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     """Run ``case``; results go to ``outdir`` as the run goes. A strongly coupled step
     running over ``slow_step`` seconds says where it is, every ``slow_step`` seconds."""
     show = case.output.progress if progress is None else progress
+    case = with_solver_defaults(case)
     sim = Simulation(case, comm)
     writer = ResultWriter(outdir, case, comm)
     bar = Progress(case.time.end, enabled=show and comm.rank == 0)
