@@ -1,4 +1,5 @@
-"""Command line: ``fsi run CASE.toml -o DIR [--set k=v ...]`` and ``fsi plot DIR``.
+"""Command line: ``fsi run CASE.toml -o DIR [--set k=v ...]``, ``fsi plot DIR``,
+``fsi study STUDY.toml -o DIR`` and ``fsi animate DIR``.
 
 Exit status: 0 done, 1 the run stopped early (results kept), 2 bad input.
 """
@@ -27,7 +28,61 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     plot = sub.add_parser("plot", help="redraw the figures of a results directory")
     plot.add_argument("results")
+    study = sub.add_parser("study", help="run a parameter study (fsi.study)")
+    study.add_argument("study", help="study file (TOML: base, mode, [vary], [set])")
+    study.add_argument("-o", "--output", required=True, help="study results directory")
+    study.add_argument("--jobs", type=int, default=None,
+                       help="cases run at a time (default: the number of CPUs)")
+    study.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run the cases on this Dask distributed scheduler (the "
+                            "results directory must be on a file system the workers see)")
+    study.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a key in every case (repeatable)")
+    study.add_argument("--force", action="store_true",
+                       help="start afresh in a directory holding another (or this) study")
+    study.add_argument("--quiet", action="store_true", help="no progress lines")
+    anim = sub.add_parser("animate", help="animate the fields of a run (or of each case "
+                                          "of a study)")
+    anim.add_argument("results", help="results directory (or study directory)")
+    anim.add_argument("-o", "--output", default=None, metavar="FILE.mp4|FILE.gif",
+                      help="output file (default DIR/animation.mp4)")
+    anim.add_argument("--field", default="pressure", help="pressure | speed")
+    anim.add_argument("--full", action="store_true",
+                      help="the whole channel window (default: zoom on the particles)")
+    anim.add_argument("--fps", type=float, default=5.0, help="frames per second")
     return ap
+
+
+def study_main(args: argparse.Namespace) -> int:
+    """``fsi study``: 0 all cases done, 1 some failed or stopped, 2 bad input."""
+    from fsi.case import CaseError
+    from fsi.study import run_study
+
+    try:
+        rows = run_study(args.study, args.output, jobs=args.jobs, scheduler=args.scheduler,
+                         overrides=args.set, force=args.force, progress=not args.quiet)
+    except CaseError as err:
+        print(f"fsi: {err}", file=sys.stderr)
+        return 2
+    bad = [r for r in rows if r["status"] != "done"]
+    for r in bad:
+        print(f"fsi: case {r['case']} {r['status']}: {r['message']}", file=sys.stderr)
+    print(f"results: {args.output} ({len(rows) - len(bad)} of {len(rows)} cases done)")
+    return 1 if bad else 0
+
+
+def animate_main(args: argparse.Namespace) -> int:
+    """``fsi animate``: 0 written, 2 bad input (no fields, unknown field, bad output)."""
+    from fsi.animate import AnimateError, animate_dir
+
+    try:
+        for f in animate_dir(args.results, args.output, field=args.field, full=args.full,
+                             fps=args.fps):
+            print(f)
+    except AnimateError as err:
+        print(f"fsi: {err}", file=sys.stderr)
+        return 2
+    return 0
 
 
 def jeffery_report(results: Path) -> str | None:
@@ -53,6 +108,10 @@ def jeffery_report(results: Path) -> str | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "study":
+        return study_main(args)
+    if args.command == "animate":
+        return animate_main(args)
     if args.command == "plot":
         from fsi import plots
 
