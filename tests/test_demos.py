@@ -4,6 +4,7 @@ cases; the full runs are in docs/ with their commands)."""
 from __future__ import annotations
 
 import py_compile
+import tomllib
 from pathlib import Path
 
 from mpi4py import MPI
@@ -15,7 +16,9 @@ from fsi.output import read_timeseries
 from fsi.runner import run_case
 
 DEMOS = Path(__file__).parents[1] / "demos"
-CASES = sorted(DEMOS.glob("*/*.toml"))
+# study files (a top-level `base` key) are checked by test_demo_study_expands
+STUDIES = sorted(p for p in DEMOS.glob("*/*.toml") if "base" in tomllib.loads(p.read_text()))
+CASES = sorted(set(DEMOS.glob("*/*.toml")) - set(STUDIES))
 
 
 def test_there_are_demo_cases():
@@ -37,3 +40,10 @@ def test_demo_case_runs_a_step(tmp_path: Path, path: Path):
 @pytest.mark.parametrize("path", sorted(DEMOS.glob("*/*.py")), ids=lambda p: p.name)
 def test_demo_script_compiles(path: Path):
     py_compile.compile(str(path), doraise=True)
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=[f"{p.parent.name}/{p.name}" for p in STUDIES])
+def test_demo_study_expands(path: Path):
+    from fsi.study import expand, load_study
+
+    assert len(expand(load_study(path))) >= 2

@@ -1,0 +1,25 @@
+"""Demo notebooks (jupytext .py files) executed as notebooks, coarse (tests/notebooks.py)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from notebooks import execute_notebook, images, text
+
+DEMOS = Path(__file__).parents[1] / "demos"
+
+
+def test_study_example_notebook(tmp_path: Path):
+    """The 2-case study runs from the notebook, its pyvista snapshot and figure are
+    kept as images, and its rotation-rate check (asserted in the notebook) passes."""
+    t0 = time.perf_counter()
+    nb = execute_notebook(DEMOS / "study_example" / "study_example.py", output_dir=tmp_path,
+                          save=tmp_path / "study_example.ipynb")
+    print(f"notebook: {time.perf_counter() - t0:.1f} s")
+    assert len(images(nb)) >= 2  # the pyvista snapshot (static backend) and angle.png
+    out = text(nb)
+    assert "circle -0.0" in out and "ellipse -0.0" in out
+    assert "| aspect_ratio=1 | done | 3 |" in out
+    summary = tmp_path / "study_example-coarse" / "summary.csv"
+    assert summary.read_text().count(",done,") == 2
