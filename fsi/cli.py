@@ -64,6 +64,10 @@ def study_main(args: argparse.Namespace) -> int:
     except CaseError as err:
         print(f"fsi: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"fsi: study interrupted; the same command resumes it ({args.output})",
+              file=sys.stderr)
+        return 1
     bad = [r for r in rows if r["status"] != "done"]
     for r in bad:
         print(f"fsi: case {r['case']} {r['status']}: {r['message']}", file=sys.stderr)

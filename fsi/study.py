@@ -603,17 +603,23 @@ def _execute(todo: list[CaseJob], jobs: int | None,
         futures = {client.submit(run_one, job, pure=False,
                                  key=f"fsi-case-{job.name}-{job.digest[:12]}"): job
                    for job in todo}
-        for fut in dask_completed(list(futures)):
-            job = futures[fut]
-            yield job, _row_or_failure(job, fut.exception, fut.result)
+        try:
+            for fut in dask_completed(list(futures)):
+                job = futures[fut]
+                yield job, _row_or_failure(job, fut.exception, fut.result)
+        finally:  # interrupted (Ctrl-C): the cases not started are not started
+            client.cancel([f for f in futures if not f.done()])
         return
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
-    with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
+    pool = ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+    try:
         futures_ = {pool.submit(run_one, job): job for job in todo}
         for fut_ in as_completed(futures_):
             job = futures_[fut_]
             yield job, _row_or_failure(job, fut_.exception, fut_.result)
+    finally:  # interrupted (Ctrl-C): wait for the running cases, start no more
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _row_or_failure(job: CaseJob, exception: Callable[[], BaseException | None],
