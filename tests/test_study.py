@@ -360,3 +360,34 @@ def test_a_crashing_case_is_failed_with_its_error(tmp_path: Path):
     assert "exit status 1" in row["message"] and "time.dt = 'x'" in row["message"]
     assert "log.txt" in row["message"] and row["steps"] is None
     assert (tmp_path / "broken" / "study-case.json").is_file()
+
+
+def test_svk_case_coupling_iterations_and_figures(tmp_path: Path):
+    """A deformable (svk, strongly coupled) rectangle: the mean coupling iterations of
+    coupling.csv, the end-to-end figure; its animation draws the solid from the fields."""
+    import imageio_ffmpeg
+
+    from fsi import animate
+
+    f = write_study(tmp_path, """
+        base = "base.toml"
+        [vary]
+        "particles.0.youngs_modulus" = [1e5]
+        [set]
+        "particles.0.model" = "svk"
+        "particles.0.shape" = "rectangle"
+        "particles.0.aspect_ratio" = 3.0
+        "time.end" = 1.0
+        "output.fields" = true
+        "output.every" = 1
+    """)
+    out = tmp_path / "out"
+    [row] = study.run_study(f, out, progress=False)
+    assert row["case"] == "youngs_modulus=100000" and row["status"] == "done"
+    d = out / "cases" / row["case"]
+    its = np.loadtxt(d / "coupling.csv", delimiter=",", skiprows=1, ndmin=2)[:, 1]
+    assert len(its) == 2 and row["mean_coupling_iterations"] == pytest.approx(its.mean())
+    assert float(summary(out)[0]["mean_coupling_iterations"]) == pytest.approx(its.mean())
+    assert (out / "figures" / "end_to_end_ratio.png").is_file()
+    [mp4] = animate.animate_dir(out)
+    assert imageio_ffmpeg.count_frames_and_secs(str(mp4))[0] == 3
