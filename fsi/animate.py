@@ -208,12 +208,12 @@ def animate(results: str | Path, output: str | Path | None = None, field: str = 
     views = _Views(d, full, zoom)
     lim = list(clim if clim is not None else colour_range(d, field, full, zoom))
     title = "pressure [Pa]" if field == "pressure" else "speed [m/s]"
-    cmap = "coolwarm" if field == "pressure" else "viridis"
-    bar = {"title": title, "n_labels": 5, "fmt": "%.3g", "vertical": True,
+    cmap: Any = "coolwarm" if field == "pressure" else "viridis"
+    bar: Any = {"title": title, "n_labels": 5, "fmt": "%.3g", "vertical": True,
            "position_x": 0.87, "position_y": 0.15, "height": 0.7, "width": 0.06,
            "title_font_size": 14, "label_font_size": 12}
     n_parts = len(views.case["particles"])
-    plotter = pv.Plotter(off_screen=True, window_size=list(SIZE))
+    plotter: Any = pv.Plotter(off_screen=True, window_size=list(SIZE))
     writer = _Writer(out, fps)
     try:
         for f in steps:
