@@ -31,7 +31,7 @@ from fsi import remesh
 from fsi.flows import Flow
 from fsi.linalg import SolverError, check, mumps_lu
 from fsi.matching import match_points
-from fsi.remesh import Timings
+from fsi.timings import Timings
 
 
 def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
@@ -134,7 +134,6 @@ class StokesSolver:
         self.destroy()
         self.mesh = mesh
         x0, x1 = window
-        self.window = window
         h = self.flow.h
         tdim = mesh.topology.dim
         W = dolfinx.fem.functionspace(mesh, self.element)

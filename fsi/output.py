@@ -14,7 +14,6 @@ import csv
 import platform
 import shutil
 from pathlib import Path
-from typing import Any
 
 from mpi4py import MPI
 
@@ -52,8 +51,7 @@ def versions() -> dict[str, str]:
 class ResultWriter:
     """Writes one run's results directory; rank 0 writes the shared files."""
 
-    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm,
-                 extra: dict[str, Any] | None = None) -> None:
+    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm) -> None:
         self.dir = Path(outdir)
         self.comm = comm
         self.root = comm.rank == 0
@@ -69,8 +67,6 @@ class ResultWriter:
             self.fields_dir.mkdir(parents=True, exist_ok=True)
             d = case.to_dict()
             d["versions"] = versions()
-            if extra:
-                d["run"] = extra
             (self.dir / "case.toml").write_text(
                 f"# case as run, from {case.source}\n" + to_toml(d))
             self._csv_file = open(self.dir / "timeseries.csv", "w", newline="")  # noqa: SIM115

@@ -9,13 +9,17 @@ the fluid boundary is then the same quadratic curve as the solid boundary (no
 gap at the midpoints, unlike the paper's Fig. 3.3). Loops whose midpoints are the
 chord midpoints give straight edges.
 
-gmsh runs on rank 0 only; one gmsh model per call, removed afterwards.
+gmsh runs on rank 0 only; one gmsh model per call, removed afterwards, and the gmsh
+options it sets restored (:func:`gmsh_options`).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from types import MappingProxyType
 
 from mpi4py import MPI
 
@@ -26,6 +30,10 @@ import numpy as np
 import ufl
 
 from fsi.matching import match_points
+from fsi.timings import Timings
+
+__all__ = ["MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
+           "gmsh_options", "particle_facets", "particle_tag", "straighten"]
 
 OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
 
@@ -54,14 +62,43 @@ class MeshSizes:
     distance: float  # distance over which near grows to far [m]
 
 
-@dataclass
-class Timings:
-    """Wall-clock seconds spent per phase (accumulated)."""
+@contextmanager
+def gmsh_options(options: Mapping[str, float | str]) -> Iterator[None]:
+    """Set gmsh options (numbers or strings) for the block, then restore the old values.
 
-    values: dict[str, float] = field(default_factory=dict)
+    gmsh's options are global to the session: a mesher that sets them and leaves them
+    set changes every later mesh made in that session.
+    """
+    old: dict[str, float | str] = {}
+    try:
+        for name, value in options.items():
+            if isinstance(value, str):
+                old[name] = gmsh.option.getString(name)
+                gmsh.option.setString(name, value)
+            else:
+                old[name] = gmsh.option.getNumber(name)
+                gmsh.option.setNumber(name, float(value))
+        yield
+    finally:
+        for name, value in old.items():
+            if isinstance(value, str):
+                gmsh.option.setString(name, value)
+            else:
+                gmsh.option.setNumber(name, value)
 
-    def add(self, key: str, seconds: float) -> None:
-        self.values[key] = self.values.get(key, 0.0) + seconds
+
+# the fluid mesh: quiet; sizes from the background field alone; Delaunay triangles
+FLUID_OPTIONS: Mapping[str, float] = MappingProxyType({
+    "General.Terminal": 0,
+    "General.Verbosity": 1,
+    "Mesh.MeshSizeExtendFromBoundary": 0,
+    "Mesh.MeshSizeFromPoints": 0,
+    "Mesh.MeshSizeFromCurvature": 0,
+    "Mesh.Algorithm": 5,
+    "Mesh.RecombineAll": 0,
+    "Mesh.MeshSizeMin": 0.0,
+    "Mesh.MeshSizeMax": 1e22,
+})
 
 
 class Remesher:
@@ -74,15 +111,11 @@ class Remesher:
             "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
         self._cmap = dolfinx.fem.coordinate_element(
             dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
-        self.algorithm = 5  # gmsh 2D algorithm: Delaunay
         self.count = 0
         self._owns_gmsh = False
         if comm.rank == 0 and not gmsh.isInitialized():
             gmsh.initialize(interruptible=False)
             self._owns_gmsh = True
-        if comm.rank == 0:
-            gmsh.option.setNumber("General.Terminal", 0)
-            gmsh.option.setNumber("General.Verbosity", 1)
 
     def close(self) -> None:
         if self._owns_gmsh and gmsh.isInitialized():
@@ -105,26 +138,27 @@ class Remesher:
     ) -> dolfinx.mesh.Mesh:
         """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
         t0 = time.perf_counter()
-        error = None
-        if self.comm.rank == 0:
-            try:
-                self._model(x0, x1, h, loops)
-                if len(gmsh.model.mesh.getElements(2)[1]) == 0:
-                    error = "no triangles"
-            except Exception as err:  # gmsh reports its errors as Exception
-                error = str(err) or type(err).__name__
-            if error is not None:
-                gmsh.model.remove()
-        # every rank must learn of a failure on rank 0, or the others wait forever
-        error = self.comm.bcast(error, root=0)
-        if error is not None:
-            raise MeshingError(f"gmsh could not mesh the fluid: {error}")
-        t1 = time.perf_counter()
-        try:
-            mesh1 = self._to_dolfinx()
-        finally:
+        with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
+            error = None
             if self.comm.rank == 0:
-                gmsh.model.remove()
+                try:
+                    self._model(x0, x1, h, loops)
+                    if len(gmsh.model.mesh.getElements(2)[1]) == 0:
+                        error = "no triangles"
+                except Exception as err:  # gmsh reports its errors as Exception
+                    error = str(err) or type(err).__name__
+                if error is not None:
+                    gmsh.model.remove()
+            # every rank must learn of a failure on rank 0, or the others wait forever
+            error = self.comm.bcast(error, root=0)
+            if error is not None:
+                raise MeshingError(f"gmsh could not mesh the fluid: {error}")
+            t1 = time.perf_counter()
+            try:
+                mesh1 = self._to_dolfinx()
+            finally:
+                if self.comm.rank == 0:
+                    gmsh.model.remove()
         # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
         mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
         curve_interface(mesh, loops)
@@ -185,15 +219,7 @@ class Remesher:
         fld.setNumber(thr, "DistMin", 0.0)
         fld.setNumber(thr, "DistMax", max(s.distance, 1e-12))
         fld.setAsBackgroundMesh(thr)
-        opt = gmsh.option
-        opt.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-        opt.setNumber("Mesh.MeshSizeFromPoints", 0)
-        opt.setNumber("Mesh.MeshSizeFromCurvature", 0)
-        opt.setNumber("Mesh.Algorithm", self.algorithm)
-        opt.setNumber("Mesh.RecombineAll", 0)
-        opt.setNumber("Mesh.MeshSizeMin", 0.0)
-        opt.setNumber("Mesh.MeshSizeMax", 1e22)
-        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.generate(2)  # with FLUID_OPTIONS (set by build)
 
 
 def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
