@@ -10,6 +10,11 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def couette_shear_rate(wall_speed: float, height: float) -> float:
+    """Shear rate V / h [1/s] of double Couette flow between walls ``height`` = 2h apart."""
+    return wall_speed / (0.5 * height)
+
+
 @dataclass(frozen=True)
 class DoubleCouette:
     """u = (V y / h, 0), p = 0: top wall at +V, bottom wall at -V (paper Fig. 2.1)."""
@@ -22,7 +27,7 @@ class DoubleCouette:
 
     @property
     def shear_rate(self) -> float:
-        return self.wall_speed / self.h
+        return couette_shear_rate(self.wall_speed, 2.0 * self.h)  # 2 h exact: h = height / 2
 
     def velocity(self, x: np.ndarray) -> np.ndarray:
         """Undisturbed velocity at points x (2, n) -> (2, n)."""

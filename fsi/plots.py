@@ -3,16 +3,44 @@
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from fsi import flows, theory
+from fsi.output import read_timeseries
 
-from fsi import theory  # noqa: E402
-from fsi.output import read_timeseries  # noqa: E402
+
+def _figure(figsize: tuple[float, float], rows: int = 1, **kwargs: Any) -> tuple[Figure, Any]:
+    """A figure drawn by Agg, with its axes (no pyplot: no global figure registry)."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(rows, 1, **kwargs)
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return path
+
+
+@contextmanager
+def quiet_vtk() -> Iterator[None]:
+    """VTK's warnings off for the block (an off-screen render window without an X
+    server warns "bad X server connection" and then renders fine), then as before."""
+    from vtkmodules.vtkCommonCore import vtkObject
+
+    before = vtkObject.GetGlobalWarningDisplay()
+    vtkObject.GlobalWarningDisplayOff()
+    try:
+        yield
+    finally:
+        vtkObject.SetGlobalWarningDisplay(before)
 
 
 def jeffery_reference(case: dict) -> tuple[float, float, float] | None:
@@ -24,7 +52,7 @@ def jeffery_reference(case: dict) -> tuple[float, float, float] | None:
     # Jeffery's orbit is for an unbounded fluid: ask for walls >= 20 lengths apart
     if p["shape"] != "ellipse" or case["channel"]["height"] < 20 * p["length"]:
         return None
-    shear = case["flow"]["wall_speed"] / (0.5 * case["channel"]["height"])
+    shear = flows.couette_shear_rate(case["flow"]["wall_speed"], case["channel"]["height"])
     return p["aspect_ratio"], shear, np.radians(p["angle"])
 
 
@@ -54,7 +82,7 @@ def draw(results: str | Path) -> list[Path]:
         ("angle", "angle [deg]", "angle.png"),
         ("angular_velocity", "angular velocity [rad/s]", "angular_velocity.png"),
     ):
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        fig, ax = _figure((6.4, 4.0))
         for k in ids:
             m = ts["particle"] == k
             y = np.degrees(ts[key][m]) if key == "angle" else ts[key][m]
@@ -70,11 +98,8 @@ def draw(results: str | Path) -> list[Path]:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend()
-        fig.tight_layout()
-        fig.savefig(figdir / fname, dpi=120)
-        plt.close(fig)
-        out.append(figdir / fname)
-    fig, ax = plt.subplots(figsize=(6.4, 3.2))
+        out.append(_save(fig, figdir / fname))
+    fig, ax = _figure((6.4, 3.2))
     for k in ids:
         m = ts["particle"] == k
         ax.plot(ts["x"][m] * 1e3, ts["y"][m] * 1e3, lw=1.5, label=f"particle {k}")
@@ -83,13 +108,10 @@ def draw(results: str | Path) -> list[Path]:
     ax.set_title("centroid trajectories")
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(figdir / "trajectory.png", dpi=120)
-    plt.close(fig)
-    out.append(figdir / "trajectory.png")
+    out.append(_save(fig, figdir / "trajectory.png"))
     if np.any(np.isfinite(ts["end_to_end_ratio"])) and "svk" in [
             p.get("model") for p in case["particles"]]:
-        fig, axes = plt.subplots(2, 1, figsize=(6.4, 5.0), sharex=True)
+        fig, axes = _figure((6.4, 5.0), 2, sharex=True)
         for k in ids:
             m = ts["particle"] == k
             axes[0].plot(ts["time"][m], ts["end_to_end_ratio"][m], lw=1.5, label=f"particle {k}")
@@ -100,10 +122,7 @@ def draw(results: str | Path) -> list[Path]:
         for ax in axes:
             ax.grid(alpha=0.3)
         axes[0].legend()
-        fig.tight_layout()
-        fig.savefig(figdir / "deformation.png", dpi=120)
-        plt.close(fig)
-        out.append(figdir / "deformation.png")
+        out.append(_save(fig, figdir / "deformation.png"))
     snap = pressure_snapshot(d)
     if snap is not None:
         out.append(snap)
@@ -120,6 +139,19 @@ def _fluid_grid(results: Path, step_name: str):
     return pv.merge([pv.read(f) for f in files]) if files else None
 
 
+def _add_pressure(plotter: Any, grid: Any, cx: float, cy: float, half_x: float, half_y: float,
+                  bar: dict[str, Any]) -> None:
+    """The pressure on ``grid`` clipped to the box around (cx, cy) (all of it when the
+    box is empty), colours symmetric about 0 at its 98th percentile."""
+    box = grid.clip_box([cx - half_x, cx + half_x, cy - half_y, cy + half_y, -1, 1],
+                        invert=False)
+    shown = box if box.n_cells else grid
+    lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
+    plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
+                     scalar_bar_args=bar)
+
+
+@quiet_vtk()
 def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Path | None:
     """pyvista sequence (paper Fig. 4.19): pressure around the deformed svk particles at
     n output times, each panel centred on the particles, the solid drawn deformed."""
@@ -141,10 +173,9 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
     panels = picks + ([stop] if stop is not None else [])
     case = tomllib.loads((d / "case.toml").read_text())
     size = zoom * max(p["length"] for p in case["particles"])
-    pv.OFF_SCREEN = True
     cols = 3 if len(panels) > 3 else len(panels)
     rows = int(np.ceil(len(panels) / cols))
-    plotter = pv.Plotter(off_screen=True, shape=(rows, cols), window_size=(420 * cols, 300 * rows))
+    plotter = pv.Plotter(off_screen=True, shape=(rows, cols), window_size=[420 * cols, 300 * rows])
     for i, j in enumerate(panels):
         plotter.subplot(i // cols, i % cols)
         parts = []
@@ -159,20 +190,15 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
             t = stimes[j]
             plotter.add_text(f"t = {t:.3g} s: stopped (no fluid field)", font_size=10)
         else:
-            grid = _fluid_grid(d, steps[j])
-            box = grid.clip_box([cx - size, cx + size, cy - size * 0.6, cy + size * 0.6, -1, 1],
-                                invert=False)
-            shown = box if box.n_cells else grid
-            lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
-            plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
-                             scalar_bar_args={"title": "p [Pa]", "n_labels": 3,
-                                              "title_font_size": 12, "label_font_size": 10})
+            _add_pressure(plotter, _fluid_grid(d, steps[j]), cx, cy, size, size * 0.6,
+                          {"title": "p [Pa]", "n_labels": 3, "title_font_size": 12,
+                           "label_font_size": 10})
             t = times[j] if j < len(times) else float("nan")
             plotter.add_text(f"t = {t:.3g} s", font_size=10)
         for g in parts:
             plotter.add_mesh(g, color="dimgray", show_edges=False)
-        plotter.view_xy()
-        plotter.enable_parallel_projection()
+        plotter.view_xy()  # type: ignore[call-arg]  # pyvista's decorator hides self
+        plotter.enable_parallel_projection()  # type: ignore[call-arg]
         plotter.camera.focal_point = (cx, cy, 0.0)
         plotter.camera.position = (cx, cy, 1.0)
         plotter.camera.parallel_scale = 0.6 * size
@@ -194,6 +220,7 @@ def _pvd_times(pvd: Path) -> list[float]:
     return seen
 
 
+@quiet_vtk()
 def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     """pyvista picture of the last written pressure field, zoomed on the particles."""
     import pyvista as pv
@@ -201,21 +228,16 @@ def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     fields = sorted((results / "fields").glob("fluid_*_r*.vtu"))
     if not fields:
         return None
-    pv.OFF_SCREEN = True
     grid = _fluid_grid(results, fields[-1].name.rsplit("_r", 1)[0])
     ts = read_timeseries(results / "timeseries.csv")
     last = ts["time"] == ts["time"].max()
     cx, cy = float(np.mean(ts["x"][last])), float(np.mean(ts["y"][last]))
     case = tomllib.loads((results / "case.toml").read_text())
     size = zoom * max(p["length"] for p in case["particles"])
-    box = grid.clip_box([cx - size, cx + size, cy - size / 2, cy + size / 2, -1, 1], invert=False)
-    plotter = pv.Plotter(off_screen=True, window_size=(900, 500))
-    shown = box if box.n_cells else grid
-    lim = float(np.percentile(np.abs(shown.point_data["pressure"]), 98)) or 1.0
-    plotter.add_mesh(shown, scalars="pressure", cmap="coolwarm", clim=[-lim, lim],
-                     scalar_bar_args={"title": "pressure [Pa]"})
-    plotter.view_xy()
-    plotter.enable_parallel_projection()
+    plotter = pv.Plotter(off_screen=True, window_size=[900, 500])
+    _add_pressure(plotter, grid, cx, cy, size, size / 2, {"title": "pressure [Pa]"})
+    plotter.view_xy()  # type: ignore[call-arg]  # pyvista's decorator hides self
+    plotter.enable_parallel_projection()  # type: ignore[call-arg]
     path = results / "figures" / "pressure.png"
     plotter.screenshot(str(path))
     plotter.close()
