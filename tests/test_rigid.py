@@ -1,0 +1,115 @@
+"""RigidIntegrator (Bathe two-substep, F0 and A extrapolated): second order in time."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import geometries
+from fsi.rigid import RigidIntegrator, RigidParticle
+
+GAMMA = 0.5  # shear rate of the synthetic flow [1/s]
+TAU = 0.5  # relaxation time m / zeta of the synthetic drag [s]
+LENGTH = 0.009
+T_END = 4.0  # the angles change by ~0.2 and ~0.9 rad
+
+
+def particles() -> list[RigidParticle]:
+    shape = geometries.make("ellipse", LENGTH, 3.0)
+    return [RigidParticle(shape, 1300.0, 16, np.array([0.0, 0.002, 0.3])),
+            RigidParticle(shape, 2600.0, 16, np.array([0.004, -0.003, -0.5]))]
+
+
+def wrench(ps: list[RigidParticle]) -> tuple[np.ndarray, np.ndarray]:
+    """A synthetic hydrodynamic load F(v) = F0(q) + A(q) v: drag towards the shear flow
+    (gamma y, 0) and Jeffery's rotation rate, with a drag that depends on the angle and
+    a coupling of the two particles that depends on their relative angle."""
+    n = 3 * len(ps)
+    R, F0 = np.zeros((n, n)), np.zeros(n)
+    r = 3.0
+    for i, p in enumerate(ps):
+        th = p.q[2]
+        zeta = np.array([p.mass, p.mass, p.inertia]) / TAU * (1 + 0.3 * np.cos(th))
+        R[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = np.diag(zeta)
+        omega = -GAMMA * (r * r * np.sin(th) ** 2 + np.cos(th) ** 2) / (r * r + 1)
+        F0[3 * i : 3 * i + 3] = zeta * np.array([GAMMA * p.q[1], 0.0, omega])
+    c = 0.2 * np.cos(ps[0].q[2] - ps[1].q[2])
+    for k in range(3):  # symmetric, R stays positive definite
+        R[k, 3 + k] = R[3 + k, k] = c * np.sqrt(R[k, k] * R[3 + k, 3 + k])
+    return F0, -R
+
+
+def state(ps: list[RigidParticle]) -> np.ndarray:
+    return np.concatenate([np.concatenate([p.q, p.v]) for p in ps])
+
+
+def integrate(n_steps: int, integrator: type[RigidIntegrator] = RigidIntegrator
+              ) -> np.ndarray:
+    """As Simulation.run drives it: a(0) from the load at rest, then one load per step."""
+    ps = particles()
+    it = integrator(ps)
+    it.initial_acceleration(*wrench(ps))
+    for _ in range(n_steps):
+        it.step(*wrench(ps), T_END / n_steps)
+    return state(ps)
+
+
+def reference(n_steps: int = 4000) -> np.ndarray:
+    """Classical RK4 on M v' = F0(q) + A(q) v, q' = v (error ~1e-14 at 4000 steps)."""
+    ps = particles()
+    M = RigidIntegrator(ps).M
+
+    def rate(y: np.ndarray) -> np.ndarray:
+        for i, p in enumerate(ps):
+            p.q, p.v = y[6 * i : 6 * i + 3].copy(), y[6 * i + 3 : 6 * i + 6].copy()
+        F0, A = wrench(ps)
+        v = np.concatenate([p.v for p in ps])
+        a = np.linalg.solve(M, F0 + A @ v)
+        return np.concatenate([np.concatenate([v[3 * i : 3 * i + 3], a[3 * i : 3 * i + 3]])
+                               for i in range(len(ps))])
+
+    y, h = state(ps), T_END / n_steps
+    for _ in range(n_steps):
+        k1 = rate(y)
+        k2 = rate(y + 0.5 * h * k1)
+        k3 = rate(y + 0.5 * h * k2)
+        k4 = rate(y + h * k3)
+        y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def error(y: np.ndarray, ref: np.ndarray) -> float:
+    """Largest error of (x, y, angle, vx, vy, omega) in units (L, L, rad, L g, L g, g)."""
+    unit = np.array([LENGTH, LENGTH, 1.0, LENGTH * GAMMA, LENGTH * GAMMA, GAMMA])
+    return float(np.max(np.abs(y - ref).reshape(-1, 6) / unit))
+
+
+class Lagged(RigidIntegrator):
+    """First-order variant: F0 and A of t_n used over the whole step (not extrapolated)."""
+
+    def step(self, F0: np.ndarray, A: np.ndarray, dt: float) -> None:
+        self.previous = None
+        super().step(F0, A, dt)
+
+
+def orders(integrator: type[RigidIntegrator]) -> tuple[np.ndarray, np.ndarray]:
+    ref = reference()
+    assert error(reference(8000), ref) < 1e-12
+    errs = np.array([error(integrate(n, integrator), ref) for n in (20, 40, 80, 160)])
+    return errs, np.log2(errs[:-1] / errs[1:])
+
+
+def test_rigid_integrator_is_second_order():
+    """dt = 0.2 s halved three times; measured errors 3.0e-3, 7.3e-4, 1.8e-4, 4.5e-5,
+    orders 2.01, 2.01, 2.00."""
+    errs, p = orders(RigidIntegrator)
+    print("errors", errs, "orders", p)
+    assert np.all(p >= 1.8)
+    assert errs[-1] < 1e-4
+
+
+def test_lagged_load_is_only_first_order():
+    """The same without the extrapolation of F0 and A to the substep times: orders
+    0.97, 0.98, 0.99 (so the test above would catch a lost extrapolation)."""
+    errs, p = orders(Lagged)
+    print("errors", errs, "orders", p)
+    assert np.all(p < 1.2)
