@@ -1,9 +1,78 @@
-"""Shared fixtures. Import mpi4py.MPI before dolfinx everywhere."""
+"""Shared fixtures and helpers: ``from conftest import ...`` (pytest puts tests/ on
+sys.path). Import mpi4py.MPI before dolfinx everywhere."""
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from mpi4py import MPI  # noqa: E402,F401
+from mpi4py import MPI  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+if TYPE_CHECKING:
+    from fsi.case import Case
+    from fsi.runner import RunSummary
+
+DEMOS = Path(__file__).parents[1] / "demos"
+
+# double Couette flow (shear rate 0.15 1/s) in the bounded channel 0.04 m x 0.02 m
+COUETTE_CHANNEL = """
+[flow]
+kind = "double_couette"
+viscosity = 17.0
+wall_speed = 0.0015
+[channel]
+length = 0.04
+height = 0.02
+"""
+
+QUIET_OUTPUT = """
+[output]
+every = 0
+figures = false
+progress = false
+"""
+
+# the paper's ellipse (9 mm, aspect 3) in the bounded channel: svk at density 1.3e7,
+# where dt = 0.5 s is below the explicit scheme's stable step
+BOUNDED_COUETTE = COUETTE_CHANNEL + """
+[[particles]]
+shape = "ellipse"
+length = 0.009
+aspect_ratio = 3.0
+density = 1.3e7
+model = "svk"
+[coupling]
+scheme = "explicit"
+[time]
+dt = 0.5
+end = 100.0
+[mesh]
+size_near = 0.0004
+size_far = 0.002
+solid_size = 0.0008
+""" + QUIET_OUTPUT
+
+
+def load_case(tmp_path: Path, text: str, overrides: list[str] | None = None) -> Case:
+    """``text`` written to tmp_path/case.toml, loaded with the ``--set`` overrides."""
+    from fsi import case as case_mod
+
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    return case_mod.load(f, overrides or [])
+
+
+def run_to_end(case: Case, out: Path) -> tuple[RunSummary, dict[str, np.ndarray]]:
+    """Run ``case`` (serial, quiet) into ``out``; it must not stop early. The summary and
+    the time series."""
+    from fsi.output import read_timeseries
+    from fsi.runner import run_case
+
+    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is None, summary.stopped
+    return summary, read_timeseries(out / "timeseries.csv")

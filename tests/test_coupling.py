@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 from mpi4py import MPI
@@ -13,47 +12,13 @@ from fsi import case as case_mod
 from fsi import plots
 from fsi.coupler import Simulation
 from fsi.fluid import total_force_torque
-from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-BOUNDED = textwrap.dedent("""
-    [flow]
-    kind = "double_couette"
-    viscosity = 17.0
-    wall_speed = 0.0015
-    [channel]
-    length = 0.04
-    height = 0.02
-    [[particles]]
-    shape = "ellipse"
-    length = 0.009
-    aspect_ratio = 3.0
-    density = 1.3e7
-    model = "svk"
-    [coupling]
-    scheme = "explicit"
-    [time]
-    dt = 0.5
-    end = 100.0
-    [mesh]
-    size_near = 0.0004
-    size_far = 0.002
-    solid_size = 0.0008
-    [output]
-    every = 0
-    figures = false
-    progress = false
-""")
-
-
-def load(tmp_path: Path, text: str, overrides: list[str] | None = None) -> case_mod.Case:
-    f = tmp_path / "case.toml"
-    f.write_text(text)
-    return case_mod.load(f, overrides or [])
+from conftest import BOUNDED_COUETTE, COUETTE_CHANNEL, DEMOS, QUIET_OUTPUT, load_case, run_to_end
 
 
 def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
-    case = load(tmp_path, BOUNDED, ["particles.0.angle=30"])
+    case = load_case(tmp_path, BOUNDED_COUETTE, ["particles.0.angle=30"])
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
         forces, _, _ = sim.prepare()
@@ -90,64 +55,48 @@ def test_svk_explicit_agrees_with_rigid(tmp_path: Path):
     bounded channel: the half-turn times of the svk and rigid models agree within 1 %."""
     times = {}
     for model in ("svk", "rigid"):
-        case = load(tmp_path, BOUNDED, [f"particles.0.model={model}"])
-        out = tmp_path / model
-        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-        assert summary.stopped is None
+        case = load_case(tmp_path, BOUNDED_COUETTE, [f"particles.0.model={model}"])
+        summary, ts = run_to_end(case, tmp_path / model)
         if model == "svk":
             assert case.time.dt < summary.dt_stable
-        ts = read_timeseries(out / "timeseries.csv")
         times[model] = plots.half_turn_time(ts["time"], ts["angle"])
     diff = times["svk"] / times["rigid"] - 1
     print("half-turn times", times, f"difference {100 * diff:+.3f} %")
     assert abs(diff) < 0.01
 
 
-TWO = textwrap.dedent("""
-    [flow]
-    kind = "double_couette"
-    viscosity = 17.0
-    wall_speed = 0.0015
-    [channel]
-    length = 0.04
-    height = 0.02
-    [[particles]]
-    shape = "square"
-    length = 0.003
-    center = [-0.002, 0.002]
-    density = 1300.0
-    model = "MODEL"
-    [[particles]]
-    shape = "square"
-    length = 0.003
-    center = [0.002, -0.002]
-    density = 1300.0
-    model = "MODEL"
-    [coupling]
-    scheme = "explicit"
-    [time]
-    dt = 0.5
-    end = 10.0
-    [mesh]
-    size_near = 0.0003
-    size_far = 0.002
-    [output]
-    every = 0
-    figures = false
-    progress = false
-""")
+TWO = COUETTE_CHANNEL + """
+[[particles]]
+shape = "square"
+length = 0.003
+center = [-0.002, 0.002]
+density = 1300.0
+model = "MODEL"
+[[particles]]
+shape = "square"
+length = 0.003
+center = [0.002, -0.002]
+density = 1300.0
+model = "MODEL"
+[coupling]
+scheme = "explicit"
+[time]
+dt = 0.5
+end = 10.0
+[mesh]
+size_near = 0.0003
+size_far = 0.002
+""" + QUIET_OUTPUT
 
 
 def run_two(tmp_path: Path, model: str, density: float,
             overrides: list[str] | None = None) -> dict[str, np.ndarray]:
     text = TWO.replace("MODEL", model).replace("density = 1300.0", f"density = {density}")
-    case = load(tmp_path, text, overrides)
-    out = tmp_path / f"{model}-{density:g}"
-    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-    assert summary.stopped is None
+    case = load_case(tmp_path, text, overrides)
+    summary, ts = run_to_end(case, tmp_path / f"{model}-{density:g}")
     if model == "svk":
         assert case.time.dt < summary.dt_stable, summary.dt_stable
-    return read_timeseries(out / "timeseries.csv")
+    return ts
 
 
 def test_two_particles_point_symmetric(tmp_path: Path):
@@ -192,7 +141,7 @@ def test_explicit_limit_is_the_printed_3m_over_R(tmp_path: Path):
     printed stable step (3 m/R, derived for Bathe with the load held over the step)
     the start-up oscillation of the angular velocity decays over 40 steps, at 1.1
     times it grows."""
-    demo = Path(__file__).parents[1] / "demos" / "coupling_stability" / "case.toml"
+    demo = DEMOS / "coupling_stability" / "case.toml"
     base = ["coupling.scheme=explicit", "particles.0.density=1.3e6"]
     first = run_case(case_mod.load(demo, [*base, "time.end=0.001", "time.dt=0.001"]),
                      tmp_path / "probe", MPI.COMM_WORLD, progress=False)
@@ -200,10 +149,7 @@ def test_explicit_limit_is_the_printed_3m_over_R(tmp_path: Path):
     for f in (0.9, 1.1):
         dt = f * first.dt_stable
         case = case_mod.load(demo, [*base, f"time.dt={dt!r}", f"time.end={40 * dt!r}"])
-        out = tmp_path / f"x{f}"
-        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-        assert summary.stopped is None
-        w = read_timeseries(out / "timeseries.csv")["angular_velocity"]
+        w = run_to_end(case, tmp_path / f"x{f}")[1]["angular_velocity"]
         d2 = np.abs(np.diff(w, 2))  # the numerical mode alternates from step to step
         growth[f] = d2[-10:].max() / d2[:10].max()
     print("dt_stable", first.dt_stable, "growth over 40 steps", growth)

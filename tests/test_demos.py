@@ -14,7 +14,8 @@ from fsi import case as case_mod
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-DEMOS = Path(__file__).parents[1] / "demos"
+from conftest import DEMOS
+
 CASES = sorted(DEMOS.glob("*/*.toml"))
 
 

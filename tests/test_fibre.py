@@ -13,8 +13,8 @@ import pytest
 from fsi import case as case_mod
 from fsi.coupler import Simulation
 from fsi.fluid import total_force_torque
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+
+from conftest import load_case, run_to_end
 
 BENT = textwrap.dedent("""
     [flow]
@@ -83,12 +83,6 @@ PAPER = textwrap.dedent("""
 """)
 
 
-def load(tmp_path: Path, text: str, overrides: list[str] | None = None) -> case_mod.Case:
-    f = tmp_path / "case.toml"
-    f.write_text(text)
-    return case_mod.load(f, overrides or [])
-
-
 def balance(ts: dict[str, np.ndarray]) -> tuple[float, float]:
     """Relative defects of the energy balance: released elastic + kinetic energy against
     (a) the work the interface forces did, (b) the time integral of the fluid's
@@ -106,11 +100,7 @@ def test_bent_fibre_energy_balance(tmp_path: Path):
     at dt = 2.5 ms, and the defect shrinks when dt is halved."""
     defects = {}
     for dt in (0.005, 0.0025):
-        case = load(tmp_path, BENT, [f"time.dt={dt}"])
-        out = tmp_path / f"dt{dt}"
-        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-        assert summary.stopped is None
-        ts = read_timeseries(out / "timeseries.csv")
+        _, ts = run_to_end(load_case(tmp_path, BENT, [f"time.dt={dt}"]), tmp_path / f"dt{dt}")
         e = ts["elastic_energy"]
         assert e[-1] < 0.9 * e[0]  # it does relax
         assert np.all(np.diff(e + ts["kinetic_energy"]) < 0)
@@ -128,7 +118,7 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     the interface velocity the fluid returned (plus the geometric change), and that
     velocity is the solid's to the coupling tolerance. (The fluid is stiff: the 1e-6
     velocity residual is ~1e-4 of the nodal forces.)"""
-    case = load(tmp_path, PAPER)
+    case = load_case(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
         assert sim.split == "motion"
@@ -163,4 +153,4 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
 def test_curvature_only_for_svk(tmp_path: Path):
     text = BENT.replace('model = "svk"', 'model = "rigid"')
     with pytest.raises(case_mod.CaseError, match=r"particles\[0\]\.curvature"):
-        load(tmp_path, text)
+        load_case(tmp_path, text)

@@ -5,14 +5,12 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from mpi4py import MPI
-
 import numpy as np
 
-from fsi import case as case_mod
 from fsi.cli import main
 from fsi.output import read_timeseries
-from fsi.runner import run_case
+
+from conftest import load_case, run_to_end
 
 CASE = textwrap.dedent("""
     # paper Table 4.6, case 1: square 0.5 mm released 5 mm off the axis
@@ -44,12 +42,8 @@ CASE = textwrap.dedent("""
 
 
 def run(tmp_path: Path, overrides: list[str]) -> dict[str, np.ndarray]:
-    f = tmp_path / "case.toml"
-    f.write_text(CASE)
-    case = case_mod.load(f, overrides)
     out = tmp_path / "_".join(o.replace("=", "") for o in overrides)
-    assert run_case(case, out, MPI.COMM_WORLD, progress=False).stopped is None
-    return read_timeseries(out / "timeseries.csv")
+    return run_to_end(load_case(tmp_path, CASE, overrides), out)[1]
 
 
 def test_window_length_does_not_change_the_result(tmp_path: Path):

@@ -15,6 +15,8 @@ from fsi import case as case_mod
 from fsi import polygon
 from fsi.coupler import Simulation, SimulationStopped
 
+from conftest import DEMOS, load_case
+
 
 def brute(a: np.ndarray, b: np.ndarray | None = None) -> list[tuple[int, int]]:
     same = b is None
@@ -94,9 +96,7 @@ CASE = textwrap.dedent("""
 
 @pytest.fixture
 def sim(tmp_path: Path):
-    f = tmp_path / "case.toml"
-    f.write_text(CASE)
-    s = Simulation(case_mod.load(f, []), MPI.COMM_WORLD)
+    s = Simulation(load_case(tmp_path, CASE), MPI.COMM_WORLD)
     yield s
     s.close()
 
@@ -130,7 +130,7 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
     from fsi.plots import _pvd_times
     from fsi.runner import run_case
 
-    demo = Path(__file__).parent.parent / "demos" / "coupling_stability" / "case.toml"
+    demo = DEMOS / "coupling_stability" / "case.toml"
     case = case_mod.load(demo, ["coupling.scheme=explicit", "output.every=100",
                                 "output.fields=true"])
     out = tmp_path / "out"
@@ -164,7 +164,7 @@ def test_ctrl_c_keeps_the_results_and_draws_the_figures(tmp_path: Path, monkeypa
     from fsi.output import read_timeseries
     from fsi.runner import run_case
 
-    demo = Path(__file__).parent.parent / "demos" / "jeffery" / "coarse.toml"
+    demo = DEMOS / "jeffery" / "coarse.toml"
     case = case_mod.load(demo, ["output.figures=true", "time.end=10"])
     advance = Simulation.advance
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 from mpi4py import MPI
@@ -13,45 +12,16 @@ from fsi import case as case_mod
 from fsi import plots
 from fsi.coupler import Simulation
 from fsi.fluid import total_force_torque
-from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-BOUNDED = textwrap.dedent("""
-    [flow]
-    kind = "double_couette"
-    viscosity = 17.0
-    wall_speed = 0.0015
-    [channel]
-    length = 0.04
-    height = 0.02
-    [[particles]]
-    shape = "ellipse"
-    length = 0.009
-    aspect_ratio = 3.0
-    density = 1300.0
-    youngs_modulus = 37e9
-    model = "svk"
-    [coupling]
-    scheme = "strong"
-    tolerance = 1e-6
-    [time]
-    dt = 0.25
-    end = 100.0
-    [mesh]
-    size_near = 0.0004
-    size_far = 0.002
-    solid_size = 0.0008
-    [output]
-    every = 0
-    figures = false
-    progress = false
-""")
+from conftest import BOUNDED_COUETTE, load_case, run_to_end
+
+# the bounded-Couette ellipse at its physical density, strongly coupled
+STRONG = ["particles.0.density=1300.0", "coupling.scheme=strong", "time.dt=0.25"]
 
 
 def load(tmp_path: Path, overrides: list[str]) -> case_mod.Case:
-    f = tmp_path / "case.toml"
-    f.write_text(BOUNDED)
-    return case_mod.load(f, overrides)
+    return load_case(tmp_path, BOUNDED_COUETTE, [*STRONG, *overrides])
 
 
 def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path):
@@ -61,9 +31,7 @@ def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path):
     for model in ("svk", "rigid"):
         case = load(tmp_path, [f"particles.0.model={model}"])
         out = tmp_path / model
-        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-        assert summary.stopped is None
-        ts = read_timeseries(out / "timeseries.csv")
+        summary, ts = run_to_end(case, out)
         times[model] = plots.half_turn_time(ts["time"], ts["angle"])
         if model == "svk":
             assert case.time.dt > 1000 * summary.dt_stable
@@ -110,10 +78,10 @@ def test_unconverged_step_stops_cleanly(tmp_path: Path, capsys):
     from fsi.cli import main
 
     f = tmp_path / "case.toml"
-    f.write_text(BOUNDED)
+    f.write_text(BOUNDED_COUETTE)
     out = tmp_path / "r"
-    rc = main(["run", str(f), "-o", str(out), "--quiet", "--set", "coupling.max_iterations=1",
-               "--set", "time.end=2.0"])
+    sets = [a for o in [*STRONG, "coupling.max_iterations=1", "time.end=2.0"] for a in ("--set", o)]
+    rc = main(["run", str(f), "-o", str(out), "--quiet", *sets])
     assert rc == 1
     text = capsys.readouterr().out
     assert "strong coupling did not converge in 1 iterations" in text
