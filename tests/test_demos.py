@@ -1,16 +1,24 @@
 """Every demo case file loads and runs its first step (a smoke test of the shipped
-cases; the full runs are in docs/ with their commands)."""
+cases; the full runs are in docs/ with their commands), and every demo script runs in
+its coarse mode (FSI_DEMO_COARSE=1, as dolfinx's demo tests) with one physical number
+of its result checked."""
 
 from __future__ import annotations
 
+import json
+import os
 import py_compile
+import subprocess
+import sys
 from pathlib import Path
 
 from mpi4py import MPI
 
+import numpy as np
 import pytest
 
 from fsi import case as case_mod
+from fsi import plots, theory
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
@@ -38,3 +46,75 @@ def test_demo_case_runs_a_step(tmp_path: Path, path: Path):
 @pytest.mark.parametrize("path", sorted(DEMOS.glob("*/*.py")), ids=lambda p: p.name)
 def test_demo_script_compiles(path: Path):
     py_compile.compile(str(path), doraise=True)
+
+
+def run_demo(script: str, cwd: Path) -> str:
+    """``demos/<script>`` in coarse mode as a subprocess in ``cwd`` (this checkout's fsi);
+    its output. It must not print VTK's X server warning (fsi.plots.quiet_vtk)."""
+    root = DEMOS.parent
+    env = dict(os.environ, FSI_DEMO_COARSE="1", OMP_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
+    res = subprocess.run([sys.executable, str(DEMOS / script)], cwd=cwd, env=env,
+                         capture_output=True, text=True, timeout=600)
+    text = res.stdout + res.stderr
+    assert res.returncode == 0, text
+    assert "bad X server connection" not in text
+    return text
+
+
+def test_jeffery_demo(tmp_path: Path):
+    """Coarse (dt = 1 s, far mesh 3 cm, ~7 s): half turn measured +0.73 % off Jeffery's
+    pi (r + 1/r) / gamma, largest angle deviation 2.07 deg."""
+    run_demo("jeffery/jeffery.py", tmp_path)
+    out = tmp_path / "results" / "jeffery-coarse-coarse-mode"
+    ts = read_timeseries(out / "timeseries.csv")
+    r, shear = 3.0, 0.15
+    err = plots.half_turn_time(ts["time"], ts["angle"]) / theory.jeffery_half_period(r, shear) - 1
+    dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], r, shear)).max())
+    print(f"half turn {100 * err:+.3f} %, deviation {dev:.3f} deg")
+    assert abs(err) < 0.01
+    assert dev < 3.0
+    assert (out / "figures" / "pressure_mesh.png").is_file()
+
+
+def test_flexible_fibre_demo(tmp_path: Path):
+    """bending.toml's first 4 s, coarse (dt = 0.1 s, far mesh 3 mm, ~17 s): the E = 370 Pa
+    fibre is compressed by the flow to end-to-end / length 0.9292 and its end-to-end
+    vector turns by 2.89 deg (at the case's own dt = 0.05 s and mesh: 0.9294, 2.92 deg).
+    A rigid fibre would stay at 0.9999, the paper's E = 3.7 Pa fibre is crushed."""
+    text = run_demo("flexible_fibre/fibre.py", tmp_path)
+    out = tmp_path / "results" / "fibre-bending-coarse-mode"
+    ts = read_timeseries(out / "timeseries.csv")
+    assert ts["time"][-1] == pytest.approx(4.0)
+    ratio = ts["end_to_end_ratio"][-1]
+    turn = np.unwrap(np.arctan2(ts["end_to_end_y"], ts["end_to_end_x"]))
+    turned = np.degrees(turn[-1] - turn[0])
+    print(f"end-to-end / length {ratio:.4f}, turned {turned:.3f} deg")
+    assert 0.92 < ratio < 0.94
+    assert 2.6 < turned < 3.2  # counter-clockwise: above the axis du/dy < 0
+    assert "end-to-end vector turned by" in text
+    assert (out / "figures" / "fibre_turn.png").is_file()
+    assert (out / "figures" / "snapshots.png").is_file()
+
+
+def test_coupling_stability_demo(tmp_path: Path):
+    """Coarse (densities 1300 x {1, 1000} for 1.5 s, bisection at 1300 x 1000, ~35 s):
+    explicit unstable at 1300 (stops in the first step), bounded at 1300 x 1000; strong
+    bounded at both (2.08 and 2.04 iterations a step); the explicit limit in
+    [1, sqrt(2)] x the printed 3 m/R (measured [0.196, 0.278] s, 3 m/R = 0.196 s)."""
+    run_demo("coupling_stability/study.py", tmp_path)
+    out = tmp_path / "results" / "coupling_stability-coarse-mode"
+    summary = json.loads((out / "summary.json").read_text())
+    runs, limit = summary["runs"], summary["limits"]["1000"]
+    print({k: (v["bounded"], v["steps"], v.get("iterations_mean")) for k, v in runs.items()},
+          limit)
+    assert not runs["explicit-1"]["bounded"]
+    assert "explicit step failed" in runs["explicit-1"]["stopped"]
+    assert runs["explicit-1000"]["bounded"]
+    assert runs["strong-1"]["bounded"] and runs["strong-1000"]["bounded"]
+    assert runs["strong-1"]["iterations_mean"] < 3 and runs["strong-1000"]["iterations_mean"] < 3
+    est = limit["estimate"]
+    assert est == pytest.approx(runs["explicit-1000"]["dt_stable_estimate"])
+    assert limit["measured_low"] >= est * (1 - 1e-9)  # stable at the printed 3 m/R
+    assert limit["measured_high"] <= np.sqrt(2) * est * (1 + 1e-9)
+    assert (out / "coupling_stability_alpha.png").is_file()

@@ -19,20 +19,22 @@
 # stable-dt limit of the explicit scheme against the estimate 3 m/R the run prints.
 #
 # `python demos/coupling_stability/study.py [--quick]` writes the runs to
-# `results/coupling_stability/` and the figures to `docs/images/`.
+# `results/coupling_stability/` and the figures to `docs/images/`. With
+# `FSI_DEMO_COARSE=1` (what tests/test_demos.py runs, ~40 s): densities 1300 x {1, 1000}
+# for 1.5 s and the bisection at 1300 x 1000 only, runs and figures in
+# `results/coupling_stability-coarse-mode/` (below the working directory).
 
 # %%
 import json
+import os
 import sys
 from pathlib import Path
 
 from mpi4py import MPI
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from fsi import case as case_mod
 from fsi.output import read_timeseries
@@ -40,10 +42,12 @@ from fsi.runner import run_case
 
 here = Path(__file__).parent if "__file__" in globals() else Path("demos/coupling_stability")
 root = here.parent.parent
-out = root / "results" / "coupling_stability"
-images = root / "docs" / "images"
-quick = "--quick" in sys.argv
-FACTORS = [1, 10, 50, 100, 1000]
+coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
+out = Path("results") / "coupling_stability-coarse-mode" if coarse \
+    else root / "results" / "coupling_stability"
+images = out if coarse else root / "docs" / "images"
+quick = "--quick" in sys.argv or coarse
+FACTORS = [1, 1000] if coarse else [1, 10, 50, 100, 1000]
 SCHEMES = ["explicit", "strong"]
 comm = MPI.COMM_WORLD
 
@@ -83,7 +87,16 @@ for scheme in SCHEMES:
         print(name, entry, flush=True)
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+def figure(figsize: tuple[float, float]) -> Figure:
+    """A figure drawn by Agg (no pyplot)."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+images.mkdir(parents=True, exist_ok=True)
+fig = figure((11, 4))
+axes = fig.subplots(1, 2, sharey=True)
 for ax, scheme in zip(axes, SCHEMES, strict=True):
     for f in FACTORS:
         ts = read_timeseries(out / f"{scheme}-{f}" / "timeseries.csv")
@@ -97,7 +110,8 @@ axes[1].legend(title="density [kg/m$^3$]")
 fig.tight_layout()
 fig.savefig(images / "coupling_stability_alpha.png", dpi=120)
 
-fig, ax = plt.subplots(figsize=(6, 3.5))
+fig = figure((6, 3.5))
+ax = fig.subplots()
 for f in FACTORS:
     log = out / f"strong-{f}" / "coupling.csv"
     if log.exists():
@@ -131,7 +145,7 @@ def stable(f: float, dt: float) -> bool:
 
 
 limits = {}
-for f in ([100] if quick else [50, 100, 1000]):
+for f in ([1000] if coarse else [100] if quick else [50, 100, 1000]):
     est = results[f"explicit-{f}"]["dt_stable_estimate"]
     lo, hi = est / 4.0, est * 4.0
     assert stable(f, lo), f"density x {f}: unstable at dt = {lo:g}"

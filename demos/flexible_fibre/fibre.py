@@ -22,18 +22,19 @@
 #
 # `python demos/flexible_fibre/fibre.py [case.toml]`, or as a notebook
 # (`jupytext --to notebook demos/flexible_fibre/fibre.py`). About 20-40 minutes.
+# With `FSI_DEMO_COARSE=1`: the first 4 s at dt = 0.1 s on a coarser far mesh (~20 s),
+# into `results/fibre-<case>-coarse-mode` (what tests/test_demos.py runs).
 
 # %%
+import os
 import sys
 from pathlib import Path
 
 from mpi4py import MPI
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from fsi import case as case_mod
 from fsi import plots
@@ -43,8 +44,11 @@ from fsi.runner import run_case
 here = Path(__file__).parent if "__file__" in globals() else Path("demos/flexible_fibre")
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "bending.toml"
-out = Path("results") / f"fibre-{case_file.stem}"
-case = case_mod.load(case_file)
+coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
+COARSE = ["time.end=4.0", "time.dt=0.1", "mesh.size_far=0.003", "mesh.refine_distance=0.003",
+          "output.every=10"]
+out = Path("results") / (f"fibre-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
+case = case_mod.load(case_file, COARSE if coarse else [])
 summary = run_case(case, out, MPI.COMM_WORLD)
 
 # %% [markdown]
@@ -59,7 +63,9 @@ print(f"t = {ts['time'][-1]:g} s: end-to-end vector turned by {turn[-1]:.1f} deg
       f"smallest end-to-end / length {ts['end_to_end_ratio'].min():.3f}; "
       f"coupling iterations mean {log[:, 1].mean():.2f}, max {log[:, 1].max():.0f}")
 
-fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), sharex=True)
+fig = Figure(figsize=(6.4, 7.0))
+FigureCanvasAgg(fig)
+axes = fig.subplots(3, 1, sharex=True)
 axes[0].plot(ts["time"], turn)
 axes[0].set_ylabel("end-to-end turn [deg]")
 axes[1].plot(ts["time"], ts["end_to_end_ratio"])

@@ -19,9 +19,12 @@
 # phi(t) = atan(r tan(gamma t / (r + 1/r))) and a half turn in pi (r + 1/r) / gamma.
 #
 # Runs as a script (`python demos/jeffery/jeffery.py [case.toml]`) or as a notebook
-# (`jupytext --to notebook demos/jeffery/jeffery.py`).
+# (`jupytext --to notebook demos/jeffery/jeffery.py`). With `FSI_DEMO_COARSE=1` it runs
+# a coarse version (dt = 1 s, far mesh size 3 cm: ~10 s, half turn +0.7 %) into
+# `results/jeffery-<case>-coarse-mode` (what tests/test_demos.py runs).
 
 # %%
+import os
 import sys
 from pathlib import Path
 
@@ -38,8 +41,10 @@ from fsi.runner import run_case
 here = Path(__file__).parent if "__file__" in globals() else Path("demos/jeffery")
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "coarse.toml"
-out = Path("results") / f"jeffery-{case_file.stem}"
-case = case_mod.load(case_file)
+coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
+COARSE = ["time.dt=1.0", "mesh.size_far=0.03"]
+out = Path("results") / (f"jeffery-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
+case = case_mod.load(case_file, COARSE if coarse else [])
 summary = run_case(case, out, MPI.COMM_WORLD)
 
 # %% [markdown]
@@ -58,14 +63,15 @@ print(f"largest angle deviation from Jeffery's curve: {dev:.3f} deg")
 # ## Pressure around the particle (pyvista)
 
 # %%
-pv.OFF_SCREEN = True
 last = sorted((out / "fields").glob("fluid_*_r0.vtu"))[-1]
 grid = pv.read(last)
 c = ts["x"][-1], ts["y"][-1]
 box = grid.clip_box([c[0] - 0.02, c[0] + 0.02, c[1] - 0.012, c[1] + 0.012, -1, 1], invert=False)
-plotter = pv.Plotter(off_screen=True, window_size=(900, 540))
-plotter.add_mesh(box, scalars="pressure", cmap="coolwarm", show_edges=False)
-plotter.add_mesh(box.extract_all_edges(), color="k", opacity=0.15)
-plotter.view_xy()
-plotter.screenshot(str(out / "figures" / "pressure_mesh.png"))
+with plots.quiet_vtk():  # no "bad X server connection" warning off screen
+    plotter = pv.Plotter(off_screen=True, window_size=[900, 540])
+    plotter.add_mesh(box, scalars="pressure", cmap="coolwarm", show_edges=False)
+    plotter.add_mesh(box.extract_all_edges(), color="k", opacity=0.15)
+    plotter.view_xy()
+    plotter.screenshot(str(out / "figures" / "pressure_mesh.png"))
+    plotter.close()
 print("figures in", out / "figures")
