@@ -1,5 +1,7 @@
 """Per-step cost breakdown at ~20k fluid dofs; last line: step / (factorization + one solve).
 
+The steps are fsi.coupler.Simulation.run's, measured through its on_step callback.
+
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/step_cost.py [--steps N]
         [--model rigid|svk|strong|all]
 
@@ -15,12 +17,14 @@ import argparse
 import tempfile
 import textwrap
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from mpi4py import MPI
 
 from fsi import case as case_mod
-from fsi.coupler import Simulation
+from fsi.coupler import Simulation, StepRecord
 from fsi.output import ResultWriter
 
 CASE = textwrap.dedent("""
@@ -51,7 +55,20 @@ CASE = textwrap.dedent("""
 """)
 
 
-def measure(model: str, steps: int) -> dict[str, float]:
+@dataclass
+class Window:
+    """What the timed steps cost: from Simulation.run's on_step call 0 to call ``steps``
+    (each interval: output, advance, prepare, record, i.e. one full step)."""
+
+    steps: int
+    calls: int = 0
+    start: float = 0.0
+    wall: float = 0.0
+    rhs: int = 0  # right-hand sides solved in the window
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def measure(model: str, steps: int) -> dict[str, Any]:
     """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled)."""
     density = "1.3e8" if model in ("svk", "strong") else "1300.0"
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,15 +79,14 @@ def measure(model: str, steps: int) -> dict[str, float]:
         case = case_mod.load(f, scheme)
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
-        n_rhs = 0
+        rhs = [0]
         orig = sim.fluid.solve_many
 
         def counted(problems, **kwargs):
-            nonlocal n_rhs
-            n_rhs += len(problems)
+            rhs[0] += len(problems)
             return orig(problems, **kwargs)
 
-        sim.fluid.solve_many = counted
+        sim.fluid.solve_many = counted  # type: ignore[method-assign]
         # warm-up step (form compilation, first factorisation)
         forces, F0, A = sim.prepare()
         sim.advance(forces, F0, A)
@@ -80,28 +96,37 @@ def measure(model: str, steps: int) -> dict[str, float]:
         for _ in range(5):
             orig([(vel, True)])
         one_solve = (time.perf_counter() - t0) / 5
-        sim.timings.values.clear()
-        n_rhs = 0
-        wall0 = time.perf_counter()
-        for k in range(steps):
-            forces, F0, A = sim.prepare()
-            rec = sim.record(forces, F0, A)
+        window = Window(steps)
+
+        def on_step(rec: StepRecord, s: Simulation) -> None:
+            k = window.calls
+            window.calls += 1
+            if k == 0:
+                s.timings.values.clear()
+                rhs[0] = 0
+                window.start = time.perf_counter()
+            if k == steps:
+                window.wall = time.perf_counter() - window.start
+                window.timings = dict(s.timings.values)
+                window.rhs = rhs[0]
+                return
             t0 = time.perf_counter()
             writer.row(rec)
             if k % case.output.every == 0:
-                sim.solve_actual()
-                u, p = sim.fluid.velocity_pressure()
+                s.solve_actual()
+                u, p = s.fluid.velocity_pressure()
                 writer.fluid_fields(k, rec.time, u, p)
-            sim.timings.add("output", time.perf_counter() - t0)
-            sim.advance(forces, F0, A)
-        wall = time.perf_counter() - wall0
+            s.timings.add("output", time.perf_counter() - t0)
+
+        sim.run(on_step, end=sim.t + steps * case.time.dt)
+        assert window.calls == steps + 1
         dofs = sim.fluid.W.dofmap.index_map.size_global
         writer.close()
         sim.close()
-    t = {k: v / steps for k, v in sim.timings.values.items()}
-    t["_wall"] = wall / steps
+    t: dict[str, Any] = {k: v / steps for k, v in window.timings.items()}
+    t["_wall"] = window.wall / steps
     t["_dofs"] = dofs
-    t["_solves_per_step"] = n_rhs / steps
+    t["_solves_per_step"] = window.rhs / steps
     t["_one_solve"] = one_solve
     t["_coupling"] = list(sim.coupling_log)
     return t
