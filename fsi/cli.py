@@ -32,7 +32,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def jeffery_report(results: Path) -> str | None:
     """Half-turn time and angle error against Jeffery, when the case is Jeffery's."""
-    from fsi import plots, theory
+    from fsi import plots
     from fsi.output import read_timeseries
 
     case = tomllib.loads((results / "case.toml").read_text())
@@ -40,10 +40,8 @@ def jeffery_report(results: Path) -> str | None:
     if ref is None:
         return None
     ts = read_timeseries(results / "timeseries.csv")
-    t, th = ts["time"], ts["angle"]
-    exact = theory.jeffery_half_period(ref[0], ref[1])
-    got = plots.half_turn_time(t, th)
-    dev = np.degrees(np.abs(th - theory.jeffery_angle(t, *ref)).max())
+    t = ts["time"]
+    got, exact, dev = plots.jeffery_comparison(t, ts["angle"], *ref)
     if np.isnan(got):
         return (f"Jeffery: the particle has not turned by pi yet (t_end = {t.max():g} s, "
                 f"half period {exact:.4g} s); max angle deviation {dev:.3f} deg")

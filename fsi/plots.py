@@ -66,6 +66,15 @@ def half_turn_time(t: np.ndarray, angle: np.ndarray) -> float:
     return float(np.interp(np.pi, turned[i - 1 : i + 1], t[i - 1 : i + 1]))
 
 
+def jeffery_comparison(t: np.ndarray, angle: np.ndarray, aspect_ratio: float,
+                       shear_rate: float, angle0: float = 0.0) -> tuple[float, float, float]:
+    """(half-turn time, Jeffery's half period, largest deviation from Jeffery's angle
+    [deg]) of a time series; the half-turn time is nan before a half turn."""
+    exact = theory.jeffery_half_period(aspect_ratio, shear_rate)
+    ref = theory.jeffery_angle(t, aspect_ratio, shear_rate, angle0)
+    return half_turn_time(t, angle), exact, float(np.degrees(np.abs(angle - ref).max()))
+
+
 def draw(results: str | Path) -> list[Path]:
     """Draw all figures for ``results``; returns the files written."""
     d = Path(results)

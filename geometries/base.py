@@ -100,6 +100,7 @@ class Shape:
 
     def placed(self, center: np.ndarray, angle: float, n: int = 256) -> np.ndarray:
         """Outline polygon (n, 2) moved to ``center`` and turned by ``angle`` [rad]."""
+        from fsi.rigid import rotation  # here: fsi.rigid imports geometries
+
         v, _ = self.sample(n)
-        c, s = np.cos(angle), np.sin(angle)
-        return v @ np.array([[c, s], [-s, c]]) + np.asarray(center)
+        return v @ rotation(angle).T + np.asarray(center)

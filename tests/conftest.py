@@ -12,6 +12,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 from mpi4py import MPI  # noqa: E402
 
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 if TYPE_CHECKING:
     from fsi.case import Case
@@ -76,3 +77,16 @@ def run_to_end(case: Case, out: Path) -> tuple[RunSummary, dict[str, np.ndarray]
     summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
     assert summary.stopped is None, summary.stopped
     return summary, read_timeseries(out / "timeseries.csv")
+
+
+def run_cli(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str],
+            *options: str) -> tuple[int, Path, str]:
+    """``fsi run case.toml -o tmp_path/r --quiet [options]`` on ``text``: the exit status,
+    the results directory and what it printed."""
+    from fsi.cli import main
+
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    out = tmp_path / "r"
+    rc = main(["run", str(f), "-o", str(out), "--quiet", *options])
+    return rc, out, capsys.readouterr().out

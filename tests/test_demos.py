@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fsi import case as case_mod
-from fsi import plots, theory
+from fsi import plots
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
@@ -68,9 +68,8 @@ def test_jeffery_demo(tmp_path: Path):
     run_demo("jeffery/jeffery.py", tmp_path)
     out = tmp_path / "results" / "jeffery-coarse-coarse-mode"
     ts = read_timeseries(out / "timeseries.csv")
-    r, shear = 3.0, 0.15
-    err = plots.half_turn_time(ts["time"], ts["angle"]) / theory.jeffery_half_period(r, shear) - 1
-    dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], r, shear)).max())
+    got, exact, dev = plots.jeffery_comparison(ts["time"], ts["angle"], 3.0, 0.15)
+    err = got / exact - 1
     print(f"half turn {100 * err:+.3f} %, deviation {dev:.3f} deg")
     assert abs(err) < 0.01
     assert dev < 3.0

@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fsi.cli import main
 from fsi.output import read_timeseries
 
-from conftest import load_case, run_to_end
+from conftest import load_case, run_cli, run_to_end
 
 CASE = textwrap.dedent("""
     # paper Table 4.6, case 1: square 0.5 mm released 5 mm off the axis
@@ -67,12 +66,8 @@ def test_window_length_does_not_change_the_result(tmp_path: Path):
 
 
 def test_fixed_window_stops_cleanly_and_keeps_results(tmp_path: Path, capsys):
-    f = tmp_path / "case.toml"
-    f.write_text(CASE)
-    out = tmp_path / "fixed"
-    rc = main(["run", str(f), "-o", str(out), "--set", "channel.follow=false", "--quiet"])
+    rc, out, text = run_cli(tmp_path, CASE, capsys, "--set", "channel.follow=false")
     assert rc == 1
-    text = capsys.readouterr().out
     assert "left the channel window" in text and "channel.follow = true" in text
     ts = read_timeseries(out / "timeseries.csv")
     assert len(ts["time"]) > 2 and ts["time"].max() < 20.0

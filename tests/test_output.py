@@ -13,6 +13,8 @@ import geometries
 from fsi.cli import main
 from fsi.output import COLUMNS, read_timeseries
 
+from conftest import run_cli
+
 CASE = textwrap.dedent("""
     [flow]
     kind = "double_couette"
@@ -40,11 +42,8 @@ CASE = textwrap.dedent("""
 
 
 def test_results_directory(tmp_path: Path, capsys):
-    f = tmp_path / "case.toml"
-    f.write_text(CASE)
-    out = tmp_path / "r"
-    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+    rc, out, printed = run_cli(tmp_path, CASE, capsys)
+    assert rc == 0
     assert "stable time step" in printed
     run = tomllib.loads((out / "case.toml").read_text())
     assert run["particles"][0]["poisson_ratio"] == 0.3  # defaults filled in
@@ -106,11 +105,8 @@ def test_stop_after_turn(tmp_path: Path, capsys):
     text = CASE.replace('model = "svk"\ndensity = 1.3e7', 'model = "rigid"').replace(
         "end = 2.0", "end = 200.0\nstop_after_turn = 20.0")
     assert "stop_after_turn" in text and 'model = "rigid"' in text
-    f = tmp_path / "case.toml"
-    f.write_text(text)
-    out = tmp_path / "r"
-    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+    rc, out, printed = run_cli(tmp_path, text, capsys)
+    assert rc == 0
     assert "done: particle 0 has turned by" in printed
     ts = read_timeseries(out / "timeseries.csv")
     turned = np.degrees(ts["angle"][-1] - ts["angle"][0])

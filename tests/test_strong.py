@@ -14,7 +14,7 @@ from fsi.coupler import Simulation
 from fsi.fluid import total_force_torque
 from fsi.runner import run_case
 
-from conftest import BOUNDED_COUETTE, load_case, run_to_end
+from conftest import BOUNDED_COUETTE, load_case, run_cli, run_to_end
 
 # the bounded-Couette ellipse at its physical density, strongly coupled
 STRONG = ["particles.0.density=1300.0", "coupling.scheme=strong", "time.dt=0.25"]
@@ -75,15 +75,9 @@ def test_strong_step_hands_the_fluid_force_to_the_solid(tmp_path: Path):
 def test_unconverged_step_stops_cleanly(tmp_path: Path, capsys):
     """A step that does not converge stops the run with the step, the residual and
     what to change; the results so far are kept (exit status 1)."""
-    from fsi.cli import main
-
-    f = tmp_path / "case.toml"
-    f.write_text(BOUNDED_COUETTE)
-    out = tmp_path / "r"
     sets = [a for o in [*STRONG, "coupling.max_iterations=1", "time.end=2.0"] for a in ("--set", o)]
-    rc = main(["run", str(f), "-o", str(out), "--quiet", *sets])
+    rc, out, text = run_cli(tmp_path, BOUNDED_COUETTE, capsys, *sets)
     assert rc == 1
-    text = capsys.readouterr().out
     assert "strong coupling did not converge in 1 iterations" in text
     assert "lower time.dt or raise coupling.max_iterations" in text
     assert (out / "timeseries.csv").read_text().count("\n") == 2  # header + t = 0

@@ -30,11 +30,10 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import numpy as np
 import pyvista as pv
 
 from fsi import case as case_mod
-from fsi import plots, theory
+from fsi import plots
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
@@ -53,9 +52,7 @@ summary = run_case(case, out, MPI.COMM_WORLD)
 # %%
 ts = read_timeseries(out / "timeseries.csv")
 r, gamma = case.particles[0].aspect_ratio, case.shear_rate
-exact = theory.jeffery_half_period(r, gamma)
-got = plots.half_turn_time(ts["time"], ts["angle"])
-dev = np.degrees(np.abs(ts["angle"] - theory.jeffery_angle(ts["time"], r, gamma)).max())
+got, exact, dev = plots.jeffery_comparison(ts["time"], ts["angle"], r, gamma)
 print(f"half turn {got:.4f} s, Jeffery {exact:.4f} s, error {100 * (got / exact - 1):+.3f} %")
 print(f"largest angle deviation from Jeffery's curve: {dev:.3f} deg")
 
