@@ -52,19 +52,16 @@ def versions() -> dict[str, str]:
     }
 
 
-def case_toml(case: Case, versions: dict[str, str],
-              extra: dict[str, Any] | None = None) -> str:
+def case_toml(case: Case, versions: dict[str, str]) -> str:
     """The ``case.toml`` of a results directory: the case as run, headed by the
-    versions (and ``extra`` run facts) as commented-out TOML tables.
+    versions as a commented-out TOML table.
 
-    Comments rather than ``[versions]`` / ``[run]`` tables: the file is then a case
+    Comments rather than a ``[versions]`` table: the file is then a case
     and nothing else, so :func:`fsi.case.load` reads it back without an exception for
     non-case sections and still rejects any unknown section (a misspelt one) in a
     case a user writes. :func:`read_header` reads the tables back."""
     head = [f"# case as run, from {case.source}"]
-    for name, table in (("versions", versions), ("run", extra or {})):
-        if table:
-            head += [f"# [{name}]"] + [f"# {k} = {toml_value(v)}" for k, v in table.items()]
+    head += ["# [versions]"] + [f"# {k} = {toml_value(v)}" for k, v in versions.items()]
     return "\n".join(head) + "\n\n" + to_toml(case.to_dict())
 
 
@@ -82,8 +79,7 @@ def read_header(path: str | Path) -> dict[str, Any]:
 class ResultWriter:
     """Writes one run's results directory; rank 0 writes the shared files."""
 
-    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm,
-                 extra: dict[str, Any] | None = None) -> None:
+    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm) -> None:
         self.dir = Path(outdir)
         self.comm = comm
         self.root = comm.rank == 0
@@ -97,7 +93,7 @@ class ResultWriter:
             (self.dir / "coupling.csv").unlink(missing_ok=True)
             (self.dir / "figures").mkdir(parents=True, exist_ok=True)
             self.fields_dir.mkdir(parents=True, exist_ok=True)
-            (self.dir / "case.toml").write_text(case_toml(case, versions(), extra))
+            (self.dir / "case.toml").write_text(case_toml(case, versions()))
             self._csv_file = open(self.dir / "timeseries.csv", "w", newline="")  # noqa: SIM115
             self._csv = csv.writer(self._csv_file)
             self._csv.writerow(COLUMNS)

@@ -12,7 +12,10 @@ import numpy as np
 import geometries
 from fsi.case import load
 from fsi.cli import main
+from fsi.coupler import with_solver_defaults
 from fsi.output import COLUMNS, read_header, read_timeseries
+
+from conftest import run_cli
 
 CASE = textwrap.dedent("""
     [flow]
@@ -41,17 +44,17 @@ CASE = textwrap.dedent("""
 
 
 def test_results_directory(tmp_path: Path, capsys):
-    f = tmp_path / "case.toml"
-    f.write_text(CASE)
-    out = tmp_path / "r"
-    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+    rc, out, printed = run_cli(tmp_path, CASE, capsys)
+    assert rc == 0
     assert "stable time step" in printed
     run = tomllib.loads((out / "case.toml").read_text())
     assert run["particles"][0]["poisson_ratio"] == 0.3  # defaults filled in
     assert {"fsi", "dolfinx", "petsc", "gmsh"} <= set(read_header(out / "case.toml")["versions"])
-    # the case as run is a case: it loads back to the case that ran
-    assert load(out / "case.toml").to_dict() == load(f).to_dict()
+    # the case as run is a case: it loads back to the case that ran (with the solvers'
+    # default PETSc options written out)
+    ran = with_solver_defaults(load(tmp_path / "case.toml"))
+    assert load(out / "case.toml").to_dict() == ran.to_dict()
+    assert run["solver"]["stokes"]["pc_factor_mat_solver_type"] == "mumps"
     ts = read_timeseries(out / "timeseries.csv")
     assert list(ts) == COLUMNS
     assert np.allclose(ts["time"], [0.0, 0.5, 1.0, 1.5, 2.0])
@@ -109,11 +112,8 @@ def test_stop_after_turn(tmp_path: Path, capsys):
     text = CASE.replace('model = "svk"\ndensity = 1.3e7', 'model = "rigid"').replace(
         "end = 2.0", "end = 200.0\nstop_after_turn = 20.0")
     assert "stop_after_turn" in text and 'model = "rigid"' in text
-    f = tmp_path / "case.toml"
-    f.write_text(text)
-    out = tmp_path / "r"
-    assert main(["run", str(f), "-o", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+    rc, out, printed = run_cli(tmp_path, text, capsys)
+    assert rc == 0
     assert "done: particle 0 has turned by" in printed
     ts = read_timeseries(out / "timeseries.csv")
     turned = np.degrees(ts["angle"][-1] - ts["angle"][0])
