@@ -81,7 +81,7 @@ def test_case_toml_of_a_run_loads_back_equal(tmp_path: Path):
     c = _case()
     f = tmp_path / "case.toml"
     versions = {"fsi": "0.1.0", "petsc": "3.24.0", "mpi_ranks": "1"}
-    f.write_text(case_toml(c, versions, {"note": "x"}))
+    f.write_text(case_toml(c, versions))
     again = case_mod.load(f)
     assert again.to_dict() == c.to_dict()
     assert dataclasses.replace(again, source=c.source) == c
@@ -89,7 +89,7 @@ def test_case_toml_of_a_run_loads_back_equal(tmp_path: Path):
         stokes={"mat_mumps_icntl_14": 50, "ksp_view": True},
         stokes_free={"mat_mumps_cntl_1": 0.01},
         svk={"snes_max_it": 40, "snes_linesearch_type": "bt"})
-    assert read_header(f) == {"versions": versions, "run": {"note": "x"}}
+    assert read_header(f) == {"versions": versions}
     text = f.read_text()
     assert "[solver.svk]" in text and "[versions]" not in tomllib.loads(text)
     # each key carries its unit and help
