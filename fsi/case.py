@@ -114,6 +114,12 @@ class Time:
         unit="degrees", ge=0.0,
         doc="Its end-to-end vector for an svk particle, its angle for a rigid one "
             "(unwrapped)")
+    max_wall_per_step: float = option(
+        0.0, help="wall-clock limit of one step; past it the run stops cleanly (results "
+                  "and checkpoint kept); 0: automatic", unit="s", ge=0.0,
+        doc="Automatic: 50 times the median of the first three steps, at least 60 s (one "
+            "hour until those are measured). A step over it is a solver that is not "
+            "converging. `fsi run --max-wall S` limits the whole run the same way")
 
 
 @dataclass
@@ -179,6 +185,13 @@ class Output:
                                      "fields")
     figures: bool = option(True, help="draw the figures at the end (`fsi plot DIR` redraws "
                                       "them)")
+    checkpoint_every: int = option(
+        0, help="write the checkpoint (results dir/checkpoint.npz) every this many steps; "
+                "0: automatic", ge=0,
+        doc="Automatic: whenever the wall time since the last one is 50 times what writing "
+            "it took, so checkpoints cost under 2 % of the run. Also written at the end, at "
+            "a clean stop and at Ctrl-C or SIGTERM. `fsi run CASE -o DIR --resume` (or "
+            "`fsi resume DIR`) continues from it, to the same time series")
     progress: bool = option(
         True, help="progress bar",
         doc="Not on a terminal: a line per 10 % and at least one a minute. Whatever this "
@@ -342,9 +355,14 @@ def load(path: str | Path, overrides: list[str] | None = None) -> Case:
     if not p.is_file():
         raise CaseError(f"{src}: no such case file")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise CaseError(f"{src}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise CaseError(f"{src}: not a text file (UTF-8 TOML expected; byte {err.start} "
+                        f"is {err.object[err.start:err.start + 1]!r})") from None
+    except OSError as err:
+        raise CaseError(f"{src}: cannot be read: {err.strerror}") from None
     for text in overrides or []:
         keys, value = parse_override(text)
         apply_override(data, keys, value, src)

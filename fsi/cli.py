@@ -26,6 +26,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true",
                      help="write into a results directory that already has results")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--resume", action="store_true",
+                     help="continue from the results directory's checkpoint (the same case; "
+                          "time.end may be larger)")
+    run.add_argument("--max-wall", type=float, default=0.0, metavar="SECONDS",
+                     help="stop cleanly (results and checkpoint kept) past this wall time")
+    resume = sub.add_parser("resume", help="continue a run from its results directory's "
+                                           "checkpoint (its case.toml)")
+    resume.add_argument("results", help="results directory")
+    resume.add_argument("--set", action="append", default=[], metavar="time.end=VALUE",
+                        help="extend the run (only time.end may change)")
+    resume.add_argument("--quiet", action="store_true", help="no progress bar")
+    resume.add_argument("--max-wall", type=float, default=0.0, metavar="SECONDS",
+                        help="stop cleanly past this wall time")
     plot = sub.add_parser("plot", help="redraw the figures of a results directory")
     plot.add_argument("results")
     study = sub.add_parser("study", help="run a parameter study (fsi.study)")
@@ -114,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         return study_main(args)
     if args.command == "animate":
         return animate_main(args)
+    if args.command == "resume":
+        return run_main(args)
     if args.command == "plot":
         from fsi import plots
 
@@ -121,21 +136,66 @@ def main(argv: list[str] | None = None) -> int:
         if not (d / "timeseries.csv").is_file():
             print(f"fsi: {d}: not a results directory (no timeseries.csv)", file=sys.stderr)
             return 2
+        from fsi.output import read_timeseries
+
+        if not read_timeseries(d / "timeseries.csv"):
+            print(f"fsi: {d / 'timeseries.csv'}: no rows (the run wrote none): nothing to "
+                  "draw", file=sys.stderr)
+            return 2
         for f in plots.draw(d):
             print(f)
         return 0
 
+    return run_main(args)
+
+
+def writable_dir(out: Path) -> str | None:
+    """Why ``out`` cannot be a results directory (None: it can): made if missing, and a
+    file written and removed in it, before any work starts."""
+    if out.exists() and not out.is_dir():
+        return f"{out}: exists and is not a directory"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".fsi-write-test"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as err:
+        return f"{out}: cannot be used as a results directory: {err.strerror or err}"
+    return None
+
+
+def run_main(args: argparse.Namespace) -> int:
+    """``fsi run`` and ``fsi resume``: 0 done, 1 stopped early, 2 bad input."""
     from fsi.case import CaseError, load
 
+    resume = args.command == "resume" or args.resume
+    out = Path(args.results if args.command == "resume" else args.output)
+    source = out / "case.toml" if args.command == "resume" else Path(args.case)
     try:
-        case = load(args.case, args.set)
+        case = load(source, args.set)
     except CaseError as err:
         print(f"fsi: {err}", file=sys.stderr)
         return 2
-    out = Path(args.output)
-    if out.exists() and any(out.iterdir()) and not args.force:
-        print(f"fsi: {out}: results directory is not empty (use --force to overwrite)",
-              file=sys.stderr)
+    if resume:
+        from fsi.checkpoint import CheckpointError
+        from fsi.runner import resumable
+
+        try:
+            resumable(case, out)
+        except CheckpointError as err:
+            print(f"fsi: {err}", file=sys.stderr)
+            return 2
+    else:
+        try:
+            busy = out.is_dir() and any(out.iterdir())
+        except OSError:
+            busy = False
+        if busy and not args.force:
+            print(f"fsi: {out}: results directory is not empty (use --force to overwrite, "
+                  "--resume to continue)", file=sys.stderr)
+            return 2
+    if (why := writable_dir(out)) is not None:
+        print(f"fsi: {why}", file=sys.stderr)
         return 2
 
     from mpi4py import MPI
@@ -143,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     from fsi.runner import run_case, say
 
     comm = MPI.COMM_WORLD
-    summary = run_case(case, out, comm, progress=False if args.quiet else None)
+    summary = run_case(case, out, comm, progress=False if args.quiet else None,
+                       resume=resume, max_wall=args.max_wall)
     t = summary.timings
     total = sum(t.values())
     say(comm, f"{summary.steps} steps to t = {summary.time:g} s in {summary.wall:.1f} s wall; "

@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from mpi4py import MPI
 
@@ -40,7 +40,8 @@ from fsi.coupling import (
     wrench,
 )
 from fsi.fluid import StokesSolver
-from fsi.linalg import SolverError
+from fsi.guard import Guard, StepAborted
+from fsi.linalg import SolverAborted, SolverError
 from fsi.particle import Deformable, Particle, RigidBody
 from fsi.petsc_options import merged
 from fsi.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
@@ -95,9 +96,10 @@ class Simulation:
     be any objects implementing :mod:`fsi.particle`'s protocols."""
 
     def __init__(self, case: Case, comm: MPI.Comm = MPI.COMM_WORLD,
-                 particles: list[Particle] | None = None) -> None:
+                 particles: list[Particle] | None = None, guard: Guard | None = None) -> None:
         self.case = case
         self.comm = comm
+        self.guard = guard if guard is not None else Guard(comm, case.time.max_wall_per_step)
         self.timings = Timings()
         fl = case.flow
         self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
@@ -108,7 +110,8 @@ class Simulation:
         self.fluid = StokesSolver(comm, self.flow, self.timings,
                                   petsc_options=case.solver.stokes,
                                   free_petsc_options=case.solver.stokes_free)
-        self.particles = models.make(case) if particles is None else particles
+        self.particles = (models.make(case, self._solid_should_stop) if particles is None
+                          else particles)
         self.rigid_idx = [k for k, p in enumerate(self.particles) if p.coupling == "rigid"]
         self.flexible_idx = [k for k, p in enumerate(self.particles)
                              if p.coupling == "deformable"]
@@ -135,7 +138,12 @@ class Simulation:
             return Explicit(self.fluid, self.flexible, self.flexible_idx)
         split = {"load": LoadSplit, "motion": MotionSplit}[self._split()]
         return split(self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
-                     cp.max_iterations, cp.reuse, self._velocity_scale(), self._iteration)
+                     cp.max_iterations, cp.reuse, self._velocity_scale(), self._iteration,
+                     self.guard.expired)
+
+    def _solid_should_stop(self) -> bool:
+        """The solid's Newton, replicated per rank, may stop only in a serial run."""
+        return self.guard.expired(collective=False)
 
     def _iteration(self, it: int, resid: float) -> None:
         if self.on_iteration is not None:
@@ -317,6 +325,8 @@ class Simulation:
         the coupling scheme; a failed step leaves the deformable particles at t_n."""
         dt = self.case.time.dt
         t0 = time.perf_counter()
+        bodies = [p.checkpoint() for p in self.rigid]
+        history = self.integrator.checkpoint() if self.integrator is not None else {}
         if self.integrator is not None:
             assert loads.F0 is not None and loads.A is not None
             self.integrator.step(loads.F0, loads.A, dt, self.t)
@@ -327,9 +337,14 @@ class Simulation:
                              self.dt_stable / 3.0 if self.dt_stable is not None else np.inf)
             try:
                 result = self.scheme.advance(step)
-            except (SolverError, CouplingDiverged, SimulationStopped) as err:
+            except (SolverError, CouplingDiverged, SimulationStopped, StepAborted) as err:
+                # a failed step leaves every particle as it was at t_n
                 for p, snap in zip(self.flexible, start, strict=True):
                     p.restore(snap)
+                for b, state in zip(self.rigid, bodies, strict=True):
+                    b.restore_checkpoint(state)
+                if self.integrator is not None:
+                    self.integrator.restore_checkpoint(history)
                 raise self._stopped(err) from err
             self.last_coupling = result
             if result.iterations > 0:
@@ -341,6 +356,8 @@ class Simulation:
     def _stopped(self, err: Exception) -> SimulationStopped:
         if isinstance(err, SimulationStopped):
             return err
+        if isinstance(err, StepAborted | SolverAborted):
+            return SimulationStopped(f"t = {self.t:g} s: {self.guard.reason()}")
         if isinstance(err, CouplingDiverged):
             return SimulationStopped(f"t = {self.t:g} s: {err}")
         if self.strong:
@@ -374,18 +391,56 @@ class Simulation:
         fl = self.case.flow
         return max(fl.wall_speed if fl.kind == "double_couette" else fl.max_speed, 1e-30)
 
+    def checkpoint(self) -> dict[str, Any]:
+        """Everything the next step needs (taken at the start of a step, before its mesh):
+        see :mod:`fsi.checkpoint`."""
+        last = self.last_coupling
+        return {
+            "t": self.t, "step_index": self.step_index, "window_center": self.window_center,
+            "dt_stable": self.dt_stable,
+            "particles": [p.checkpoint() for p in self.particles],
+            "integrator": self.integrator.checkpoint() if self.integrator else {},
+            "scheme": self.scheme.checkpoint() if self.scheme else {},
+            "coupling_log": [list(c) for c in self.coupling_log],
+            "last_coupling": None if last is None else
+            {"iterations": last.iterations, "residual": last.residual, "work": last.work},
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`checkpoint`'s state."""
+        self.t, self.step_index = float(state["t"]), int(state["step_index"])
+        self.window_center = float(state["window_center"])
+        self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
+        if len(state["particles"]) != len(self.particles):
+            raise ValueError("the checkpoint holds another number of particles")
+        for p, ps in zip(self.particles, state["particles"], strict=True):
+            p.restore_checkpoint(ps)
+        if self.integrator is not None:
+            self.integrator.restore_checkpoint(state["integrator"])
+        if self.scheme is not None:
+            self.scheme.restore_checkpoint(state["scheme"])
+        self.coupling_log = [(int(i), float(r)) for i, r in state["coupling_log"]]
+        last = state["last_coupling"]
+        self.last_coupling = None if last is None else CouplingResult(
+            int(last["iterations"]), float(last["residual"]), [float(w) for w in last["work"]])
+
     def run(
         self,
         on_step: Callable[[StepRecord, Simulation], None] | None = None,
         end: float | None = None,
+        at_step_start: Callable[[Simulation], None] | None = None,
     ) -> None:
-        """Step until ``end`` (default: the case's time.end); a last record at the end."""
+        """Step until ``end`` (default: the case's time.end); a last record at the end.
+        ``at_step_start(self)`` is called at the start of every step, before its mesh
+        (where a checkpoint is taken and a stop request honoured)."""
         end = self.case.time.end if end is None else end
         dt = self.case.time.dt
         first = True
         if self.integrator is not None and self.step_index == 0:
             self.integrator.impose(self.t)
         while True:
+            if at_step_start is not None:
+                at_step_start(self)
             loads = self.prepare()  # remesh at t_n, Stokes: nodal forces, F0 + A v
             if first and self.integrator is not None and self.step_index == 0:
                 assert loads.F0 is not None and loads.A is not None

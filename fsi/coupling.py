@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from fsi.fluid import StokesSolver, total_force_torque
+from fsi.guard import StepAborted
 from fsi.iqn import IQNILS
 from fsi.particle import Deformable, InterfaceLoads, InterfaceMotion
 
@@ -135,8 +136,11 @@ class StrongScheme(CouplingScheme):
 
     def __init__(self, fluid: StokesSolver, solids: list[Deformable], idx: list[int],
                  tolerance: float, max_iterations: int, reuse: int, velocity_scale: float,
-                 on_iteration: Callable[[int, float], None] | None = None) -> None:
+                 on_iteration: Callable[[int, float], None] | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> None:
         super().__init__(fluid, solids, idx)
+        # asked at every iteration (on every rank): the step is then abandoned
+        self.should_stop = should_stop
         self.tolerance = tolerance
         self.max_iterations = max_iterations
         self.iqn = IQNILS(reuse)
@@ -171,6 +175,8 @@ class StrongScheme(CouplingScheme):
                 self.on_iteration(it, resid)
             if resid <= self.tolerance:
                 break
+            if self.should_stop is not None and self.should_stop():
+                raise StepAborted(f"stopped at coupling iteration {it}")
             x = self.iqn.update(x, hx)
         else:
             raise CouplingDiverged(
@@ -255,11 +261,17 @@ class StrongScheme(CouplingScheme):
         return out
 
     def checkpoint(self) -> dict[str, Any]:
-        return {"iqn": self.iqn.checkpoint(), "modes": self._prev}
+        """IQN-ILS's kept secants and the last mesh's background and rigid-mode forces
+        (the extrapolated geometric change needs them)."""
+        prev = self._prev
+        modes = None if prev is None else {"background": list(prev.background),
+                                           "modes": list(prev.modes)}
+        return {"iqn": self.iqn.checkpoint(), "modes": modes}
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.iqn.restore_checkpoint(state["iqn"])
-        self._prev = state["modes"]
+        m = state["modes"]
+        self._prev = None if m is None else _Modes(list(m["background"]), list(m["modes"]), [])
 
 
 class LoadSplit(StrongScheme):

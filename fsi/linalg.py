@@ -11,6 +11,10 @@ class SolverError(RuntimeError):
     """A linear or nonlinear solve failed."""
 
 
+class SolverAborted(SolverError):
+    """A solve stopped on request (a wall-clock limit, a signal), not a failure."""
+
+
 def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
     """A KSP (preonly + MUMPS LU, options under ``prefix``) with ``A`` factorised."""
     ksp = PETSc.KSP().create(comm)

@@ -17,27 +17,28 @@ from fsi.particle import Particle
 from fsi.rigid import RigidParticle
 from fsi.svk_particle import SVKParticle, n_boundary
 
-Factory = Callable[[case_mod.Case, int], Particle]
+Factory = Callable[[case_mod.Case, int, "Callable[[], bool] | None"], Particle]
 
 
-def _rigid(case: case_mod.Case, k: int) -> Particle:
+def _rigid(case: case_mod.Case, k: int, should_stop: Callable[[], bool] | None) -> Particle:
     p = case.particles[k]
     shape = p.shape_object()
     q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
     return RigidParticle(shape, p.density, n_boundary(shape.perimeter(), case.mesh.size_near), q)
 
 
-def _svk(case: case_mod.Case, k: int) -> Particle:
+def _svk(case: case_mod.Case, k: int, should_stop: Callable[[], bool] | None) -> Particle:
     return SVKParticle.from_case(case.particles[k], case.mesh, f"fsi_svk_{k}_",
-                                 case.solver.svk)
+                                 case.solver.svk, should_stop)
 
 
 def catalogue() -> dict[str, Factory]:
-    """Case-file model name -> factory(case, particle index)."""
+    """Case-file model name -> factory(case, particle index, should_stop): a particle
+    with a solver of its own aborts it when ``should_stop()`` says so."""
     return {"rigid": _rigid, "svk": _svk}
 
 
-def make(case: case_mod.Case) -> list[Particle]:
+def make(case: case_mod.Case, should_stop: Callable[[], bool] | None = None) -> list[Particle]:
     """The case's particles."""
     models = catalogue()
-    return [models[p.model](case, k) for k, p in enumerate(case.particles)]
+    return [models[p.model](case, k, should_stop) for k, p in enumerate(case.particles)]

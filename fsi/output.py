@@ -11,9 +11,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
+import os
 import platform
+import re
 import shutil
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -79,33 +84,52 @@ def read_header(path: str | Path) -> dict[str, Any]:
 class ResultWriter:
     """Writes one run's results directory; rank 0 writes the shared files."""
 
-    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm) -> None:
+    def __init__(self, outdir: str | Path, case: Case, comm: MPI.Comm,
+                 resume_at: float | None = None) -> None:
+        """A new results directory, or with ``resume_at`` = t an existing one continued
+        from time t: rows and field entries at t and later are dropped (the resumed run
+        writes them again)."""
         self.dir = Path(outdir)
         self.comm = comm
         self.root = comm.rank == 0
         self.fields_dir = self.dir / "fields"
         self.lengths = [p.length for p in case.particles]
         self.index: list[tuple[float, str, int]] = []
+        self.solid_index: dict[int, list[tuple[float, str, int]]] = {}
         if self.root:
-            for sub in ("fields", "figures"):  # a forced rerun starts clean
-                if (self.dir / sub).is_dir():
-                    shutil.rmtree(self.dir / sub)
-            (self.dir / "coupling.csv").unlink(missing_ok=True)
+            if resume_at is None:
+                for sub in ("fields", "figures"):  # a forced rerun starts clean
+                    if (self.dir / sub).is_dir():
+                        shutil.rmtree(self.dir / sub)
+                (self.dir / "coupling.csv").unlink(missing_ok=True)
+                (self.dir / "checkpoint.npz").unlink(missing_ok=True)
             (self.dir / "figures").mkdir(parents=True, exist_ok=True)
             self.fields_dir.mkdir(parents=True, exist_ok=True)
             (self.dir / "case.toml").write_text(case_toml(case, versions()))
-            self._csv_file = open(self.dir / "timeseries.csv", "w", newline="")  # noqa: SIM115
-            self._csv = csv.writer(self._csv_file)
-            self._csv.writerow(COLUMNS)
+            ts = self.dir / "timeseries.csv"
+            if resume_at is None:
+                ts.write_text(",".join(COLUMNS) + "\r\n")
+            else:
+                eps = 1e-9 * case.time.dt
+                _truncate_csv(ts, resume_at - eps)
+                _truncate_csv(self.dir / "coupling.csv", resume_at - eps)
+                self.index = _read_index(self.fields_dir / "fluid.pvd", resume_at - eps)
+                for k in range(len(case.particles)):
+                    if (self.fields_dir / f"solid_{k}.pvd").is_file():
+                        self.solid_index[k] = _read_index(
+                            self.fields_dir / f"solid_{k}.pvd", resume_at - eps)
         comm.barrier()
-        self.solid_index: dict[int, list[tuple[float, str, int]]] = {}
 
     def row(self, rec: StepRecord) -> None:
+        """The step's rows (one per particle), written whole or not at all: a failed
+        write (a full disk) is cut back to the last complete row, then raised."""
         if not self.root:
             return
+        buf = io.StringIO()
+        out = csv.writer(buf)
         for k in range(len(rec.center)):
             v, a, f = rec.velocity[k], rec.acceleration[k], rec.force[k]
-            self._csv.writerow([
+            out.writerow([
                 f"{rec.time:.10g}", k, f"{rec.center[k][0]:.12g}", f"{rec.center[k][1]:.12g}",
                 f"{rec.angle[k]:.12g}", f"{v[2]:.10g}", f"{a[2]:.10g}",
                 f"{v[0]:.10g}", f"{v[1]:.10g}", f"{a[0]:.10g}", f"{a[1]:.10g}",
@@ -115,7 +139,7 @@ class ResultWriter:
                 f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
                 f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
             ])
-        self._csv_file.flush()
+        _append_whole(self.dir / "timeseries.csv", buf.getvalue())
 
     def coupling_row(self, t: float, iterations: int, residual: float) -> None:
         """Strong coupling: iterations and final residual of the step ending at t."""
@@ -123,10 +147,9 @@ class ResultWriter:
             return
         path = self.dir / "coupling.csv"
         new = not path.exists()
-        with open(path, "a") as fh:
-            if new:
-                fh.write("time,iterations,residual\n")
-            fh.write(f"{t:.10g},{iterations},{residual:.6g}\n")
+        text = ("time,iterations,residual\n" if new else "") + \
+            f"{t:.10g},{iterations},{residual:.6g}\n"
+        _append_whole(path, text)
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,
                      p: dolfinx.fem.Function) -> None:
@@ -160,8 +183,61 @@ class ResultWriter:
         (self.fields_dir / name).write_text("\n".join(lines))
 
     def close(self) -> None:
-        if self.root and not self._csv_file.closed:
-            self._csv_file.close()
+        """Nothing is held open between rows."""
+
+
+def _append_whole(path: Path, text: str) -> None:
+    """Append ``text`` to ``path`` unbuffered; if the write fails (a full disk), cut the
+    file back to where it was, so it holds whole rows only, and raise."""
+    data = text.encode()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        size = os.lseek(fd, 0, os.SEEK_END)
+        try:
+            done = 0
+            while done < len(data):
+                done += os.write(fd, data[done:])
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, size)
+            raise
+    finally:
+        os.close(fd)
+
+
+def _truncate_csv(path: Path, before: float) -> None:
+    """Keep the header and the rows of ``path`` whose time is below ``before`` (and no
+    torn last row); rewritten atomically."""
+    if not path.is_file():
+        return
+    with open(path, newline="") as fh:  # keep the line ends as written
+        lines = fh.read().splitlines(keepends=True)
+    keep = lines[:1]
+    for line in lines[1:]:
+        if not line.endswith("\n"):
+            break  # a torn last row
+        try:
+            if float(line.split(",", 1)[0]) >= before:
+                break
+        except ValueError:
+            break
+        keep.append(line)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        fh.write("".join(keep))
+    os.replace(tmp, path)
+
+
+def _read_index(path: Path, before: float) -> list[tuple[float, str, int]]:
+    """A .pvd index's entries with timestep below ``before``."""
+    if not path.is_file():
+        return []
+    out = []
+    for m in re.finditer(r'timestep="([^"]+)" part="(\d+)" file="([^"]+)"', path.read_text()):
+        t = float(m.group(1))
+        if t < before:
+            out.append((t, m.group(3), int(m.group(2))))
+    return out
 
 
 def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.fem.Function],
@@ -193,7 +269,18 @@ def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.
 
 
 def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
-    """timeseries.csv as columns of floats."""
-    with open(path) as fh:
+    """timeseries.csv as columns of floats ({} without rows); a torn last row (a run
+    killed while writing it) is skipped with a warning."""
+    with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
+
+    def whole(r: dict[str, str | None]) -> bool:
+        try:
+            return all(v is not None and v != "" and (float(v) or True) for v in r.values())
+        except ValueError:
+            return False
+
+    if rows and not whole(rows[-1]):
+        print(f"fsi: {path}: skipping a torn last row", file=sys.stderr)
+        rows = rows[:-1]
     return {c: np.array([float(r[c]) for r in rows]) for c in (rows[0].keys() if rows else [])}

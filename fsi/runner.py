@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from mpi4py import MPI
 
 import numpy as np
 
+from fsi import checkpoint
 from fsi.case import Case
 from fsi.coupler import Simulation, SimulationStopped, StepRecord, with_solver_defaults
-from fsi.output import ResultWriter
+from fsi.guard import Guard
+from fsi.output import ResultWriter, versions
 from fsi.progress import Progress, StepWatch
 
 
@@ -36,28 +43,87 @@ def say(comm: MPI.Comm, text: str) -> None:
         print(text, flush=True)
 
 
+def _resumable(case: Case, outdir: Path) -> dict[str, Any]:
+    """The results directory's checkpoint, if it belongs to ``case`` (the same case as
+    run but for time.end, the same fsi and stack versions)."""
+    state = checkpoint.read(outdir / checkpoint.NAME)
+    saved, now = _flat(state["case"]), _flat(case.to_dict())
+    diff = sorted(k for k in set(saved) | set(now)
+                  if k != "time.end" and saved.get(k) != now.get(k))
+    if diff:
+        raise checkpoint.CheckpointError(
+            f"{outdir}: its checkpoint is of another case (differs in {', '.join(diff)}); "
+            "only time.end may change on --resume (use another results directory, or "
+            "--force to start again)")
+    mine = {k: v for k, v in versions().items() if k != "mpi_ranks"}
+    theirs = {k: v for k, v in state["versions"].items() if k != "mpi_ranks"}
+    if mine != theirs:
+        changed = ", ".join(f"{k} {theirs.get(k)} -> {v}" for k, v in mine.items()
+                            if theirs.get(k) != v)
+        raise checkpoint.CheckpointError(
+            f"{outdir}: its checkpoint was written by another version ({changed}); a "
+            "resumed run would not repeat the uninterrupted one: start again (--force)")
+    if state["simulation"]["t"] > case.time.end + 1e-9 * case.time.dt:
+        raise checkpoint.CheckpointError(
+            f"{outdir}: its checkpoint is at t = {state['simulation']['t']:g} s, past "
+            f"time.end = {case.time.end:g} s")
+    return state
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested case dict as {"section.key": value}, lists of tables indexed."""
+    if isinstance(d, dict):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    if isinstance(d, list) and d and all(isinstance(v, dict) for v in d):
+        out = {}
+        for i, v in enumerate(d):
+            out.update(_flat(v, f"{prefix}{i}."))
+        return out
+    return {prefix[:-1]: list(d) if isinstance(d, tuple) else d}
+
+
+def resumable(case: Case, outdir: str | Path) -> dict[str, Any]:
+    """The checkpoint a resumed run of ``case`` in ``outdir`` would continue from;
+    :class:`fsi.checkpoint.CheckpointError` with the reason if there is none."""
+    return _resumable(with_solver_defaults(case), Path(outdir))
+
+
 def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
-             progress: bool | None = None, slow_step: float = 60.0) -> RunSummary:
+             progress: bool | None = None, slow_step: float = 60.0, resume: bool = False,
+             max_wall: float = 0.0, signals: bool = True) -> RunSummary:
     """Run ``case``; results go to ``outdir`` as the run goes. A strongly coupled step
-    running over ``slow_step`` seconds says where it is, every ``slow_step`` seconds."""
+    running over ``slow_step`` seconds says where it is, every ``slow_step`` seconds.
+    ``resume``: continue from ``outdir``'s checkpoint. ``max_wall`` [s, 0: none]: stop
+    cleanly past this wall time. ``signals``: SIGINT and SIGTERM stop the run at the
+    next safe point with a checkpoint (main thread only)."""
+    outdir = Path(outdir)
     show = case.output.progress if progress is None else progress
     case = with_solver_defaults(case)
-    sim = Simulation(case, comm)
-    writer = ResultWriter(outdir, case, comm)
+    state = _resumable(case, outdir) if resume else None
+    guard = Guard(comm, case.time.max_wall_per_step, max_wall)
+    sim = Simulation(case, comm, guard=guard)
+    if state is not None:
+        sim.restore(state["simulation"])
+    writer = ResultWriter(outdir, case, comm, resume_at=sim.t if state is not None else None)
     bar = Progress(case.time.end, enabled=show and comm.rank == 0)
     every = case.output.every
     start = time.perf_counter()
     stopped: str | None = None
 
-    turn = {"last": None, "total": 0.0}
+    runner = {"turn_last": None, "turn_total": 0.0}
+    if state is not None:
+        runner.update(state["runner"])
 
     def turned() -> float:
         """How far particle 0 has turned [deg] (its turn_angle, unwrapped)."""
         a = sim.particles[0].turn_angle()
-        if turn["last"] is not None:
-            turn["total"] += (a - turn["last"] + np.pi) % (2 * np.pi) - np.pi
-        turn["last"] = a
-        return abs(np.degrees(turn["total"]))
+        if runner["turn_last"] is not None:
+            runner["turn_total"] += (a - runner["turn_last"] + np.pi) % (2 * np.pi) - np.pi
+        runner["turn_last"] = a
+        return abs(np.degrees(runner["turn_total"]))
 
     fields_time: dict[str, float | None] = {"t": None}
 
@@ -66,6 +132,33 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
             if (u := part.displacement()) is not None:
                 writer.solid_fields(k, t, u)
         fields_time["t"] = t
+
+    as_run, stack = case.to_dict(), versions()
+    ckpt = {"state": None, "written": None, "cost": 0.0, "since": time.perf_counter(),
+            "steps": 0}
+
+    def save_checkpoint() -> None:
+        """Write the state taken at the start of the current step (rank 0)."""
+        if ckpt["state"] is None or ckpt["written"] is ckpt["state"]:
+            return
+        if comm.rank == 0:
+            ckpt["cost"] = checkpoint.write(outdir / checkpoint.NAME, ckpt["state"])
+        ckpt["written"], ckpt["since"], ckpt["steps"] = ckpt["state"], time.perf_counter(), 0
+
+    def at_step_start(s: Simulation) -> None:
+        """A checkpoint of the state at t_n when due; a stop request honoured here."""
+        guard.start_step()
+        ckpt["state"] = {"simulation": s.checkpoint(), "runner": dict(runner),
+                         "case": as_run, "versions": stack}
+        n = case.output.checkpoint_every
+        ckpt["steps"] += 1
+        due = (ckpt["steps"] >= n) if n > 0 else \
+            time.perf_counter() - ckpt["since"] >= 50.0 * ckpt["cost"]
+        if due or s.step_index == 0:
+            save_checkpoint()
+        if guard.expired():
+            save_checkpoint()
+            raise SimulationStopped(f"t = {s.t:g} s: {guard.reason()}")
 
     watch = StepWatch(after=slow_step, every=slow_step)
     counts = {"newton": 0, "retries": 0}
@@ -88,6 +181,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
                   "solves needed the line-search retry")
 
     sim.on_iteration = on_iteration
+    last_row: dict[str, float | None] = {"t": None}
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
@@ -97,12 +191,13 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         elif s.step_index == 0 and s.flexible:
             say(comm, f"explicit coupling: estimated stable time step 3 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
-            if case.time.dt > s.dt_stable:
+            if s.dt_stable is not None and case.time.dt > s.dt_stable:
                 say(comm, f"WARNING: dt = {case.time.dt:g} s exceeds the explicit scheme's "
                           f"stable step {s.dt_stable:.4g} s: expect oscillation or blow-up "
                           "(raise the density or lower dt)")
         t0 = time.perf_counter()
         writer.row(rec)
+        last_row["t"] = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
         if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
             u, p = s.fluid.velocity_pressure()
@@ -125,34 +220,68 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         counts["newton"], counts["retries"] = solid_counts()
 
     done: str | None = None
-    try:
-        sim.run(on_step)
-    except RunComplete as msg:
-        done = str(msg)
-    except KeyboardInterrupt:
-        if comm.size > 1:  # the ranks cannot agree where they were: just go
-            raise
-        stopped = f"t = {sim.t:g} s: interrupted (Ctrl-C)"
-    except SimulationStopped as err:
-        stopped = str(err)
-        # the solids as they were when the run stopped (a fold, say), for a look
-        if case.output.fields and fields_time["t"] != sim.t:
-            write_solids(sim.t)
-    finally:
-        bar.done()
-        writer.close()
-        sim.close()
-    if stopped:
-        say(comm, f"stopped: {stopped} (results so far are in {outdir})")
-    if done:
-        say(comm, f"done: {done}")
-    if case.output.figures and comm.rank == 0:
-        from fsi import plots
-
+    with _stop_on_signals(guard, comm, enabled=signals):
         try:
-            plots.draw(outdir)
-        except Exception as err:  # a figure must never lose the results
-            print(f"fsi: figures failed: {err}", file=sys.stderr)
-    comm.barrier()
+            sim.run(on_step, at_step_start=at_step_start)
+        except RunComplete as msg:
+            done = str(msg)
+        except KeyboardInterrupt:  # a Ctrl-C that reached Python outside the handler
+            stopped = f"t = {sim.t:g} s: interrupted (Ctrl-C)"
+        except SimulationStopped as err:
+            stopped = str(err)
+            # the solids as they were when the run stopped (a fold, say), for a look
+            if case.output.fields and fields_time["t"] != sim.t:
+                write_solids(sim.t)
+        except OSError as err:  # a full disk, say: the rows so far are whole
+            stopped = f"t = {sim.t:g} s: could not write the results: {err}"
+        finally:
+            bar.done()
+            try:
+                save_checkpoint()  # the state at the start of the last step taken
+            except OSError as err:
+                say(comm, f"fsi: could not write the checkpoint: {err}")
+            writer.close()
+            sim.close()
+        if stopped:
+            if last_row["t"] is not None and abs(last_row["t"] - sim.t) > 1e-9 * case.time.dt:
+                stopped += f"; the last row written is t = {last_row['t']:g} s"
+            say(comm, f"stopped: {stopped} (results so far are in {outdir}; "
+                      f"continue with fsi run ... --resume)")
+        if done:
+            say(comm, f"done: {done}")
+        if case.output.figures and comm.rank == 0:
+            from fsi import plots
+
+            try:
+                plots.draw(outdir)
+            except Exception as err:  # a figure must never lose the results
+                print(f"fsi: figures failed: {err}", file=sys.stderr)
+        comm.barrier()
     return RunSummary(sim.step_index, sim.t, time.perf_counter() - start, stopped,
                       sim.dt_stable, dict(sim.timings.values))
+
+
+@contextlib.contextmanager
+def _stop_on_signals(guard: Guard, comm: MPI.Comm, enabled: bool = True) -> Iterator[None]:
+    """SIGINT and SIGTERM ask the run to stop at the next safe point (the guard); a
+    second one says it is already stopping. The previous handlers are restored after,
+    so a signal while the figures are drawn is no traceback either."""
+    if not enabled or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        name = signal.Signals(signum).name
+        if guard.request is None:
+            guard.request = "Ctrl-C" if name == "SIGINT" else name
+            print(f"fsi: {name}: stopping after this step (a checkpoint is kept)",
+                  file=sys.stderr, flush=True)
+        else:
+            print(f"fsi: {name}: already stopping", file=sys.stderr, flush=True)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)

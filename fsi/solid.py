@@ -31,7 +31,7 @@ import ufl
 from petsc4py import PETSc
 
 from fsi import materials
-from fsi.linalg import SolverError, check, mumps_lu
+from fsi.linalg import SolverAborted, SolverError, check, mumps_lu
 from fsi.petsc_options import OptionsScope, OptionValue, merged
 
 
@@ -108,18 +108,23 @@ class Solid:
         prefix: str = "fsi_svk_",
         predictor: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None,
         petsc_options: Mapping[str, OptionValue] | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ) -> None:
         """PETSc options go under ``prefix`` (the simulation gives particle k
         ``fsi_svk_k_``): SNES options directly, its LU ``lu_``, mass ``mass_``,
         extension ``extend_``, eigensolver ``eps_``/``st_`` (:meth:`default_petsc_options`,
         overridden by ``petsc_options`` and by PETSC_OPTIONS). ``body_force`` [m/s^2]
         is constant or a function of time (evaluated at the substep times).
-        ``predictor(u, v, tau)`` is an optional Newton start for a substep."""
+        ``predictor(u, v, tau)`` is an optional Newton start for a substep;
+        ``should_stop()``, asked at every Newton iteration, aborts the solve
+        (:class:`fsi.linalg.SolverAborted`) when it says so."""
         self.mesh = mesh
         self.law = law
         self.density = density
         self.prefix = prefix
         self.predictor = predictor
+        self._should_stop = should_stop
+        self._aborted = False
         self._options = OptionsScope(prefix, merged(self.default_petsc_options(),
                                                     petsc_options))
         V = dolfinx.fem.functionspace(mesh, ("Lagrange", degree, (2,)))
@@ -289,6 +294,9 @@ class Solid:
 
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> int:
         xnorm, snorm, fnorm = norms
+        if self._should_stop is not None and self._should_stop():
+            self._aborted = True
+            return int(PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_DOMAIN)
         if it == 0:
             self._f0 = fnorm
             return 0
@@ -309,9 +317,13 @@ class Solid:
     def _newton(self, guess: np.ndarray, what: str) -> None:
         x = self.J.createVecRight()
         x.array[:] = guess[: x.getLocalSize()]
+        self._aborted = False
         self.snes.solve(None, x)
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
+        if self._aborted:
+            x.destroy()
+            raise SolverAborted(f"the {what}'s Newton solve was stopped")
         if reason > 0 and self.snes.getIterationNumber() > 6:
             self._age[self._call.substep] = self.LAG  # slow with the kept Jacobian: anew
         if reason <= 0 and self._stale:

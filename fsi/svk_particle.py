@@ -13,7 +13,7 @@ velocity field, ``omega = int rho x' x v' / int rho |x'|^2``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -108,12 +108,14 @@ class SVKParticle:
     def __init__(self, shape: geometries.Shape, law: materials.HyperelasticLaw,
                  density: float, size: float, center: np.ndarray, angle: float,
                  damping_ratio: float = 0.0, prefix: str = "fsi_svk_",
-                 petsc_options: Mapping[str, OptionValue] | None = None) -> None:
+                 petsc_options: Mapping[str, OptionValue] | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> None:
         self.shape = shape
         self.youngs_modulus = law.youngs_modulus
         mesh = reference_mesh(shape, size, angle, center)
         self.solver = Solid(mesh, law, density, length_scale=shape.length, prefix=prefix,
-                            predictor=self._rigid_predictor, petsc_options=petsc_options)
+                            predictor=self._rigid_predictor, petsc_options=petsc_options,
+                            should_stop=should_stop)
         if damping_ratio > 0.0:
             w1, w2 = self.solver_frequencies()
             self.solver.set_damping(*rayleigh_coefficients(w1, w2, damping_ratio))
@@ -137,7 +139,8 @@ class SVKParticle:
 
     @classmethod
     def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, prefix: str = "fsi_svk_",
-                  petsc_options: Mapping[str, OptionValue] | None = None) -> SVKParticle:
+                  petsc_options: Mapping[str, OptionValue] | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> SVKParticle:
         law = materials.make_law(p.law, p.youngs_modulus, p.poisson_ratio, p.plane)
         # default: size_near, but at least four elements through the thickness so a
         # slender particle can bend
@@ -145,7 +148,7 @@ class SVKParticle:
         size = mesh.solid_size if mesh.solid_size > 0 else min(mesh.size_near,
                                                                 0.25 * shape.width)
         out = cls(shape, law, p.density, size, np.array(p.center), np.radians(p.angle),
-                  p.damping_ratio, prefix, petsc_options)
+                  p.damping_ratio, prefix, petsc_options, should_stop)
         out.bend(p.curvature)
         return out
 
