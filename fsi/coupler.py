@@ -131,6 +131,8 @@ class Simulation:
         self.window_center = 0.0
         self.dt_stable: float | None = None
         self.loops_now: list[np.ndarray] = []
+        self.end = case.time.end  # the run's end time (Simulation.run may change it)
+        self.dt_prev: float | None = None  # the last step taken [s]
 
     def _scheme(self) -> CouplingScheme:
         cp = self.case.coupling
@@ -320,21 +322,30 @@ class Simulation:
             dissipation=self.fluid.dissipation(),
         )
 
+    def _dt(self) -> float:
+        """time.dt, but the last step lands on time.end exactly (shorter if dt does not
+        divide it)."""
+        dt = self.case.time.dt
+        left = self.end - self.t
+        return left if dt > left > 1e-9 * dt else dt
+
     def advance(self, loads: FluidLoads) -> None:
         """t_n -> t_n+1: the rigid bodies (implicit), then the deformable particles by
         the coupling scheme; a failed step leaves the deformable particles at t_n."""
-        dt = self.case.time.dt
+        dt = self._dt()
+        ratio = dt / self.dt_prev if self.dt_prev else 1.0
         t0 = time.perf_counter()
         bodies = [p.checkpoint() for p in self.rigid]
         history = self.integrator.checkpoint() if self.integrator is not None else {}
         if self.integrator is not None:
             assert loads.F0 is not None and loads.A is not None
-            self.integrator.step(loads.F0, loads.A, dt, self.t)
+            self.integrator.step(loads.F0, loads.A, dt, self.t, ratio)
         if self.scheme is not None:
             start = [p.snapshot() for p in self.flexible]
             step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
                              [self._moving(k) for k in range(len(self.particles))],
-                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf)
+                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf,
+                             ratio)
             try:
                 result = self.scheme.advance(step)
             except (SolverError, CouplingDiverged, SimulationStopped, StepAborted) as err:
@@ -351,6 +362,7 @@ class Simulation:
                 self.coupling_log.append((result.iterations, result.residual))
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
+        self.dt_prev = dt
         self.step_index += 1
 
     def _stopped(self, err: Exception) -> SimulationStopped:
@@ -397,6 +409,7 @@ class Simulation:
         last = self.last_coupling
         return {
             "t": self.t, "step_index": self.step_index, "window_center": self.window_center,
+            "dt_prev": self.dt_prev,
             "dt_stable": self.dt_stable,
             "particles": [p.checkpoint() for p in self.particles],
             "integrator": self.integrator.checkpoint() if self.integrator else {},
@@ -410,6 +423,7 @@ class Simulation:
         """Continue from :meth:`checkpoint`'s state."""
         self.t, self.step_index = float(state["t"]), int(state["step_index"])
         self.window_center = float(state["window_center"])
+        self.dt_prev = None if state["dt_prev"] is None else float(state["dt_prev"])
         self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
         if len(state["particles"]) != len(self.particles):
             raise ValueError("the checkpoint holds another number of particles")
@@ -434,6 +448,7 @@ class Simulation:
         ``at_step_start(self)`` is called at the start of every step, before its mesh
         (where a checkpoint is taken and a stop request honoured)."""
         end = self.case.time.end if end is None else end
+        self.end = end
         dt = self.case.time.dt
         first = True
         if self.integrator is not None and self.step_index == 0:

@@ -54,6 +54,7 @@ class StepInput:
     forces: list[np.ndarray]  # nodal forces at the current velocities
     base: list[np.ndarray | None]  # fluid Dirichlet data: rigid bodies' velocity, else None
     inertia_time: float  # min m/R of the deformable particles [s] (inf: none)
+    ratio: float = 1.0  # dt / the previous step's (the last step may be shorter)
 
 
 @dataclass
@@ -116,8 +117,9 @@ class GeometricChange:
     extrapolated from the last two meshes as for rigid particles (second order):
     background force and rigid-mode responses at the same material nodes."""
 
-    def __init__(self, solids: list[Deformable], now: _Modes, prev: _Modes | None) -> None:
-        self.solids, self.now, self.prev = solids, now, prev
+    def __init__(self, solids: list[Deformable], now: _Modes, prev: _Modes | None,
+                 ratio: float = 1.0) -> None:
+        self.solids, self.now, self.prev, self.ratio = solids, now, prev, ratio
 
     def __call__(self, j: int, frac: float, v: np.ndarray) -> np.ndarray:
         if self.prev is None:
@@ -125,6 +127,8 @@ class GeometricChange:
         d_bg = self.now.background[j] - self.prev.background[j]
         d_modes = self.now.modes[j] - self.prev.modes[j]
         q = self.solids[j].rigid_rates(self.now.loads[j], v)
+        if self.ratio != 1.0:
+            frac = frac * self.ratio
         return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
 
 
@@ -152,7 +156,7 @@ class StrongScheme(CouplingScheme):
     # ------------------------------------------------------------------ one step
     def advance(self, step: StepInput) -> CouplingResult:
         modes = self._rigid_modes(step)
-        geometric = GeometricChange(self.solids, modes, self._prev)
+        geometric = GeometricChange(self.solids, modes, self._prev, step.ratio)
         self._prev = modes
         self.before(step)
         self._release(step, modes)

@@ -159,14 +159,20 @@ class RigidIntegrator:
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.previous = (np.array(state["F0"]), np.array(state["A"])) if state else None
 
-    def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0) -> None:
-        """Advance q, v, a from t by dt given F(v) = F0 + A v on the current configuration."""
+    def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0,
+             ratio: float = 1.0) -> None:
+        """Advance q, v, a from t by dt given F(v) = F0 + A v on the current configuration;
+        ``ratio`` = dt / (the previous step), for the extrapolation of F0 and A."""
         if self.previous is None:
             F0h, Ah, F01, A1 = F0, A, F0, A
-        else:
+        elif ratio == 1.0:
             F0p, Ap = self.previous
             F0h, Ah = 1.5 * F0 - 0.5 * F0p, 1.5 * A - 0.5 * Ap
             F01, A1 = 2.0 * F0 - F0p, 2.0 * A - Ap
+        else:  # a shorter last step: linear extrapolation over the unequal steps
+            F0p, Ap = self.previous
+            F0h, Ah = F0 + 0.5 * ratio * (F0 - F0p), A + 0.5 * ratio * (A - Ap)
+            F01, A1 = F0 + ratio * (F0 - F0p), A + ratio * (A - Ap)
         self.previous = (F0.copy(), A.copy())
         M = self.M
         q0, v0 = self._gather("q"), self._gather("v")
