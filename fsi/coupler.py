@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import NamedTuple, overload
 
 from mpi4py import MPI
 
@@ -94,7 +94,7 @@ class Simulation:
     coupling scheme. ``particles`` (default: the case's, :func:`fsi.models.make`) may
     be any objects implementing :mod:`fsi.particle`'s protocols."""
 
-    def __init__(self, case: Case, comm: MPI.Comm = MPI.COMM_WORLD,
+    def __init__(self, case: Case, comm: MPI.Intracomm = MPI.COMM_WORLD,
                  particles: list[Particle] | None = None) -> None:
         self.case = case
         self.comm = comm
@@ -148,6 +148,12 @@ class Simulation:
             p.close()
 
     # ------------------------------------------------------------------ geometry
+    @overload
+    def _snap(self, a: np.ndarray) -> np.ndarray: ...
+
+    @overload
+    def _snap(self, a: float) -> float: ...
+
     def _snap(self, a: np.ndarray | float) -> np.ndarray | float:
         """Round the geometry handed to gmsh to q = 1e-5 of the boundary mesh size.
 

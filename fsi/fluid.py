@@ -58,7 +58,7 @@ class StokesSolver:
 
     def __init__(
         self,
-        comm: MPI.Comm,
+        comm: MPI.Intracomm,
         flow: Flow,
         timings: Timings | None = None,
         body_force: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -156,7 +156,7 @@ class StokesSolver:
         tdim = mesh.topology.dim
         W = dolfinx.fem.functionspace(mesh, self.element)
         self.W = W
-        mu = dolfinx.fem.Constant(mesh, PETSc.ScalarType(self.flow.viscosity))
+        mu = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(self.flow.viscosity))
         subdomains: dict = {}
         if not self.flow.dirichlet_outlet:
             mesh.topology.create_connectivity(tdim - 1, tdim)
@@ -171,11 +171,11 @@ class StokesSolver:
             # undisturbed p = G (x_datum - x), so the outlet pressure is minus the
             # outlet-datum pressure at x_datum
             p_out = -self.flow.pressure(np.array([[pressure_datum], [0.0]]), x1)[0]
-            pc = dolfinx.fem.Constant(mesh, PETSc.ScalarType(p_out))
+            pc = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(p_out))
             L = dolfinx.fem.create_form(self.compiled_out, [W], mesh, subdomains, {},
                                         {self.p_out: pc})
             self.b_out = dolfinx.fem.petsc.assemble_vector(L)
-            self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         t1 = time.perf_counter()
         K = dolfinx.fem.petsc.assemble_matrix(form)
         K.assemble()
@@ -240,10 +240,11 @@ class StokesSolver:
         self.b_body = None
         if self.compiled_L is not None:
             f = dolfinx.fem.Function(dolfinx.fem.functionspace(mesh, self.f_element))
+            assert self.body_force is not None  # compiled_L is made only with one
             f.interpolate(self.body_force)
             L = dolfinx.fem.create_form(self.compiled_L, [W], mesh, {}, {self.f_coeff: f}, {})
             self.b_body = dolfinx.fem.petsc.assemble_vector(L)
-            self.b_body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            self.b_body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         self.timings.add("assembly", (t1 - t0) + (t2 - t1) + (t3 - t2))
         self.timings.add("factorization", t4 - t3)
 
@@ -284,6 +285,7 @@ class StokesSolver:
                 continue
             for c in range(2):
                 g[itf.dofs[c]] = vel[itf.point[c], c]
+        assert self.K is not None
         self.K.mult(self.g.x.petsc_vec, self.b)
         self.b.scale(-1.0)
         if self.b_body is not None:
@@ -307,7 +309,8 @@ class StokesSolver:
         each)."""
         t0 = time.perf_counter()
         n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
-        B = PETSc.Mat().createDense([(n_loc, n_glob), (PETSc.DECIDE, m)], comm=self.comm)
+        B = PETSc.Mat().createDense(((n_loc, n_glob), (PETSc.DECIDE, m)),
+                                    comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
         B.setUp()
         barr = B.getDenseArray()
         for j in range(m):
@@ -362,6 +365,7 @@ class StokesSolver:
         ends up holding the last solution. With ``keep`` the solutions are kept
         (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
         """
+        assert self.ksp is not None
         xarr = self._solve_columns(
             self.ksp, len(problems), lambda j, col: self._rhs(*problems[j], col), "Stokes solve")
         t0 = time.perf_counter()
@@ -383,6 +387,7 @@ class StokesSolver:
 
     def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
         """Consistent nodal forces on each particle: minus the momentum residual K x."""
+        assert self.K is not None
         self.K.mult(xv, self.r)
         if self.b_body is not None:
             self.r.axpy(-1.0, self.b_body)
@@ -417,6 +422,7 @@ class StokesSolver:
         self.bc_free_owned = bc[bc < self.n_owned]
         imap = self.W.dofmap.index_map
         rows = imap.local_to_global(self.bc_free_owned).astype(PETSc.IntType)
+        assert self.K is not None
         K_free = self.K.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
         self.K_free = K_free
@@ -439,6 +445,7 @@ class StokesSolver:
             vel, walls, forces = problems[j]
             self._rhs(vel, walls, col, dict(zip(self.free, forces, strict=True)),
                       self.bc_free_owned)
+        assert self.ksp_free is not None
         xarr = self._solve_columns(self.ksp_free, len(problems), fill,
                                    "Stokes solve (free interfaces)")
         t0 = time.perf_counter()

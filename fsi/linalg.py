@@ -13,7 +13,7 @@ class SolverError(RuntimeError):
 
 def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
     """A KSP (preonly + MUMPS LU, options under ``prefix``) with ``A`` factorised."""
-    ksp = PETSc.KSP().create(comm)
+    ksp = PETSc.KSP().create(comm)  # type: ignore[arg-type]  # petsc4py takes mpi4py comms
     ksp.setOptionsPrefix(prefix)
     ksp.setOperators(A)
     ksp.setType("preonly")
@@ -33,5 +33,5 @@ def check(ksp: PETSc.KSP, what: str) -> None:
     """Raise unless the last solve of ``ksp`` converged and MUMPS reported no error."""
     reason = ksp.getConvergedReason()
     info = ksp.getPC().getFactorMatrix().getMumpsInfog(1)
-    if reason <= 0 or info < 0:
+    if not ksp.is_converged or info < 0:
         raise SolverError(f"{what} failed: KSP reason {reason}, INFOG(1) = {info}")

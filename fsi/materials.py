@@ -19,13 +19,21 @@ import ufl
 class HyperelasticLaw(Protocol):
     """What the solid needs of a material law."""
 
-    youngs_modulus: float
-    poisson_ratio: float
-    plane: str
+    # read-only: the laws are frozen dataclasses
+    @property
+    def youngs_modulus(self) -> float: ...
+
+    @property
+    def poisson_ratio(self) -> float: ...
+
+    @property
+    def plane(self) -> str: ...
+
     # True: the energy is defined only for J = det F > 0 (it has ln J); the solid then
     # makes inverted elements give NaN, so Newton fails and retries instead of
     # converging to a mirrored state (J from C alone cannot tell J < 0)
-    positive_jacobian_only: bool
+    @property
+    def positive_jacobian_only(self) -> bool: ...
 
     @property
     def lame(self) -> tuple[float, float]: ...

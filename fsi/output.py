@@ -172,7 +172,7 @@ def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.
     import pyvista as pv
 
     V = vec.function_space
-    topo, cells, x = dolfinx.plot.vtk_mesh(V)
+    topo, cells, x = dolfinx.plot.vtk_mesh(V)  # type: ignore[arg-type]  # singledispatch overload
     grid = pv.UnstructuredGrid(topo, cells, x)
     values = np.zeros((x.shape[0], 3))
     values[:, :2] = vec.x.array.reshape(-1, 2)[: x.shape[0]]

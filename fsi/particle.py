@@ -19,7 +19,7 @@ model is one new module implementing one of the two protocols
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -81,10 +81,14 @@ class ParticleRow:
 class Particle(Protocol):
     """Common to every particle model."""
 
-    coupling: ClassVar[str]  # "rigid" | "deformable"
     shape: geometries.Shape
     mass: float  # kg/m
     inertia: float  # polar moment about the centroid, kg m^2/m
+
+    @property
+    def coupling(self) -> str:
+        """How it couples, "rigid" | "deformable" (a class attribute of the model)."""
+        ...
 
     @property
     def center(self) -> np.ndarray: ...

@@ -39,7 +39,7 @@ def crossings(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
     A sweep in x: each edge of ``a`` is tested against the edges of ``b`` whose x-range
     can meet its own, O((n + m) log m + candidates)."""
     same = b is None
-    b = a if same else b
+    b = a if b is None else b
     p0, p1 = a, np.roll(a, -1, axis=0)
     q0, q1 = b, np.roll(b, -1, axis=0)
     m = len(b)

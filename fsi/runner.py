@@ -36,7 +36,7 @@ def say(comm: MPI.Comm, text: str) -> None:
         print(text, flush=True)
 
 
-def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
              progress: bool | None = None, slow_step: float = 60.0) -> RunSummary:
     """Run ``case``; results go to ``outdir`` as the run goes. A strongly coupled step
     running over ``slow_step`` seconds says where it is, every ``slow_step`` seconds."""
@@ -49,15 +49,17 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     start = time.perf_counter()
     stopped: str | None = None
 
-    turn = {"last": None, "total": 0.0}
+    turn_last: float | None = None
+    turn_total = 0.0
 
     def turned() -> float:
         """How far particle 0 has turned [deg] (its turn_angle, unwrapped)."""
+        nonlocal turn_last, turn_total
         a = sim.particles[0].turn_angle()
-        if turn["last"] is not None:
-            turn["total"] += (a - turn["last"] + np.pi) % (2 * np.pi) - np.pi
-        turn["last"] = a
-        return abs(np.degrees(turn["total"]))
+        if turn_last is not None:
+            turn_total += (a - turn_last + np.pi) % (2 * np.pi) - np.pi
+        turn_last = a
+        return abs(np.degrees(turn_total))
 
     fields_time: dict[str, float | None] = {"t": None}
 
@@ -95,6 +97,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
                       f"estimated stable time step 3 m/R = {s.dt_stable:.4g} s; "
                       f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
+            assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
             say(comm, f"explicit coupling: estimated stable time step 3 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
             if case.time.dt > s.dt_stable:

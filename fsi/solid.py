@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import cast
 
 from mpi4py import MPI
 
@@ -190,10 +191,10 @@ class Solid:
         self._setup_snes()
         self.newton_iterations = 0  # Newton iterations so far (all solves)
         self.newton_retries = 0  # Newton solves that needed the line-search retry
-        self._step_u = np.zeros(0)  # u at the start of the step _K_ext and Js are for
+        self._step_u: np.ndarray = np.zeros(0)  # u at the start of the step _K_ext and Js are for
         self._initialized = False  # a(0) made consistent
         self._reactions: list[np.ndarray] = []
-        self.v_half = np.zeros(0)
+        self.v_half: np.ndarray = np.zeros(0)
         self.t = 0.0
 
     @staticmethod
@@ -218,7 +219,7 @@ class Solid:
 
     def set_damping(self, alpha: float, beta: float) -> None:
         """Rayleigh coefficients of C = alpha M + beta K (Eq. 3.14)."""
-        self.alpha.value, self.beta.value = alpha, beta
+        self.alpha.value, self.beta.value = np.asarray(alpha), np.asarray(beta)
 
     # ------------------------------------------------------------------ SNES
     def _setup_snes(self) -> None:
@@ -235,7 +236,7 @@ class Solid:
         snes.setOptionsPrefix(self.prefix)
         snes.setFunction(self._residual, self.b)
         snes.setJacobian(self._jacobian, self.J)
-        snes.setConvergenceTest(self._converged)
+        snes.setConvergenceTest(self._converged)  # type: ignore[arg-type]  # stubs: reasons are int
         ksp = snes.getKSP()
         ksp.setType("preonly")
         # LU of the solid Jacobian, corrected by Woodbury for the low-rank implicit
@@ -259,7 +260,8 @@ class Solid:
         self.uk.x.scatter_forward()
         with b.localForm() as bl:
             bl.set(0.0)
-        dolfinx.fem.petsc.assemble_vector(b, self.R_form)
+        # the stubs see only the singledispatch base signature assemble_vector(form)
+        dolfinx.fem.petsc.assemble_vector(b, self.R_form)  # type: ignore[arg-type]
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
         if self._call.lowrank is not None:
             # implicit part of the fluid load: F (Q (v(u) - v_ref)), v(u) = B0 u + v_known
@@ -268,7 +270,7 @@ class Solid:
             b.array[:] -= (F @ (Q @ (vel - vref)))[: b.getLocalSize()]
         dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self._active_bcs], x0=[x],
                                         alpha=-1.0)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         dolfinx.fem.petsc.set_bc(b, self._active_bcs, x, -1.0)
 
     def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
@@ -284,7 +286,8 @@ class Solid:
             return  # J unchanged: the LU is reused
         self._age[i] = 1
         J.zeroEntries()
-        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self._active_bcs)
+        # the stubs see only the singledispatch base signature assemble_matrix(form, bcs)
+        dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self._active_bcs)  # type: ignore[misc, arg-type]
         J.assemble()
 
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> int:
@@ -312,9 +315,9 @@ class Solid:
         self.snes.solve(None, x)
         reason = self.snes.getConvergedReason()
         self.newton_iterations += self.snes.getIterationNumber()
-        if reason > 0 and self.snes.getIterationNumber() > 6:
+        if self.snes.is_converged and self.snes.getIterationNumber() > 6:
             self._age[self._call.substep] = self.LAG  # slow with the kept Jacobian: anew
-        if reason <= 0 and self._stale:
+        if not self.snes.is_converged and self._stale:
             # the kept Jacobian did not do: exact Newton from the same start
             self._fresh = True
             x.array[:] = guess[: x.getLocalSize()]
@@ -324,7 +327,7 @@ class Solid:
                 self.newton_iterations += self.snes.getIterationNumber()
             finally:
                 self._fresh = False
-        if reason <= 0:
+        if not self.snes.is_converged:
             # retry once from the same start with a backtracking line search (large
             # strains: plain Newton can overshoot into compressed, unstable SVK states)
             self.newton_retries += 1
@@ -342,7 +345,7 @@ class Solid:
                 ls.setType(kind)
                 self.snes.setTolerances(max_it=self._max_it)
                 self._fresh = False
-        if reason <= 0:
+        if not self.snes.is_converged:
             x.destroy()
             raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")
         x.copy(self.uk.x.petsc_vec)
@@ -353,8 +356,8 @@ class Solid:
     def solve_static(self, loads: np.ndarray | None = None) -> None:
         """Equilibrium under the body force and nodal loads (no inertia)."""
         self.f_ext.x.array[:] = 0.0 if loads is None else loads
-        self.inertia_on.value = 0.0
-        self.A0.value = self.B0.value = 0.0
+        self.inertia_on.value = np.asarray(0.0)
+        self.A0.value = self.B0.value = np.asarray(0.0)
         self.a_known.x.array[:] = 0.0
         self.v_known.x.array[:] = 0.0
         self._newton(self.u.x.array.copy(), "static solve")
@@ -368,8 +371,8 @@ class Solid:
             self.a.x.array[:] = 0.0
             return
         self.f_ext.x.array[:] = loads
-        self.inertia_on.value = 0.0
-        self.A0.value = self.B0.value = 0.0
+        self.inertia_on.value = np.asarray(0.0)
+        self.A0.value = self.B0.value = np.asarray(0.0)
         self.uk.x.array[:] = self.u.x.array
         self.v_known.x.array[:] = self.v.x.array
         self.a_known.x.array[:] = 0.0
@@ -408,7 +411,7 @@ class Solid:
                          self.newton_retries - retries)
 
     def _bathe(self, dt: float) -> None:
-        self.inertia_on.value = 1.0
+        self.inertia_on.value = np.asarray(1.0)
         self._reactions = []
         if not np.array_equal(self.u.x.array, self._step_u):
             # a new step (not a coupling iteration's redo): new Jacobians and extension
@@ -417,7 +420,7 @@ class Solid:
             self._step_u = self.u.x.array.copy()
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
-        self.A0.value, self.B0.value = 16.0 / dt**2, 4.0 / dt
+        self.A0.value, self.B0.value = np.asarray(16.0 / dt**2), np.asarray(4.0 / dt)
         if self._body_force_at is not None:
             self.g.value = self._body_force_at(self.t + 0.5 * dt)
         self._use_substep(0)
@@ -429,7 +432,7 @@ class Solid:
         vh = 4.0 / dt * (uh - un) - vn
         self.v_half = vh
         # substep 2: three-point backward Euler
-        self.A0.value, self.B0.value = 9.0 / dt**2, 3.0 / dt
+        self.A0.value, self.B0.value = np.asarray(9.0 / dt**2), np.asarray(3.0 / dt)
         if self._body_force_at is not None:
             self.g.value = self._body_force_at(self.t + dt)
         self._use_substep(1)
@@ -475,7 +478,7 @@ class Solid:
         if self._call.prescribed is None:
             return
         b = dolfinx.fem.petsc.assemble_vector(self.R_form)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
         self._reactions.append(b.array.reshape(-1, 2)[self._call.prescribed.nodes].copy())
         b.destroy()
@@ -524,13 +527,14 @@ class Solid:
         if self._ext_nodes is None or not np.array_equal(self._ext_nodes, nodes):
             self._ext_bcs = self.bcs + [dolfinx.fem.dirichletbc(g, nodes.astype(np.int32))]
             A.zeroEntries()
-            dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=self._ext_bcs)
+            # the stubs see only the singledispatch base signature assemble_matrix(form, bcs)
+            dolfinx.fem.petsc.assemble_matrix(A, self.K_form, bcs=self._ext_bcs)  # type: ignore[misc, arg-type]
             A.assemble()
             self._ext_nodes = nodes.copy()
         bcs = self._ext_bcs
         b = A.createVecLeft()
         dolfinx.fem.petsc.apply_lifting(b, [self.K_form], [bcs])
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         dolfinx.fem.petsc.set_bc(b, bcs)
         x = A.createVecRight()
         if self._ksp_ext is None:
@@ -548,8 +552,8 @@ class Solid:
         reference state (SLEPc shift-invert, options ``eps_``, ``st_``; rigid modes skipped)."""
         from slepc4py import SLEPc
 
-        self.inertia_on.value = 0.0
-        self.A0.value = self.B0.value = 0.0
+        self.inertia_on.value = np.asarray(0.0)
+        self.A0.value = self.B0.value = np.asarray(0.0)
         self.uk.x.array[:] = 0.0
         K = dolfinx.fem.petsc.assemble_matrix(self.J_form)
         K.assemble()
@@ -607,7 +611,7 @@ class _Woodbury:
         if self.s._call.lowrank is not None:
             F, Q, _ = self.s._call.lowrank
             U = self.s.B0.value * F
-            x, y = A.createVecs()
+            x, y = cast(tuple[PETSc.Vec, PETSc.Vec], A.createVecs())  # side None: both
             Z = np.zeros_like(U)
             for j in range(U.shape[1]):
                 x.array[:] = U[:, j]

@@ -180,29 +180,30 @@ class SVKParticle:
         """Boundary nodes in order (vertex, midside, vertex, ...), counter-clockwise."""
         mesh.topology.create_connectivity(1, 2)
         facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
-        per_facet = [dolfinx.fem.locate_dofs_topological(V, 1, [f]) for f in facets]
+        per_facet = [dolfinx.fem.locate_dofs_topological(V, 1, np.array([f], dtype=np.int32))
+                     for f in facets]
         counts: dict[int, int] = {}
         for d in per_facet:
             for n in d:
                 counts[int(n)] = counts.get(int(n), 0) + 1
-        edges = {}
+        edges: dict[int, list[tuple[int, int]]] = {}
         for d in per_facet:
             vs = [int(n) for n in d if counts[int(n)] == 2]
             mid = [int(n) for n in d if counts[int(n)] == 1]
             edges.setdefault(vs[0], []).append((vs[1], mid[0]))
             edges.setdefault(vs[1], []).append((vs[0], mid[0]))
         start = next(iter(edges))
-        loop = [start]
+        walk = [start]
         prev, cur = -1, start
         while True:
             nxt = [e for e in edges[cur] if e[0] != prev] if prev >= 0 else edges[cur][:1]
             v, m = nxt[0]
-            loop.append(m)
+            walk.append(m)
             if v == start:
                 break
-            loop.append(v)
+            walk.append(v)
             prev, cur = cur, v
-        loop = np.array(loop)
+        loop = np.array(walk)
         x = V.tabulate_dof_coordinates()[loop[0::2], :2]
         area = 0.5 * np.sum(x[:, 0] * np.roll(x[:, 1], -1) - np.roll(x[:, 0], -1) * x[:, 1])
         if area < 0:
