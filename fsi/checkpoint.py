@@ -74,7 +74,9 @@ def write(path: str | Path, state: dict[str, Any]) -> float:
     meta = json.dumps(_encode(state, arrays))
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
-        np.savez(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
+        entries: dict[str, np.ndarray] = {"meta": np.array(meta)}
+        entries.update({f"a{i}": a for i, a in enumerate(arrays)})
+        np.savez(fh, allow_pickle=False, **entries)
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)

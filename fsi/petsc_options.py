@@ -10,6 +10,7 @@ so one run's choices never leak into the next one in the same process.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 
 from petsc4py import PETSc
@@ -29,17 +30,29 @@ def _text(value: OptionValue) -> str:
     return str(value)
 
 
+def given_by_user() -> set[str]:
+    """Option names (without the dash) in the PETSC_OPTIONS environment variable."""
+    out = set()
+    for tok in os.environ.get("PETSC_OPTIONS", "").split():
+        if tok.startswith("-") and len(tok) > 1 and not tok[1].isdigit() and tok[1] != ".":
+            out.add(tok[1:])
+    return out
+
+
 class OptionsScope:
-    """The options of one solver under ``prefix`` in PETSc's database, for its lifetime."""
+    """The options of one solver under ``prefix`` in PETSc's database, for its lifetime.
+    Ours overwrite whatever the database holds under that name (a solver that was never
+    closed leaves its options behind), except the user's in PETSC_OPTIONS."""
 
     def __init__(self, prefix: str, options: Mapping[str, OptionValue]) -> None:
         self.prefix = prefix
         self._db = PETSc.Options()
         self._mine: list[str] = []
+        user = given_by_user()
         for key, value in options.items():
             name = prefix + key
-            if self._db.hasName(name):
-                continue  # given on the command line or in PETSC_OPTIONS: that wins
+            if name in user:
+                continue  # given in PETSC_OPTIONS: that wins
             self._db.setValue(name, _text(value))
             self._mine.append(name)
 

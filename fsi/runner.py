@@ -8,7 +8,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +70,26 @@ def _resumable(case: Case, outdir: Path) -> dict[str, Any]:
     return state
 
 
+@dataclass
+class _Turn:
+    """How far particle 0 has turned (unwrapped), for time.stop_after_turn."""
+
+    turn_last: float | None = None
+    turn_total: float = 0.0
+
+
+@dataclass
+class _Checkpoints:
+    """The runner's checkpoint bookkeeping: the state at the current step's start, the
+    last one written, what writing it cost [s], when [s], steps since."""
+
+    since: float
+    state: dict[str, Any] | None = None
+    written: dict[str, Any] | None = None
+    cost: float = 0.0
+    steps: int = 0
+
+
 def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
     """A nested case dict as {"section.key": value}, lists of tables indexed."""
     if isinstance(d, dict):
@@ -91,7 +111,7 @@ def resumable(case: Case, outdir: str | Path) -> dict[str, Any]:
     return _resumable(with_solver_defaults(case), Path(outdir))
 
 
-def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
+def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
              progress: bool | None = None, slow_step: float = 60.0, resume: bool = False,
              max_wall: float = 0.0, signals: bool = True) -> RunSummary:
     """Run ``case``; results go to ``outdir`` as the run goes. A strongly coupled step
@@ -113,17 +133,15 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
     start = time.perf_counter()
     stopped: str | None = None
 
-    runner = {"turn_last": None, "turn_total": 0.0}
-    if state is not None:
-        runner.update(state["runner"])
+    turn = _Turn(**state["runner"]) if state is not None else _Turn()
 
     def turned() -> float:
         """How far particle 0 has turned [deg] (its turn_angle, unwrapped)."""
         a = sim.particles[0].turn_angle()
-        if runner["turn_last"] is not None:
-            runner["turn_total"] += (a - runner["turn_last"] + np.pi) % (2 * np.pi) - np.pi
-        runner["turn_last"] = a
-        return abs(np.degrees(runner["turn_total"]))
+        if turn.turn_last is not None:
+            turn.turn_total += (a - turn.turn_last + np.pi) % (2 * np.pi) - np.pi
+        turn.turn_last = a
+        return abs(np.degrees(turn.turn_total))
 
     fields_time: dict[str, float | None] = {"t": None}
 
@@ -134,26 +152,25 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
         fields_time["t"] = t
 
     as_run, stack = case.to_dict(), versions()
-    ckpt = {"state": None, "written": None, "cost": 0.0, "since": time.perf_counter(),
-            "steps": 0}
+    ckpt = _Checkpoints(since=time.perf_counter())
 
     def save_checkpoint() -> None:
         """Write the state taken at the start of the current step (rank 0)."""
-        if ckpt["state"] is None or ckpt["written"] is ckpt["state"]:
+        if ckpt.state is None or ckpt.written is ckpt.state:
             return
         if comm.rank == 0:
-            ckpt["cost"] = checkpoint.write(outdir / checkpoint.NAME, ckpt["state"])
-        ckpt["written"], ckpt["since"], ckpt["steps"] = ckpt["state"], time.perf_counter(), 0
+            ckpt.cost = checkpoint.write(outdir / checkpoint.NAME, ckpt.state)
+        ckpt.written, ckpt.since, ckpt.steps = ckpt.state, time.perf_counter(), 0
 
     def at_step_start(s: Simulation) -> None:
         """A checkpoint of the state at t_n when due; a stop request honoured here."""
         guard.start_step()
-        ckpt["state"] = {"simulation": s.checkpoint(), "runner": dict(runner),
-                         "case": as_run, "versions": stack}
+        ckpt.state = {"simulation": s.checkpoint(), "runner": asdict(turn),
+                      "case": as_run, "versions": stack}
         n = case.output.checkpoint_every
-        ckpt["steps"] += 1
-        due = (ckpt["steps"] >= n) if n > 0 else \
-            time.perf_counter() - ckpt["since"] >= 50.0 * ckpt["cost"]
+        ckpt.steps += 1
+        due = (ckpt.steps >= n) if n > 0 else \
+            time.perf_counter() - ckpt.since >= 50.0 * ckpt.cost
         if due or s.step_index == 0:
             save_checkpoint()
         if guard.expired():
@@ -189,6 +206,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD,
                       f"estimated stable time step 3 m/R = {s.dt_stable:.4g} s; "
                       f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
+            assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
             say(comm, f"explicit coupling: estimated stable time step 3 m/R = "
                       f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
             if s.dt_stable is not None and case.time.dt > s.dt_stable:

@@ -20,12 +20,15 @@ SVK = ["particles.0.model=svk", "particles.0.density=1.3e7", "coupling.scheme=ex
        "time.dt=0.5", "time.end=1.0"]
 
 
-def test_case_options_reach_the_solvers_and_petsc_options_win(tmp_path: Path):
+def test_case_options_reach_the_solvers_and_petsc_options_win(tmp_path: Path, monkeypatch):
     case = load_case(tmp_path, BOUNDED_COUETTE, [
         *SVK, "solver.stokes.mat_mumps_icntl_14=55", "solver.svk.snes_max_it=17",
         "solver.svk.lu_mat_mumps_icntl_14=45"])
+    # what PETSC_OPTIONS="-fsi_stokes_mat_mumps_icntl_14 60" does at start-up: it wins
+    monkeypatch.setenv("PETSC_OPTIONS", "-fsi_stokes_mat_mumps_icntl_14 60")
     db = PETSc.Options()
-    db["fsi_stokes_mat_mumps_icntl_14"] = 60  # as PETSC_OPTIONS would: this wins
+    db["fsi_stokes_mat_mumps_icntl_14"] = 60
+    db["fsi_svk_0_snes_max_it"] = 99  # left behind by a solver never closed: overwritten
     try:
         sim = Simulation(with_solver_defaults(case), MPI.COMM_WORLD)
         try:
