@@ -175,6 +175,13 @@ class Mesh:
         True, help="second-order (curved) particle boundaries in the fluid",
         doc="Quadratic interface edges through the exact boundary midpoints; false: "
             "straight edges (the paper's matching apexes)")
+    max_elements: int = option(
+        200_000, help="refuse a case whose fluid mesh would have more triangles than this",
+        ge=1, doc="The estimate (from the channel window, the particles' perimeters and the "
+                  "three sizes, within ~20 % of gmsh's count) is checked before any "
+                  "meshing: a mistyped size_near would otherwise run for hours (size_near "
+                  "= 1e-6 m in the 0.04 m x 0.02 m channel: ~2.5e5 triangles, 21,000 "
+                  "interface edges, minutes a step). The shipped demos need at most ~5,000")
 
 
 @dataclass
@@ -285,6 +292,16 @@ def _check_case(case: Case) -> None:
                 f"short axis {p.length / p.aspect_ratio:g} m must be >= 2 mesh.size_near",
             )
         polys.append(p.shape_object().placed(np.array(p.center), math.radians(p.angle)))
+    m = case.mesh
+    est = layout.estimate_triangles(case.channel.length * case.channel.height,
+                                    [p.shape_object().perimeter() for p in case.particles],
+                                    m.size_near, m.size_far, m.refine_distance)
+    if est > m.max_elements:
+        raise fail(src, "mesh.size_near", m.size_near,
+                   f"the fluid mesh would have ~{est:.3g} triangles (size_near "
+                   f"{m.size_near:g} m, size_far {m.size_far:g} m, refine_distance "
+                   f"{m.refine_distance:g} m), over mesh.max_elements = {m.max_elements}: "
+                   "check the sizes (SI units: m), or raise mesh.max_elements")
     found = layout.problems(polys, h, -half, half, gap)
     # a particle's own placement first (in particle order), then pairs
     found.sort(key=lambda q: q.kind == "too_close")

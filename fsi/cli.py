@@ -149,12 +149,41 @@ def main(argv: list[str] | None = None) -> int:
     return run_main(args)
 
 
+def _check_input(args: argparse.Namespace, source: Path, out: Path, resume: bool
+                 ) -> str | None:
+    """Why the run cannot start (None: it can): the case, the checkpoint to resume
+    from, the results directory."""
+    from fsi.case import CaseError, load
+
+    try:
+        case = load(source, args.set)
+    except CaseError as err:
+        return str(err)
+    if resume:
+        from fsi.checkpoint import CheckpointError
+        from fsi.runner import resumable
+
+        try:
+            resumable(case, out)
+        except CheckpointError as err:
+            return str(err)
+    else:
+        try:
+            busy = out.is_dir() and any(out.iterdir())
+        except OSError:
+            busy = False
+        if busy and not args.force:
+            return (f"{out}: results directory is not empty (use --force to overwrite, "
+                    "--resume to continue)")
+    return writable_dir(out)
+
+
 def writable_dir(out: Path) -> str | None:
     """Why ``out`` cannot be a results directory (None: it can): made if missing, and a
     file written and removed in it, before any work starts."""
-    if out.exists() and not out.is_dir():
-        return f"{out}: exists and is not a directory"
     try:
+        if out.exists() and not out.is_dir():
+            return f"{out}: exists and is not a directory"
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".fsi-write-test"
         probe.write_text("ok")
@@ -166,42 +195,25 @@ def writable_dir(out: Path) -> str | None:
 
 def run_main(args: argparse.Namespace) -> int:
     """``fsi run`` and ``fsi resume``: 0 done, 1 stopped early, 2 bad input."""
-    from fsi.case import CaseError, load
-
-    resume = args.command == "resume" or args.resume
-    out = Path(args.results if args.command == "resume" else args.output)
-    source = out / "case.toml" if args.command == "resume" else Path(args.case)
-    try:
-        case = load(source, args.set)
-    except CaseError as err:
-        print(f"fsi: {err}", file=sys.stderr)
-        return 2
-    if resume:
-        from fsi.checkpoint import CheckpointError
-        from fsi.runner import resumable
-
-        try:
-            resumable(case, out)
-        except CheckpointError as err:
-            print(f"fsi: {err}", file=sys.stderr)
-            return 2
-    else:
-        try:
-            busy = out.is_dir() and any(out.iterdir())
-        except OSError:
-            busy = False
-        if busy and not args.force:
-            print(f"fsi: {out}: results directory is not empty (use --force to overwrite, "
-                  "--resume to continue)", file=sys.stderr)
-            return 2
-    if (why := writable_dir(out)) is not None:
-        print(f"fsi: {why}", file=sys.stderr)
-        return 2
-
     from mpi4py import MPI
 
     from fsi.runner import run_case, say
 
+    comm = MPI.COMM_WORLD
+    resume = args.command == "resume" or args.resume
+    out = Path(args.results if args.command == "resume" else args.output)
+    source = out / "case.toml" if args.command == "resume" else Path(args.case)
+    # rank 0 checks the input and the results directory, the others learn its verdict
+    # (each rank probing the directory itself would race with the others)
+    error = _check_input(args, source, out, resume) if comm.rank == 0 else None
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        if comm.rank == 0:
+            print(f"fsi: {error}", file=sys.stderr)
+        return 2
+    from fsi.case import load
+
+    case = load(source, args.set)
     comm = MPI.COMM_WORLD
     summary = run_case(case, out, comm, progress=False if args.quiet else None,
                        resume=resume, max_wall=args.max_wall)

@@ -114,3 +114,19 @@ def _nearest(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     near = np.concatenate([((a[i:i + 256, None] - b[None]) ** 2).sum(-1).min(axis=1)
                            for i in range(0, len(a), 256)])  # in chunks: loops can be long
     return _point(a[int(np.argmin(near))])
+
+
+def estimate_triangles(window_area: float, perimeters: Sequence[float], near: float,
+                       far: float, distance: float) -> float:
+    """Triangles gmsh makes for the fluid (measured within ~20 %, under): 2.31 A / h^2
+    (equilateral triangles) over the size field, which grows linearly from ``near`` at
+    a particle's boundary (perimeter P) to ``far`` at ``distance`` from it."""
+    r = np.linspace(0.0, distance, 401)
+    h = near + (far - near) * r / max(distance, 1e-300)
+    band = 0.0
+    band_area = 0.0
+    for P in perimeters:
+        ring = P + 2.0 * np.pi * r  # length of the curve at distance r
+        band += float(np.trapezoid(ring / h**2, r)) if distance > 0 else 0.0
+        band_area += P * distance + np.pi * distance**2
+    return 2.31 * (band + max(window_area - band_area, 0.0) / far**2)
