@@ -24,7 +24,8 @@ from fsi import layout, schema
 from fsi.schema import CaseError, Scalar, fail, option, section
 
 __all__ = [
-    "Case", "CaseError", "Channel", "Coupling", "Flow", "Mesh", "Output", "Particle",
+    "Case", "CaseError", "Channel", "Contact", "Coupling", "Flow", "Mesh", "Output",
+    "Particle",
     "Solver", "Time", "apply_override", "from_dict", "load", "parse_override", "to_toml",
 ]
 
@@ -101,6 +102,13 @@ class Particle:
             "S = mu (I - C^-1) + lambda ln(J) C^-1 (same small-strain limit; stays stable "
             "under strong compression, where SVK's stress turns over)")
 
+    velocity: list[float] = option(
+        factory=lambda: [0.0, 0.0], help="rigid only: initial velocity [vx, vy]",
+        unit="m/s",
+        doc="The particle starts with this velocity (and no rotation); the fluid starts "
+            "with it too (Stokes flow has no memory), so only an inertial (heavy) particle "
+            "keeps it for a while (its time m/R)")
+
     def shape_object(self) -> geometries.Shape:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
 
@@ -172,6 +180,30 @@ class Mesh:
 
 
 @dataclass
+class Contact:
+    model: str = option(
+        "repulsive", help="short-range repulsion between particles and at the walls",
+        choices=("repulsive", "none"),
+        doc="repulsive: the Glowinski-Pan-Hesla-Joseph (1999) force with a barrier, "
+            "F = k s^2 / (1 - s), s = (range - gap) / (range - min_gap), along the line "
+            "between the closest boundary points, implicit for rigid particles, explicit "
+            "nodal loads for svk ones; the run stops only below half of min_gap "
+            "(docs/design.md, Contact). none: the run stops when particles come closer "
+            "than half of mesh.size_near (contact is not modelled)")
+    range: float = option(
+        0.0, help="gap below which the force acts (0: 3 mesh.size_near)", unit="m", ge=0.0,
+        also="range > min_gap")
+    min_gap: float = option(
+        0.0, help="gap the force cannot push through (0: mesh.size_near)", unit="m", ge=0.0,
+        doc="At mesh.size_near, at least two fluid elements span the gap")
+    stiffness: float = option(
+        0.0, help="force scale k per unit depth (0: from the flow)", unit="N/m", ge=0.0,
+        doc="Default max(mu U, m U^2 / (range - min_gap)): U the flow's velocity scale "
+            "(Couette: shear rate x longest particle; Poiseuille: max_speed; at least the "
+            "fastest initial particle velocity), m the heaviest particle's mass per depth")
+
+
+@dataclass
 class Output:
     every: int = option(10, help="write fields every this many steps (and at the end); "
                                  "0: never", ge=0)
@@ -209,6 +241,7 @@ class Case:
     time: Time = section(Time)
     coupling: Coupling = section(Coupling)
     mesh: Mesh = section(Mesh)
+    contact: Contact = section(Contact)
     output: Output = section(Output)
     solver: Solver = section(Solver)
     source: str = "<case>"
@@ -253,9 +286,23 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
             if "aspect_ratio" in p:
                 raise fail(src, f"{label}.aspect_ratio", part.aspect_ratio, "a square has 1")
             part.aspect_ratio = 1.0
+        if part.model != "rigid" and any(part.velocity):
+            raise fail(src, f"{label}.velocity", part.velocity,
+                       "only a rigid particle can start moving (model = \"rigid\")")
         case.particles.append(part)
     _check_case(case)
+    _check_contact(case)
     return case
+
+
+def _check_contact(case: Case) -> None:
+    """contact.range > contact.min_gap, with the defaults of the keys left at 0."""
+    c, h = case.contact, case.mesh.size_near
+    rng, gmin = c.range or 3.0 * h, c.min_gap or h
+    if rng <= gmin:
+        key = "contact.range" if c.range else "contact.min_gap"
+        raise fail(case.source, key, c.range if c.range else c.min_gap,
+                   f"contact.range ({rng:g} m) must be > contact.min_gap ({gmin:g} m)")
 
 
 def _check_case(case: Case) -> None:

@@ -26,7 +26,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi import flows, layout, models
+from fsi import contact, flows, layout, models
 from fsi.case import Case
 from fsi.coupling import (
     CouplingDiverged,
@@ -115,6 +115,8 @@ class Simulation:
         self.rigid: list[RigidBody] = [self.particles[k] for k in self.rigid_idx]  # type: ignore[misc]
         self.flexible: list[Deformable] = [self.particles[k] for k in self.flexible_idx]  # type: ignore[misc]
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
+        # [contact]: the repulsive force (None: model = "none", a close pair stops)
+        self.contact = contact.from_case(case, [p.mass for p in self.particles])
         self.scheme: CouplingScheme | None = self._scheme() if self.flexible else None
         self.strong = isinstance(self.scheme, StrongScheme)
         self.split = self.scheme.name if self.strong else None  # type: ignore[union-attr]
@@ -177,12 +179,16 @@ class Simulation:
         a boundary crossing itself (gmsh then never returns), or another particle, a
         wall or the window's end closer than half of mesh.size_near."""
         h, gap = 0.5 * self.case.channel.height, 0.5 * self.case.mesh.size_near
-        found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2))
+        floor = gap if self.contact is None else self.contact.floor  # contact
+        found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2),
+                                contact_gap=floor)
         if not found:
             return
         q, t = found[0], f"t = {self.t:g} s"
         k = q.particles[-1]
         x, y = q.point
+        if self.contact is not None and q.kind in ("too_close", "wall"):  # contact
+            raise SimulationStopped(contact.stop_message(q.kind, t, q.particles, floor))
         raise SimulationStopped({
             "self_crossing": f"{t}: particle {k}'s boundary crosses itself near "
                              f"({x:.4g}, {y:.4g}) m: the solid has folded over (an element "
@@ -319,12 +325,13 @@ class Simulation:
         t0 = time.perf_counter()
         if self.integrator is not None:
             assert loads.F0 is not None and loads.A is not None
-            self.integrator.step(loads.F0, loads.A, dt, self.t)
+            self.integrator.step(loads.F0, loads.A, dt, self.t, self._contact_wrench())
         if self.scheme is not None:
             start = [p.snapshot() for p in self.flexible]
             step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
                              [self._moving(k) for k in range(len(self.particles))],
-                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf)
+                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf,
+                             contact=self._contact_loads())
             try:
                 result = self.scheme.advance(step)
             except (SolverError, CouplingDiverged, SimulationStopped) as err:
@@ -337,6 +344,22 @@ class Simulation:
         self.timings.add("solid", time.perf_counter() - t0)
         self.t += dt
         self.step_index += 1
+
+    # ------------------------------------------------------------------ contact
+    def _contact_wrench(self) -> contact.ContactWrench | None:
+        """The rigid bodies' contact wrench as a function of their dofs (implicit)."""
+        if self.contact is None or not self.rigid:
+            return None
+        q = np.concatenate([p.q for p in self.rigid])
+        return self.contact.rigid_wrench([p.loop_points() for p in self.particles],
+                                         self.rigid_idx, q)
+
+    def _contact_loads(self) -> list[np.ndarray] | None:
+        """The deformable particles' contact loads at t_n (explicit), or None."""
+        if self.contact is None:
+            return None
+        return self.contact.nodal_loads([p.loop_points() for p in self.particles],
+                                        self.flexible_idx)
 
     def _stopped(self, err: Exception) -> SimulationStopped:
         if isinstance(err, SimulationStopped):
@@ -389,7 +412,8 @@ class Simulation:
             loads = self.prepare()  # remesh at t_n, Stokes: nodal forces, F0 + A v
             if first and self.integrator is not None and self.step_index == 0:
                 assert loads.F0 is not None and loads.A is not None
-                self.integrator.initial_acceleration(loads.F0, loads.A, self.t)
+                self.integrator.initial_acceleration(loads.F0, loads.A, self.t,
+                                                     self._contact_wrench())
             first = False
             rec = self.record(loads)  # the state at t_n
             if on_step is not None:

@@ -53,6 +53,13 @@ class StepInput:
     forces: list[np.ndarray]  # nodal forces at the current velocities
     base: list[np.ndarray | None]  # fluid Dirichlet data: rigid bodies' velocity, else None
     inertia_time: float  # min m/R of the deformable particles [s] (inf: none)
+    # contact loads (2n, 2) on each deformable particle (loop order of ``idx``), held
+    # over the step (explicit, fsi.contact), or None
+    contact: list[np.ndarray] | None = None
+
+    def contact_load(self, j: int) -> np.ndarray | float:
+        """Deformable particle j's contact load (0.0 without contact)."""
+        return 0.0 if self.contact is None else self.contact[j]
 
 
 @dataclass
@@ -96,8 +103,9 @@ class Explicit(CouplingScheme):
     name = "explicit"
 
     def advance(self, step: StepInput) -> CouplingResult:
-        for k, p in zip(self.idx, self.solids, strict=True):
-            p.step(step.dt, InterfaceLoads.held(step.forces[k]))
+        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+            f = step.forces[k] if step.contact is None else step.forces[k] + step.contact[j]
+            p.step(step.dt, InterfaceLoads.held(f))
         return CouplingResult(0, float("nan"), [float("nan")] * len(self.solids))
 
 
@@ -282,8 +290,9 @@ class LoadSplit(StrongScheme):
         self._fluid = (fh, f1)
         new_h, new_1 = [], []
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
-            loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]),
-                                   f1[k] + geometric(j, 1.0, v1[j]),
+            c = step.contact_load(j)  # contact, explicit
+            loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]) + c,
+                                   f1[k] + geometric(j, 1.0, v1[j]) + c,
                                    modes.loads[j], (vh[j], v1[j]))
             res = p.step(step.dt, loads)
             new_h.append(res.v_half)
@@ -336,9 +345,10 @@ class MotionSplit(StrongScheme):
             rh, r1 = res.reactions
             react.append(r1)
             # the fluid on this mesh must supply the reaction less the extrapolated
-            # geometric change
-            need_h.append(rh - geometric(j, 0.5, vh[j]))
-            need_1.append(r1 - geometric(j, 1.0, v1[j]))
+            # geometric change and the contact load (explicit)
+            c = step.contact_load(j)
+            need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
+            need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
         self._solid = (need_h, react)
         new_h, new_1 = self.fluid.solve_free([(step.base, True, need_h),
                                               (step.base, True, need_1)])

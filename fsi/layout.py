@@ -60,13 +60,16 @@ class LayoutProblem:
 
 def problems(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: float,
              gap: float, self_crossing: bool = False,
-             strides: Sequence[int] = (1,)) -> list[LayoutProblem]:
+             strides: Sequence[int] = (1,),
+             contact_gap: float | None = None) -> list[LayoutProblem]:
     """Problems of the closed boundaries ``loops`` (each (n, 2), m) in the channel
     |y| < half_height, x0 < x < x1: a particle must keep ``gap`` [m] from the walls,
-    the window's ends and every other particle. With ``self_crossing`` each loop (and
-    each ``loop[::s]`` for s in ``strides``) is also checked for crossing itself.
-    Empty when the layout is fine."""
+    the window's ends and every other particle (``contact_gap``, if given, from the
+    walls and the other particles: the floor of :mod:`fsi.contact`'s force). With
+    ``self_crossing`` each loop (and each ``loop[::s]`` for s in ``strides``) is also
+    checked for crossing itself. Empty when the layout is fine."""
     out: list[LayoutProblem] = []
+    near = gap if contact_gap is None else contact_gap
     if self_crossing:
         for k, lp in enumerate(loops):
             for s in strides:
@@ -80,17 +83,17 @@ def problems(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: flo
     for k in range(len(loops)):
         for j in range(k):
             d = polygon.distance(loops[k], loops[j])
-            if d < gap:
+            if d < near:
                 out.append(LayoutProblem(
                     "too_close", (j, k), _nearest(loops[k], loops[j]),
-                    f"particles {j} and {k} are {d:.4g} m apart, closer than {gap:g} m"))
+                    f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m"))
     for k, lp in enumerate(loops):
         top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
-        if lp[top, 1] > half_height - gap or lp[bottom, 1] < -half_height + gap:
+        if lp[top, 1] > half_height - near or lp[bottom, 1] < -half_height + near:
             i = top if lp[top, 1] - half_height > -half_height - lp[bottom, 1] else bottom
             out.append(LayoutProblem(
                 "wall", (k,), _point(lp[i]),
-                f"particle {k} is within {gap:g} m of a wall (walls at y = +-{half_height:g}"
+                f"particle {k} is within {near:g} m of a wall (walls at y = +-{half_height:g}"
                 " m)"))
         left, right = int(np.argmin(lp[:, 0])), int(np.argmax(lp[:, 0]))
         if lp[left, 0] < x0 + gap or lp[right, 0] > x1 - gap:

@@ -24,7 +24,9 @@ def _rigid(case: case_mod.Case, k: int) -> Particle:
     p = case.particles[k]
     shape = p.shape_object()
     q = np.array([p.center[0], p.center[1], np.radians(p.angle)])
-    return RigidParticle(shape, p.density, n_boundary(shape.perimeter(), case.mesh.size_near), q)
+    v = np.array([p.velocity[0], p.velocity[1], 0.0])
+    return RigidParticle(shape, p.density, n_boundary(shape.perimeter(), case.mesh.size_near), q,
+                         v)
 
 
 def _svk(case: case_mod.Case, k: int) -> Particle:

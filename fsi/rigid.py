@@ -9,10 +9,17 @@ three-point backward Euler), the velocity implicit, so the scheme is stable at
 any density and time step. ``F0`` and ``A`` depend on the configuration; at the
 substep times they are extrapolated linearly from the last two meshes, which
 keeps the scheme second order with one mesh per step.
+
+A contact wrench Fc(q) (:mod:`fsi.contact`, a function of the configuration, with its
+Jacobian K = dFc/dq) is implicit too: linearised at the start of each substep,
+Fc(q) ~ Fc(q_s) + K (q - q_s), and q at the substep's end is linear in its velocity
+(q_h = q0 + dt/4 (v0 + v_h); q1 = (dt v1 - q0 + 4 q_h) / 3), so each substep stays one
+linear solve.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,6 +117,10 @@ class RigidParticle:
         pass
 
 
+# the contact wrench on all bodies at their dofs q (3N,): (Fc, dFc/dq), None when zero
+Contact = Callable[[np.ndarray], "tuple[np.ndarray, np.ndarray] | None"]
+
+
 class RigidIntegrator:
     """Bathe two-substep integration of all rigid bodies, jointly (3N dofs); a body's
     prescribed velocities (:meth:`RigidBody.prescribed_velocity`) replace its equations
@@ -141,14 +152,17 @@ class RigidIntegrator:
             v[fixed] = given[fixed]
             self._scatter("v", v)
 
-    def initial_acceleration(self, F0: np.ndarray, A: np.ndarray, t: float = 0.0) -> None:
-        """a(0) = M^-1 (F0 + A v) for the free dofs (prescribed ones: 0)."""
+    def initial_acceleration(self, F0: np.ndarray, A: np.ndarray, t: float = 0.0,
+                             contact: Contact | None = None) -> None:
+        """a(0) = M^-1 (F0 + A v + Fc) for the free dofs (prescribed ones: 0)."""
         v = self._gather("v")
         fixed = ~np.isnan(self._prescribed(t))
         a = np.zeros_like(v)
         free = ~fixed
+        c = None if contact is None else contact(self._gather("q"))
+        F = F0 + A @ v if c is None else F0 + A @ v + c[0]
         if free.any():
-            a[free] = np.linalg.solve(self.M[np.ix_(free, free)], (F0 + A @ v)[free])
+            a[free] = np.linalg.solve(self.M[np.ix_(free, free)], F[free])
         self._scatter("a", a)
 
     def checkpoint(self) -> dict[str, Any]:
@@ -159,8 +173,10 @@ class RigidIntegrator:
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.previous = (np.array(state["F0"]), np.array(state["A"])) if state else None
 
-    def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0) -> None:
-        """Advance q, v, a from t by dt given F(v) = F0 + A v on the current configuration."""
+    def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0,
+             contact: Contact | None = None) -> None:
+        """Advance q, v, a from t by dt given F(v) = F0 + A v on the current configuration,
+        and the ``contact`` wrench (implicit; None, or None from it: no contact)."""
         if self.previous is None:
             F0h, Ah, F01, A1 = F0, A, F0, A
         else:
@@ -170,13 +186,28 @@ class RigidIntegrator:
         self.previous = (F0.copy(), A.copy())
         M = self.M
         q0, v0 = self._gather("q"), self._gather("v")
+        c0 = None if contact is None else contact(q0)
         # substep 1: trapezoidal rule over dt/2
-        vh = _solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h),
-                    self._prescribed(t + 0.5 * dt))
+        if c0 is None:
+            vh = _solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h),
+                        self._prescribed(t + 0.5 * dt))
+        else:  # Fc(q_h) ~ Fc0 + K dt/4 (v0 + v_h)
+            Fc, K = c0
+            e = 0.25 * dt
+            vh = _solve(M - e * Ah - e * e * K,
+                        M @ v0 + e * (F0 + A @ v0 + F0h + 2.0 * Fc) + e * e * K @ v0,
+                        self._prescribed(t + 0.5 * dt))
         qh = q0 + 0.25 * dt * (v0 + vh)
         # substep 2: three-point backward Euler over the whole step
-        v1 = _solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt,
-                    self._prescribed(t + dt))
+        ch = None if contact is None else contact(qh)
+        if ch is None:
+            v1 = _solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt,
+                        self._prescribed(t + dt))
+        else:  # Fc(q1) ~ Fc(q_h) + K (q1 - q_h), q1 - q_h = dt/3 v1 + (q_h - q0)/3
+            Fc, K = ch
+            v1 = _solve(3.0 * M / dt - A1 - dt / 3.0 * K,
+                        F01 + Fc + K @ (qh - q0) / 3.0 - M @ (v0 - 4.0 * vh) / dt,
+                        self._prescribed(t + dt))
         q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
         a1 = (v0 - 4.0 * vh + 3.0 * v1) / dt
         self._scatter("q", q1)
