@@ -91,14 +91,16 @@ def _pvd(case_dir: Path) -> list[tuple[float, str]]:
 
 
 def snapshots(cases: list[tuple[str, Path]], n: int, path: Path, half_width: float,
-              coarse: bool, follow: bool = True) -> Path | None:
+              coarse: bool, follow: bool = True, t_max: float | None = None,
+              ) -> Path | None:
     """pyvista: pressure around the particles (the holes in the fluid mesh) at ``n``
     output times (columns) of each case (rows; label, case dir), as the paper's
-    snapshot figures; saved to ``path`` and, for the full run, docs/images/paper/."""
+    snapshot figures; saved to ``path`` and, for the full run, docs/images/paper/.
+    ``t_max``: only output times up to this."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
-    steps = [_pvd(d) for _, d in cases]
+    steps = [[(t, s) for t, s in _pvd(d) if t_max is None or t <= t_max] for _, d in cases]
     if not all(steps):
         return None
     cols = min(n, min(len(s) for s in steps))

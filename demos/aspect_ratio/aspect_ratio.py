@@ -40,15 +40,14 @@ from IPython.display import Image, Markdown, display  # noqa: E402
 
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
-from paper_common import (markdown_table, results_dir, run, save, series,  # noqa: E402
-                          setup, snapshots)
+import paper_common as pc  # noqa: E402
 
 from fsi import theory  # noqa: E402
 
 pv.set_jupyter_backend("static")
 pv.OFF_SCREEN = True
-coarse, root = setup(here, "aspect_ratio")
-out = results_dir(root, "aspect_ratio", coarse)
+coarse, root = pc.setup(here, "aspect_ratio")
+out = pc.results_dir(root, "aspect_ratio", coarse)
 # coarse: the ellipses only, a 0.15 mm mesh at the particle (2 edges across the
 # aspect-9 one), three steps of 1 s
 COARSE = ["mesh.size_near=0.00015", "mesh.size_far=0.004", "time.dt=1.0", "time.end=3.0",
@@ -60,10 +59,10 @@ print(f"results in {out}")
 # ## Run the study
 
 # %%
-rows = run(here / "study.toml", out, coarse, COARSE, COARSE_VARY)
-display(Markdown(markdown_table(rows, ["case", "status", "steps", "wall_s",
+rows = pc.run(here / "study.toml", out, coarse, COARSE, COARSE_VARY)
+display(Markdown(pc.markdown_table(rows, ["case", "status", "steps", "wall_s",
                                        "half_turn_time", "mean_angular_velocity"])))
-ts = {(r["particles.0.shape"], r["particles.0.aspect_ratio"]): series(out, r["case"])
+ts = {(r["particles.0.shape"], r["particles.0.aspect_ratio"]): pc.series(out, r["case"])
       for r in rows}
 
 # %% [markdown]
@@ -93,7 +92,7 @@ for ax in (ax1, ax2):
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
 fig.tight_layout()
-display(Image(filename=str(save(fig, out, "aspect_ratio_angle.png", coarse))))
+display(Image(filename=str(pc.save(fig, out, "aspect_ratio_angle.png", coarse))))
 
 # %% [markdown]
 # ## Fig. 4.8: the rectangles at the same times
@@ -101,7 +100,7 @@ display(Image(filename=str(save(fig, out, "aspect_ratio_angle.png", coarse))))
 # %%
 cases = [(f"{s}, re {r:g}", out / "cases" / c["case"])
          for (s, r), c in zip(ts, rows, strict=True) if s == "rectangle" or coarse]
-snap = snapshots(cases, 5, out / "figures" / "aspect_ratio_snapshots.png", 0.003, coarse)
+snap = pc.snapshots(cases, 5, out / "figures" / "aspect_ratio_snapshots.png", 0.003, coarse)
 if snap is not None:
     display(Image(filename=str(snap)))
 

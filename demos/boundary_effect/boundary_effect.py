@@ -39,15 +39,14 @@ from IPython.display import Image, Markdown, display  # noqa: E402
 
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
-from paper_common import (markdown_table, results_dir, run, save, series,  # noqa: E402
-                          setup, snapshots)
+import paper_common as pc  # noqa: E402
 
 from fsi import theory  # noqa: E402
 
 pv.set_jupyter_backend("static")
 pv.OFF_SCREEN = True
-coarse, root = setup(here, "boundary_effect")
-out = results_dir(root, "boundary_effect", coarse)
+coarse, root = pc.setup(here, "boundary_effect")
+out = pc.results_dir(root, "boundary_effect", coarse)
 # coarse: a 1 mm mesh at the particle, three steps of 1 s
 COARSE = ["mesh.size_near=0.001", "time.dt=1.0", "time.end=3.0",
           "time.stop_after_turn=0", "output.every=1"]
@@ -57,11 +56,11 @@ print(f"results in {out}")
 # ## Run the study
 
 # %%
-rows = run(here / "study.toml", out, coarse, COARSE)
-display(Markdown(markdown_table(rows, ["case", "status", "steps", "wall_s",
+rows = pc.run(here / "study.toml", out, coarse, COARSE)
+display(Markdown(pc.markdown_table(rows, ["case", "status", "steps", "wall_s",
                                        "half_turn_time", "mean_angular_velocity"])))
 bounded, unbounded = (r["case"] for r in rows)  # the study's zip order
-b, u = series(out, bounded), series(out, unbounded)
+b, u = pc.series(out, bounded), pc.series(out, unbounded)
 
 # %% [markdown]
 # ## Fig. 4.4: angle against time, bounded and unbounded, with Jeffery's orbit
@@ -80,14 +79,15 @@ ax.set_title("9 mm ellipse, aspect 3, G = 0.15 1/s (paper Fig. 4.4)")
 ax.grid(alpha=0.3)
 ax.legend()
 fig.tight_layout()
-display(Image(filename=str(save(fig, out, "boundary_effect_angle.png", coarse))))
+display(Image(filename=str(pc.save(fig, out, "boundary_effect_angle.png", coarse))))
 
 # %% [markdown]
 # ## Pressure around the particle (bounded above, unbounded below)
 
 # %%
-snap = snapshots([("bounded", out / "cases" / bounded), ("unbounded", out / "cases" / unbounded)],
-                 4, out / "figures" / "boundary_effect_snapshots.png", 0.012, coarse)
+snap = pc.snapshots([("bounded", out / "cases" / bounded),
+                     ("unbounded", out / "cases" / unbounded)], 4,
+                    out / "figures" / "boundary_effect_snapshots.png", 0.012, coarse)
 if snap is not None:
     display(Image(filename=str(snap)))
 

@@ -50,12 +50,12 @@ from IPython.display import Image, Markdown, display  # noqa: E402
 
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
-from paper_common import markdown_table, results_dir, run, save, series, setup  # noqa: E402
+import paper_common as pc  # noqa: E402
 
-coarse, root = setup(here, "density")
-out = results_dir(root, "density", coarse)
-out_long = results_dir(root, "density-long", coarse)
-out_svk = results_dir(root, "density-svk", coarse)
+coarse, root = pc.setup(here, "density")
+out = pc.results_dir(root, "density", coarse)
+out_long = pc.results_dir(root, "density-long", coarse)
+out_svk = pc.results_dir(root, "density-svk", coarse)
 # coarse: the lightest and the heaviest, a 1 mm mesh, three steps of 0.1 s; svk: the
 # two schemes at 1300 kg/m^3, two steps of the paper's 0.03 s
 COARSE = ["mesh.size_near=0.001", "mesh.size_far=0.004", "time.dt=0.1", "time.end=0.3",
@@ -73,20 +73,20 @@ print(f"results in {out}, {out_long}, {out_svk}")
 # %%
 keys = ["case", "status", "steps", "end_time", "wall_s", "half_turn_time",
         "mean_angular_velocity", "mean_coupling_iterations", "message"]
-rows = run(here / "study.toml", out, coarse, COARSE, COARSE_VARY)
-display(Markdown(markdown_table(rows, keys[:-2])))
+rows = pc.run(here / "study.toml", out, coarse, COARSE, COARSE_VARY)
+display(Markdown(pc.markdown_table(rows, keys[:-2])))
 if not coarse:
-    rows_long = run(here / "study_long.toml", out_long, coarse, COARSE)
-    display(Markdown(markdown_table(rows_long, keys[:-2])))
-rows_svk = run(here / "study_svk.toml", out_svk, coarse, COARSE_SVK, COARSE_SVK_VARY)
-display(Markdown(markdown_table(rows_svk, keys)))
+    rows_long = pc.run(here / "study_long.toml", out_long, coarse, COARSE)
+    display(Markdown(pc.markdown_table(rows_long, keys[:-2])))
+rows_svk = pc.run(here / "study_svk.toml", out_svk, coarse, COARSE_SVK, COARSE_SVK_VARY)
+display(Markdown(pc.markdown_table(rows_svk, keys)))
 
 # %% [markdown]
 # ## Fig. 4.10 a-c: angle, angular velocity, angular acceleration (rigid, dt = 0.03 s)
 
 # %%
 dens = [r["particles.0.density"] for r in rows]
-ts = {d: series(out, r["case"]) for d, r in zip(dens, rows, strict=True)}
+ts = {d: pc.series(out, r["case"]) for d, r in zip(dens, rows, strict=True)}
 fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
 colors = plt.cm.viridis(np.linspace(0, 0.95, len(dens)))
 for (d, s), c in zip(ts.items(), colors, strict=True):
@@ -104,7 +104,7 @@ axes[2].set_yscale("symlog", linthresh=1e-4)
 axes[0].legend(fontsize="x-small", title="density [kg/m^3]")
 fig.suptitle("9 mm rectangle, aspect 3, 2h = 0.02 m, rigid, dt = 0.03 s (paper Fig. 4.10)")
 fig.tight_layout()
-display(Image(filename=str(save(fig, out, "density_fig_4_10.png", coarse))))
+display(Image(filename=str(pc.save(fig, out, "density_fig_4_10.png", coarse))))
 
 # %% [markdown]
 # ## The whole half turn (rigid, dt = 0.25 s) and the svk model's two couplings
@@ -113,7 +113,7 @@ display(Image(filename=str(save(fig, out, "density_fig_4_10.png", coarse))))
 fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
 if not coarse:
     for r in rows_long:
-        s = series(out_long, r["case"])
+        s = pc.series(out_long, r["case"])
         d = r["particles.0.density"]
         axes[0].plot(s["time"], -np.degrees(s["angle"]), lw=1.5, label=f"1300 x {d / 1300:g}")
         axes[1].plot(s["time"], -s["angular_velocity"], lw=1.5, label=f"1300 x {d / 1300:g}")
@@ -121,7 +121,7 @@ if not coarse:
     axes[0].set_ylabel("angle turned [deg]")
     axes[1].set_ylabel("clockwise angular velocity [rad/s]")
 for r in rows_svk:
-    s = series(out_svk, r["case"])
+    s = pc.series(out_svk, r["case"])
     d = r["particles.0.density"]
     ls = "-" if r["coupling.scheme"] == "strong" else "--"
     end = "" if r["status"] == "done" else f" ({r['status']} at t = {r['end_time']:g} s)"
@@ -136,7 +136,7 @@ for ax in axes:
     if ax.lines:
         ax.legend(fontsize="x-small")
 fig.tight_layout()
-display(Image(filename=str(save(fig, out, "density_long_svk.png", coarse))))
+display(Image(filename=str(pc.save(fig, out, "density_long_svk.png", coarse))))
 
 # %% [markdown]
 # ## Check: when does the density matter?
@@ -158,14 +158,14 @@ for d, s in ts.items():
           f"after 1 s max |w - w(1300)| {dw:.3g} rad/s "
           f"({100 * dw / np.abs(ref['angular_velocity'][:n][late]).mean():.3g} % of |w|)")
 if not coarse:
-    long = {r["particles.0.density"]: (r, series(out_long, r["case"])) for r in rows_long}
+    long = {r["particles.0.density"]: (r, pc.series(out_long, r["case"])) for r in rows_long}
     for d, (r, s) in long.items():
         t20 = s["time"] >= 20.0
         print(f"long, 1300 x {d / 1300:g}: half turn {r['half_turn_time']:.3f} s; "
               f"mean |w| from 20 s to the half turn "
               f"{np.abs(s['angular_velocity'][t20 & (np.abs(s['angle']) <= np.pi)]).mean():.5f}")
 for r in rows_svk:
-    s = series(out_svk, r["case"])
+    s = pc.series(out_svk, r["case"])
     alpha = np.abs(s["angular_acceleration"][s["time"] > 0.5]) if r["status"] == "done" \
         else np.abs(s["angular_acceleration"])
     print(f"svk {r['coupling.scheme']:8s} 1300 x {r['particles.0.density'] / 1300:g}: "

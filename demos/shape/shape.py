@@ -37,13 +37,12 @@ from IPython.display import Image, Markdown, display  # noqa: E402
 
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
-from paper_common import (markdown_table, results_dir, run, save, series,  # noqa: E402
-                          setup, snapshots)
+import paper_common as pc  # noqa: E402
 
 pv.set_jupyter_backend("static")
 pv.OFF_SCREEN = True
-coarse, root = setup(here, "shape")
-out = results_dir(root, "shape", coarse)
+coarse, root = pc.setup(here, "shape")
+out = pc.results_dir(root, "shape", coarse)
 # coarse: a 0.25 mm mesh at the particle, three steps of 1 s
 COARSE = ["mesh.size_near=0.00025", "mesh.size_far=0.004", "time.dt=1.0", "time.end=3.0",
           "time.stop_after_turn=0", "output.every=1"]
@@ -53,10 +52,10 @@ print(f"results in {out}")
 # ## Run the study
 
 # %%
-rows = run(here / "study.toml", out, coarse, COARSE)
-display(Markdown(markdown_table(rows, ["case", "status", "steps", "wall_s",
+rows = pc.run(here / "study.toml", out, coarse, COARSE)
+display(Markdown(pc.markdown_table(rows, ["case", "status", "steps", "wall_s",
                                        "half_turn_time", "mean_angular_velocity"])))
-ell, rect = series(out, "shape=ellipse"), series(out, "shape=rectangle")
+ell, rect = pc.series(out, "shape=ellipse"), pc.series(out, "shape=rectangle")
 
 # %% [markdown]
 # ## Fig. 4.5: angle against time; and the angular velocity along the orbit
@@ -77,13 +76,13 @@ for ax in (ax1, ax2):
     ax.grid(alpha=0.3)
     ax.legend()
 fig.tight_layout()
-display(Image(filename=str(save(fig, out, "shape_angle.png", coarse))))
+display(Image(filename=str(pc.save(fig, out, "shape_angle.png", coarse))))
 
 # %% [markdown]
 # ## Fig. 4.6: the two particles at the same times (pressure around them)
 
 # %%
-snap = snapshots([("ellipse", out / "cases" / "shape=ellipse"),
+snap = pc.snapshots([("ellipse", out / "cases" / "shape=ellipse"),
                   ("rectangle", out / "cases" / "shape=rectangle")],
                  5, out / "figures" / "shape_snapshots.png", 0.003, coarse)
 if snap is not None:

@@ -1,0 +1,147 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Two particles in Couette flow (paper section 4.7, Table 4.7, Figs. 4.13-4.17)
+#
+# The paper's claims, for two 3 mm squares in bounded double Couette flow (2h = 0.02 m,
+# G = 0.15 1/s): they drift apart vertically, the vertical separation growing until
+# about 70 s; the horizontal separation grows without end (they sit in layers of
+# different speed); at first each turns more slowly than a square alone, and after
+# about 60 s at the same rate.
+#
+# `study.toml` over `two.toml`: the two squares point-symmetric about the channel
+# centre, 5 mm and (a second question) 8 mm apart in y; `study_single.toml` over
+# `single.toml`: the square alone at the upper one's start. Rigid model. By the
+# symmetry of double Couette flow, y1 + y2 = 0 and x1 + x2 = 0 for all time: the
+# notebook checks it to 1e-3 of the side. From the shell:
+# `fsi study demos/two_particles/study.toml -o results/two_particles` and
+# `fsi study demos/two_particles/study_single.toml -o results/two_particles-single`;
+# this notebook (or `python demos/two_particles/two_particles.py`) runs both (cases
+# already done are skipped) and draws the figures. `FSI_DEMO_COARSE=1`: a seconds-long
+# coarse version (the tests); `FSI_DEMO_OUTPUT`: where the results go (default
+# `results/`).
+
+# %%
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pyvista as pv  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
+here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+sys.path.insert(0, str(here.parent))
+import paper_common as pc  # noqa: E402
+
+pv.set_jupyter_backend("static")
+pv.OFF_SCREEN = True
+coarse, root = pc.setup(here, "two_particles")
+out = pc.results_dir(root, "two_particles", coarse)
+out_single = pc.results_dir(root, "two_particles-single", coarse)
+# coarse: the 5 mm pair and its single square, a 0.3 mm mesh, a 0.06 m window, three
+# steps of 1 s
+COARSE = ["mesh.size_near=0.0003", "mesh.size_far=0.004", "channel.length=0.06",
+          "time.dt=1.0", "time.end=3.0", "output.every=1"]
+COARSE_VARY = {"particles.0.center": [[0.0, -0.0025]], "particles.1.center": [[0.0, 0.0025]]}
+COARSE_SINGLE = {"particles.0.center": [[0.0, 0.0025]]}
+SIDE = 0.003  # m
+print(f"results in {out}, {out_single}")
+
+# %% [markdown]
+# ## Run the studies
+
+# %%
+keys = ["case", "status", "steps", "wall_s", "mean_angular_velocity", "max_lateral_drift"]
+rows = pc.run(here / "study.toml", out, coarse, COARSE, COARSE_VARY)
+display(Markdown(pc.markdown_table(rows, keys)))
+rows_single = pc.run(here / "study_single.toml", out_single, coarse, COARSE, COARSE_SINGLE)
+display(Markdown(pc.markdown_table(rows_single, keys)))
+pairs = []  # (y0, particle 1, particle 2, single square at particle 2's start)
+for r, rs in zip(rows, rows_single, strict=True):
+    y0 = r["particles.1.center"][1]
+    assert rs["particles.0.center"][1] == y0
+    pairs.append((y0, pc.series(out, r["case"], 0), pc.series(out, r["case"], 1),
+                  pc.series(out_single, rs["case"])))
+
+# %% [markdown]
+# ## Figs. 4.13-4.14: the two squares and the pressure around them
+
+# %%
+snap = pc.snapshots([(f"dy0 = {2e3 * pairs[0][0]:g} mm", out / "cases" / rows[0]["case"])], 4,
+                 out / "figures" / "two_particles_snapshots.png", 0.012, coarse, t_max=30.0)
+if snap is not None:
+    display(Image(filename=str(snap)))
+
+# %% [markdown]
+# ## Figs. 4.15-4.17: vertical and horizontal positions, angular velocity
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+for (y0, p1, p2, one), ls in zip(pairs, ("-", "--"), strict=False):
+    tag = f"start {1e3 * y0:g} mm"
+    axes[0].plot(p1["time"], 1e3 * p1["y"], ls, color="C0", label=f"particle 1, {tag}")
+    axes[0].plot(p2["time"], 1e3 * p2["y"], ls, color="C1", label=f"particle 2, {tag}")
+    axes[0].plot(one["time"], 1e3 * one["y"], ls, color="0.5", lw=1, label=f"alone, {tag}")
+    axes[1].plot(p1["time"], 1e3 * p1["x"], ls, color="C0", label=f"particle 1, {tag}")
+    axes[1].plot(p2["time"], 1e3 * p2["x"], ls, color="C1", label=f"particle 2, {tag}")
+    axes[2].plot(p2["time"][1:], -p2["angular_velocity"][1:], ls, color="C1",
+                 label=f"particle 2 of two, {tag}")
+    axes[2].plot(one["time"][1:], -one["angular_velocity"][1:], ls, color="0.5",
+                 label=f"single, {tag}")
+axes[0].set_ylabel("vertical position y [mm] (Fig. 4.15)")
+axes[1].set_ylabel("horizontal position x [mm] (Fig. 4.16)")
+axes[2].set_ylabel("clockwise angular velocity [rad/s] (Fig. 4.17)")
+for ax in axes:
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="x-small")
+fig.suptitle("two 3 mm squares in double Couette flow, 2h = 0.02 m, G = 0.15 1/s")
+fig.tight_layout()
+display(Image(filename=str(pc.save(fig, out, "two_particles.png", coarse))))
+
+# %% [markdown]
+# ## Check: separation, rotation against the single square, symmetry
+#
+# Vertical separation dy = y2 - y1: its growth, and when it stops (the time its rate
+# falls below 5 % of its largest); the mean angular velocity of particle 2 over the
+# first 20 s and the last 20 s against the square alone; and the symmetry
+# y1 + y2 = 0, x1 + x2 = 0 to 1e-3 of the side over the whole run.
+
+# %%
+for y0, p1, p2, one in pairs:
+    t = p1["time"]
+    dy = p2["y"] - p1["y"]
+    rate = np.gradient(dy, t)
+    k = int(np.argmax(rate))
+    after = np.nonzero((np.arange(len(t)) > k) & (rate < 0.05 * rate[k]))[0]
+    t_stop = t[after[0]] if len(after) else float("nan")
+    n = min(len(t), len(one["time"]))
+    early, late = t[:n] <= 20.0, t[:n] >= t[n - 1] - 20.0
+    w2, w1 = p2["angular_velocity"][:n], one["angular_velocity"][:n]
+    sym_y = np.abs(p1["y"] + p2["y"]).max() / SIDE
+    sym_x = np.abs(p1["x"] + p2["x"]).max() / SIDE
+    print(f"start y = +-{1e3 * y0:g} mm: dy {1e3 * dy[0]:.3f} -> {1e3 * dy[-1]:.3f} mm at "
+          f"t = {t[-1]:g} s (fastest growth {1e6 * rate[k]:.3g} um/s at t = {t[k]:g} s; "
+          f"below 5 % of that from t = {t_stop:g} s); dx {1e3 * (p2['x'] - p1['x'])[-1]:.1f} mm;"
+          f" the square alone moved {1e6 * (one['y'][-1] - one['y'][0]):+.3g} um in y")
+    print(f"   angular velocity, two / alone: first 20 s "
+          f"{w2[early].mean() / w1[early].mean():.4f}, "
+          f"last 20 s {w2[late].mean() / w1[late].mean():.4f}; "
+          f"symmetry max|y1 + y2| = {sym_y:.2e}, max|x1 + x2| = {sym_x:.2e} of the side")
+    assert sym_y < 1e-3 and sym_x < 1e-3
+    assert dy[-1] > dy[0]  # they drift apart
+assert all(r["status"] == "done" for r in rows + rows_single)
