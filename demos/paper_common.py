@@ -94,23 +94,27 @@ def snapshots(cases: list[tuple[str, Path]], n: int, path: Path, half_width: flo
               coarse: bool, follow: bool = True, t_max: float | None = None,
               ) -> Path | None:
     """pyvista: pressure around the particles (the holes in the fluid mesh) at ``n``
-    output times (columns) of each case (rows; label, case dir), as the paper's
-    snapshot figures; saved to ``path`` and, for the full run, docs/images/paper/.
+    output times common to all cases (columns) of each case (rows; label, case dir), as
+    the paper's snapshot figures; saved to ``path`` and, for the full run, docs/images/paper/.
     ``t_max``: only output times up to this."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
     steps = [[(t, s) for t, s in _pvd(d) if t_max is None or t <= t_max] for _, d in cases]
-    if not all(steps):
+    common = sorted(set.intersection(*[{t for t, _ in st} for st in steps])) if steps else []
+    if not common:
         return None
-    cols = min(n, min(len(s) for s in steps))
+    cols = min(n, len(common))
+    at_times = [common[k] for k in np.unique(np.linspace(0, len(common) - 1, cols).round()
+                                             .astype(int))]
+    cols = len(at_times)
     plotter = pv.Plotter(off_screen=True, shape=(len(cases), cols),
                          window_size=(300 * cols, 260 * len(cases)))
     for i, ((label, d), st) in enumerate(zip(cases, steps, strict=True)):
         ts = read_timeseries(d / "timeseries.csv")
-        picks = np.unique(np.linspace(0, len(st) - 1, cols).round().astype(int))
-        for j, k in enumerate(picks):
-            t, step = st[k]
+        names = dict(st)
+        for j, t in enumerate(at_times):
+            step = names[t]
             grid = pv.merge([pv.read(f) for f in sorted((d / "fields").glob(f"{step}_r*.vtu"))])
             at = np.isclose(ts["time"], t)
             cx = float(ts["x"][at].mean()) if follow and at.any() else 0.0
