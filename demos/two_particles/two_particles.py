@@ -143,11 +143,15 @@ for label, p1, p2 in pairs:
           f"symmetry max|y1 + y2| = {sym_y:.2e}, max|x1 + x2| = {sym_x:.2e} of the side")
     assert sym_y < 1e-3 and sym_x < 1e-2
 if len(rows_single) > 1:
+    # the first 20 s: the square (0.375 mm/s) is then > 2 channel heights from the ends
+    # of the 0.1 m window too
     other = pc.series(out_single, rows_single[1]["case"])
     n = min(len(alone["time"]), len(other["time"]))
-    dw = np.abs(alone["angular_velocity"][:n] - other["angular_velocity"][:n]).max()
+    first = alone["time"][:n] <= 20.0
+    dw = np.abs(alone["angular_velocity"][:n] - other["angular_velocity"][:n])[first].max()
+    dyy = np.abs(alone["y"][:n] - other["y"][:n])[first].max()
     print(f"the square alone, window {rows_single[0]['channel.length']:g} m vs "
-          f"{rows_single[1]['channel.length']:g} m: max |w difference| {dw:.2e} rad/s; "
-          f"y drift {1e6 * (alone['y'][-1] - alone['y'][0]):+.3g} vs "
-          f"{1e6 * (other['y'][-1] - other['y'][0]):+.3g} micrometres")
+          f"{rows_single[1]['channel.length']:g} m over the first 20 s: max |w difference| "
+          f"{dw:.2e} rad/s, max |y difference| {1e6 * dyy:.3g} micrometres; y drift alone "
+          f"over the run {1e6 * (alone['y'][-1] - alone['y'][0]):+.3g} micrometres")
 assert all(r["status"] == "done" for r in rows + rows_single)
