@@ -150,7 +150,7 @@ display(Image(filename=str(pc.save(fig, out, "density_long_svk.png", coarse))))
 ref = ts[dens[0]]
 for d, s in ts.items():
     n = min(len(s["time"]), len(ref["time"]))
-    late = ref["time"][:n] > 1.0
+    late = ref["time"][:n] > min(1.0, 0.5 * ref["time"][n - 1])  # after the release
     dphi = np.degrees(np.abs(s["angle"][:n] - ref["angle"][:n])).max()
     dw = (np.abs(s["angular_velocity"][:n] - ref["angular_velocity"][:n])[late].max()
           if late.any() else float("nan"))
@@ -166,8 +166,9 @@ if not coarse:
               f"{np.abs(s['angular_velocity'][t20 & (np.abs(s['angle']) <= np.pi)]).mean():.5f}")
 for r in rows_svk:
     s = pc.series(out_svk, r["case"])
-    alpha = np.abs(s["angular_acceleration"][s["time"] > 0.5]) if r["status"] == "done" \
-        else np.abs(s["angular_acceleration"])
+    after = s["time"] > min(0.5, 0.5 * s["time"][-1])  # after the release transient
+    alpha = np.abs(s["angular_acceleration"][after] if r["status"] == "done"
+                   else s["angular_acceleration"])
     print(f"svk {r['coupling.scheme']:8s} 1300 x {r['particles.0.density'] / 1300:g}: "
           f"{r['status']} at t = {r['end_time']:g} s, max |alpha| {alpha.max():.3g} rad/s^2"
           + (f"; {r['message']}" if r["message"] else ""))
