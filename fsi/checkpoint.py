@@ -73,12 +73,16 @@ def write(path: str | Path, state: dict[str, Any]) -> float:
     arrays: list[np.ndarray] = []
     meta = json.dumps(_encode(state, arrays))
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        entries: dict[str, np.ndarray] = {"meta": np.array(meta)}
-        entries.update({f"a{i}": a for i, a in enumerate(arrays)})
-        np.savez(fh, allow_pickle=False, **entries)
-        fh.flush()
-        os.fsync(fh.fileno())
+    try:
+        with open(tmp, "wb") as fh:
+            entries: dict[str, np.ndarray] = {"meta": np.array(meta)}
+            entries.update({f"a{i}": a for i, a in enumerate(arrays)})
+            np.savez(fh, allow_pickle=False, **entries)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError:
+        tmp.unlink(missing_ok=True)  # the previous checkpoint stays as it was
+        raise
     os.replace(tmp, path)
     return time.perf_counter() - t0
 

@@ -35,6 +35,7 @@ class Guard:
         self.started = clock()
         self.step_started = self.started
         self.first_steps: list[float] = []
+        self._stepping = False  # a step has started
         self.request: str | None = None  # "SIGINT", "SIGTERM": stop at the next safe point
         self.why: str | None = None
 
@@ -47,29 +48,31 @@ class Guard:
 
     def start_step(self) -> None:
         now = self.clock()
-        if len(self.first_steps) < 3 and self.step_started != self.started:
+        if len(self.first_steps) < 3 and self._stepping:
             self.first_steps.append(now - self.step_started)
         self.step_started = now
+        self._stepping = True
 
-    def _local(self) -> str | None:
+    def _local(self, step: bool = True) -> str | None:
         now = self.clock()
         if self.request is not None:
             return f"interrupted ({self.request})"
         if self.whole_run > 0 and now - self.started > self.whole_run:
             return f"the run reached its wall-clock limit --max-wall = {self.whole_run:g} s"
         limit = self.step_limit()
-        if now - self.step_started > limit:
+        if step and self._stepping and now - self.step_started > limit:
             which = ("time.max_wall_per_step" if self.per_step > 0 else
                      "the automatic step limit (50 x the first steps; set "
                      "time.max_wall_per_step)")
-            return (f"the step has run {now - self.step_started:.0f} s, over {which} = "
-                    f"{limit:.0f} s: its solver is not converging; a smaller time.dt may help")
+            return (f"the step has run {now - self.step_started:.3g} s, over {which} = "
+                    f"{limit:.3g} s: its solver is not converging; a smaller time.dt may help")
         return None
 
-    def expired(self, collective: bool = True) -> bool:
+    def expired(self, collective: bool = True, step: bool = True) -> bool:
         """Whether to stop now; ``collective``: every rank calls it here (an allreduce
-        makes them agree), else only a serial run may stop (no rank may leave alone)."""
-        why = self._local()
+        makes them agree), else only a serial run may stop (no rank may leave alone);
+        ``step``: the step's own limit counts (not between steps)."""
+        why = self._local(step)
         if self.comm.size > 1:
             if not collective:
                 return False

@@ -164,7 +164,6 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
 
     def at_step_start(s: Simulation) -> None:
         """A checkpoint of the state at t_n when due; a stop request honoured here."""
-        guard.start_step()
         ckpt.state = {"simulation": s.checkpoint(), "runner": asdict(turn),
                       "case": as_run, "versions": stack}
         n = case.output.checkpoint_every
@@ -173,9 +172,10 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
             time.perf_counter() - ckpt.since >= 50.0 * ckpt.cost
         if due or s.step_index == 0:
             save_checkpoint()
-        if guard.expired():
+        if guard.expired(step=False):
             save_checkpoint()
             raise SimulationStopped(f"t = {s.t:g} s: {guard.reason()}")
+        guard.start_step()
 
     watch = StepWatch(after=slow_step, every=slow_step)
     counts = {"newton": 0, "retries": 0}

@@ -27,7 +27,7 @@ def beam(nx: int, ny: int, body_force=(0.0, -2.0)) -> tuple[Solid, int]:
     mesh = dolfinx.mesh.create_rectangle(
         MPI.COMM_SELF, [[X0, 0.19], [0.6, 0.21]], [nx, ny], dolfinx.mesh.CellType.quadrilateral)
     s = Solid(mesh, make_law("svk", 1.4e6, 0.4), 1000.0, clamp=lambda x: np.isclose(x[0], X0),
-              body_force=body_force, length_scale=0.35)
+              body_force=body_force, length_scale=0.35, prefix="test_beam_")
     xyz = s.V.tabulate_dof_coordinates()
     return s, int(np.argmin(np.linalg.norm(xyz[:, :2] - [0.6, 0.2], axis=1)))
 
@@ -35,7 +35,9 @@ def beam(nx: int, ny: int, body_force=(0.0, -2.0)) -> tuple[Solid, int]:
 def csm1(nx: int, ny: int) -> np.ndarray:
     s, iA = beam(nx, ny)
     s.solve_static()
-    return s.u.x.array.reshape(-1, 2)[iA]
+    out = s.u.x.array.reshape(-1, 2)[iA].copy()
+    s.destroy()
+    return out
 
 
 def csm3(nx: int, ny: int, dt: float, end: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -46,6 +48,7 @@ def csm3(nx: int, ny: int, dt: float, end: float) -> tuple[np.ndarray, np.ndarra
     for k in range(n):
         s.step(dt)
         uA[k + 1] = s.u.x.array.reshape(-1, 2)[iA]
+    s.destroy()
     mean = 0.5 * (uA.max(axis=0) + uA.min(axis=0))
     amp = 0.5 * (uA.max(axis=0) - uA.min(axis=0))
     y = uA[:, 1] - mean[1]
@@ -93,7 +96,9 @@ def test_bathe_second_order_in_time():
         s, iA = beam(10, 1, lambda t: np.array([0.0, -2.0 * np.sin(np.pi * t / 0.8) ** 2]))
         for _ in range(int(round(0.4 / dt))):
             s.step(dt)
-        return s.u.x.array.reshape(-1, 2)[iA].copy()
+        out = s.u.x.array.reshape(-1, 2)[iA].copy()
+        s.destroy()
+        return out
 
     ref = tip(0.4 / 1024)
     dts = [0.4 / 8, 0.4 / 16, 0.4 / 32]
@@ -112,7 +117,7 @@ def test_lowest_elastic_frequency_free_free_beam():
 
     shape = geometries.make("rectangle", 0.1, 10.0)
     p = SVKParticle(shape, make_law("svk", 1e6, 0.0), 1000.0, 0.0025, np.zeros(2), 0.0,
-                    damping_ratio=0.02)
+                    damping_ratio=0.02, prefix="test_free_beam_")
     w1, w2 = p.solver_frequencies()
     eb1 = 4.730**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))
     eb2 = 7.853**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))
@@ -120,6 +125,7 @@ def test_lowest_elastic_frequency_free_free_beam():
     assert 0.93 < w1 / eb1 < 1.01
     assert 0.85 < w2 / eb2 < 1.01
     alpha, beta = p.solver.alpha.value, p.solver.beta.value
+    p.close()
     # Rayleigh: zeta(w) = alpha / (2 w) + beta w / 2 equals 0.02 at both frequencies
     for w in (w1, w2):
         assert abs(alpha / (2 * w) + beta * w / 2 - 0.02) < 1e-12
@@ -134,7 +140,7 @@ def test_homogeneous_deformation_stress_and_reactions(law: str):
     mesh = dolfinx.mesh.create_rectangle(MPI.COMM_SELF, [[0.0, 0.0], [1.0, 1.0]], [4, 4],
                                          dolfinx.mesh.CellType.quadrilateral)
     mat = make_law(law, 1000.0, 0.3)
-    s = Solid(mesh, mat, 1e-9)  # negligible inertia
+    s = Solid(mesh, mat, 1e-9, prefix="test_square_")  # negligible inertia
     F0 = np.array([[1.45, 0.2], [0.1, 0.75]])
     X = s.V.tabulate_dof_coordinates()[:, :2]
     on = np.nonzero(np.isclose(X[:, 0], 0) | np.isclose(X[:, 0], 1)
@@ -162,3 +168,4 @@ def test_homogeneous_deformation_stress_and_reactions(law: str):
         J = np.linalg.det(F0)
         W = 0.5 * mu * (np.trace(C) - 2) - mu * np.log(J) + 0.5 * lam * np.log(J) ** 2
     assert abs(s.energies()[0] / W - 1) < 1e-10
+    s.destroy()

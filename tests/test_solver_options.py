@@ -42,10 +42,12 @@ def test_case_options_reach_the_solvers_and_petsc_options_win(tmp_path: Path, mo
             assert lu.getMumpsIcntl(14) == 45
         finally:
             sim.close()
-        # the run's own options are gone with it; the user's one stays
-        assert not db.hasName("fsi_svk_0_snes_max_it")
-        assert not db.hasName("fsi_svk_0_lu_mat_mumps_icntl_14")
-        assert db.getInt("fsi_stokes_mat_mumps_icntl_14") == 60
+        # the run's own options are gone with it; the user's one stays (exact names:
+        # PETSc's hasName would also find a "fsi_svk_..." option for "fsi_svk_0_...")
+        left = db.getAll()
+        assert "fsi_svk_0_snes_max_it" not in left
+        assert "fsi_svk_0_lu_mat_mumps_icntl_14" not in left
+        assert left["fsi_stokes_mat_mumps_icntl_14"] == "60"
     finally:
         db.delValue("fsi_stokes_mat_mumps_icntl_14")
 
