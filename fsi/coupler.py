@@ -107,9 +107,10 @@ class Simulation:
         m = case.mesh
         # mesh.curved = false is handled by straightening the loops (see loops())
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
+        options = case.solver  # the case's [solver] tables
         self.fluid = StokesSolver(comm, self.flow, self.timings,
-                                  petsc_options=case.solver.stokes,
-                                  free_petsc_options=case.solver.stokes_free)
+                                  petsc_options=options.stokes,
+                                  free_petsc_options=options.stokes_free)
         self.particles = (models.make(case, self._solid_should_stop) if particles is None
                           else particles)
         self.rigid_idx = [k for k, p in enumerate(self.particles) if p.coupling == "rigid"]

@@ -6,10 +6,7 @@ of its result checked."""
 from __future__ import annotations
 
 import json
-import os
 import py_compile
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -59,17 +56,15 @@ def test_demo_study_expands(path: Path):
 
 
 def run_demo(script: str, cwd: Path) -> str:
-    """``demos/<script>`` in coarse mode as a subprocess in ``cwd`` (this checkout's fsi);
-    its output. It must not print VTK's X server warning (fsi.plots.quiet_vtk)."""
-    root = DEMOS.parent
-    env = dict(os.environ, FSI_DEMO_COARSE="1", OMP_NUM_THREADS="1",
-               PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
-    res = subprocess.run([sys.executable, str(DEMOS / script)], cwd=cwd, env=env,
-                         capture_output=True, text=True, timeout=600)
-    text = res.stdout + res.stderr
-    assert res.returncode == 0, text
-    assert "bad X server connection" not in text
-    return text
+    """``demos/<script>``, a jupytext notebook, executed as a notebook (nbclient, the
+    venv's ipykernel) in coarse mode, its results under ``cwd/results``; the text of
+    its outputs. It must not print VTK's X server warning (fsi.plots.quiet_vtk)."""
+    from notebooks import execute_notebook, text
+
+    nb = execute_notebook(DEMOS / script, output_dir=cwd / "results")
+    out = text(nb)
+    assert "bad X server connection" not in out
+    return out
 
 
 def test_jeffery_demo(tmp_path: Path):
@@ -84,6 +79,15 @@ def test_jeffery_demo(tmp_path: Path):
     assert abs(err) < 0.01
     assert dev < 3.0
     assert (out / "figures" / "pressure_mesh.png").is_file()
+    # its fields as a movie: a playable MP4 with one frame per output step
+    import imageio_ffmpeg
+
+    from fsi.animate import animate_dir
+
+    movie = animate_dir(out, str(tmp_path / "jeffery.mp4"))[0]
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(movie))
+    steps = len(list((out / "fields").glob("fluid_*_r0.vtu")))
+    assert frames == steps >= 3
 
 
 def test_flexible_fibre_demo(tmp_path: Path):

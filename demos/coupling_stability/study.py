@@ -40,10 +40,12 @@ from fsi import case as case_mod
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-here = Path(__file__).parent if "__file__" in globals() else Path("demos/coupling_stability")
+# run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
+here = Path(__file__).parent if "__file__" in globals() else Path.cwd()
 root = here.parent.parent
 coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
-out = Path("results") / "coupling_stability-coarse-mode" if coarse \
+out = Path(os.environ.get("FSI_DEMO_OUTPUT", "results")) / "coupling_stability-coarse-mode" \
+    if coarse \
     else root / "results" / "coupling_stability"
 images = out if coarse else root / "docs" / "images"
 quick = "--quick" in sys.argv or coarse

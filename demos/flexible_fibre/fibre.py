@@ -41,13 +41,15 @@ from fsi import plots
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-here = Path(__file__).parent if "__file__" in globals() else Path("demos/flexible_fibre")
+# run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
+here = Path(__file__).parent if "__file__" in globals() else Path.cwd()
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "bending.toml"
 coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
 COARSE = ["time.end=4.0", "time.dt=0.1", "mesh.size_far=0.003", "mesh.refine_distance=0.003",
           "output.every=10"]
-out = Path("results") / (f"fibre-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
+out = Path(os.environ.get("FSI_DEMO_OUTPUT", "results")) / (
+    f"fibre-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
 case = case_mod.load(case_file, COARSE if coarse else [])
 summary = run_case(case, out, MPI.COMM_WORLD)
 

@@ -37,12 +37,14 @@ from fsi import plots
 from fsi.output import read_timeseries
 from fsi.runner import run_case
 
-here = Path(__file__).parent if "__file__" in globals() else Path("demos/jeffery")
+# run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
+here = Path(__file__).parent if "__file__" in globals() else Path.cwd()
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "coarse.toml"
 coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
 COARSE = ["time.dt=1.0", "mesh.size_far=0.03"]
-out = Path("results") / (f"jeffery-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
+out = Path(os.environ.get("FSI_DEMO_OUTPUT", "results")) / (
+    f"jeffery-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
 case = case_mod.load(case_file, COARSE if coarse else [])
 summary = run_case(case, out, MPI.COMM_WORLD)
 
