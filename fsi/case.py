@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import geometries
-from fsi import layout, schema
+from fsi import flows, layout, schema
 from fsi.schema import CaseError, Scalar, fail, option, section
 
 __all__ = [
@@ -269,7 +269,7 @@ class Case:
     @property
     def shear_rate(self) -> float:
         """Couette shear rate wall_speed / h [1/s]."""
-        return self.flow.wall_speed / (0.5 * self.channel.height)
+        return flows.couette_shear_rate(self.flow.wall_speed, self.channel.height)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -75,8 +75,9 @@ class StokesSolver:
         self.timings = timings if timings is not None else Timings()
         self.prefix = prefix
         defaults = self.default_petsc_options()
-        self._options = [OptionsScope(prefix, merged(defaults, petsc_options)),
-                         OptionsScope(prefix + "free_", merged(defaults, free_petsc_options))]
+        self._options = [OptionsScope(prefix, merged(defaults, petsc_options))]
+        # the free-interface factorisation's, made when it is first needed
+        self._free_options = merged(defaults, free_petsc_options)
         # gmsh meshes carry an equispaced P2 coordinate element
         coord = basix.ufl.element(
             "Lagrange", "triangle", 2, basix.LagrangeVariant.equispaced, shape=(2,)
@@ -426,6 +427,8 @@ class StokesSolver:
         K_free = self.K.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
         self.K_free = K_free
+        if len(self._options) == 1:
+            self._options.append(OptionsScope(self.prefix + "free_", self._free_options))
         self.ksp_free = mumps_lu(self.comm, K_free, self.prefix + "free_",
                                  "Stokes, free interfaces")
         self.timings.add("factorization", time.perf_counter() - t0)

@@ -33,18 +33,13 @@ from fsi.matching import match_points
 from fsi.timings import Timings
 
 __all__ = ["MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
-           "gmsh_options", "particle_facets", "particle_tag", "straighten"]
+           "gmsh_options", "straighten"]
 
 OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
 
 
 class MeshingError(RuntimeError):
     """gmsh could not mesh the fluid domain."""
-
-
-def particle_tag(k: int) -> int:
-    """Facet tag of particle k's interface."""
-    return 10 + k
 
 
 def straighten(loop: np.ndarray) -> np.ndarray:
@@ -236,25 +231,3 @@ def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
         x[iq, :2] = loop[1::2][ir]
         if mesh.comm.allreduce(len(iq), op=MPI.SUM) == 0:
             raise RuntimeError(f"particle {k}: no interface midside nodes found")
-
-
-def particle_facets(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> dolfinx.mesh.MeshTags:
-    """Facet tags ``particle_tag(k)`` on each particle's interface (for surface integrals).
-
-    Exterior facets off the channel walls belong to the particle with the nearest loop.
-    """
-    tdim = mesh.topology.dim
-    mesh.topology.create_connectivity(tdim - 1, tdim)
-    facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
-    mid = dolfinx.mesh.compute_midpoints(mesh, tdim - 1, facets)[:, :2]
-    x = mesh.geometry.x
-    lo, hi = x[:, :2].min(axis=0), x[:, :2].max(axis=0)
-    tol = 1e-9 * float((hi - lo).max())
-    wall = np.any((np.abs(mid - lo) < tol) | (np.abs(mid - hi) < tol), axis=1)
-    facets, mid = facets[~wall], mid[~wall]
-    dist = np.array([np.sqrt(((mid[:, None, :] - lp[None]) ** 2).sum(-1)).min(axis=1)
-                     for lp in loops]).reshape(len(loops), len(facets))
-    owner = np.argmin(dist, axis=0) if len(loops) else np.zeros(0, dtype=int)
-    order = np.argsort(facets)
-    vals = np.array([particle_tag(int(k)) for k in owner], dtype=np.int32)
-    return dolfinx.mesh.meshtags(mesh, tdim - 1, facets[order].astype(np.int32), vals[order])

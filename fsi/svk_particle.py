@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 from mpi4py import MPI
@@ -29,6 +30,7 @@ from fsi import case as case_mod
 from fsi import materials
 from fsi.particle import InterfaceLoads, InterfaceMotion, InterfaceStep, ParticleRow
 from fsi.petsc_options import OptionValue
+from fsi.remesh import gmsh_options
 from fsi.rigid import rigid_velocity, rotation
 from fsi.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads, rayleigh_coefficients
 
@@ -37,6 +39,49 @@ def n_boundary(perimeter: float, size: float) -> int:
     """Interface vertices for a boundary element size (even, at least 16)."""
     n = max(16, int(np.ceil(perimeter / size)))
     return n + (n % 2)
+
+
+# the solid's reference mesh: quiet; all 9-node quadrilaterals (Frontal-Delaunay for
+# quads, Blossom recombination), sizes from the boundary (set by reference_mesh and
+# restored afterwards: gmsh's options are global to the session)
+SOLID_OPTIONS: Mapping[str, float] = MappingProxyType({
+    "General.Terminal": 0,
+    "Mesh.MeshSizeExtendFromBoundary": 1,
+    "Mesh.Algorithm": 8,
+    "Mesh.RecombinationAlgorithm": 1,
+    "Mesh.RecombineAll": 1,
+    "Mesh.SecondOrderLinear": 1,
+    "Mesh.SecondOrderIncomplete": 0,
+})
+
+
+def _quad_mesh(shape: geometries.Shape, verts: np.ndarray, mids: np.ndarray,
+               size: float) -> Any:
+    """gmsh's 9-node quad mesh of the polygon ``verts`` with the boundary midside nodes
+    moved to ``mids`` (one model, removed afterwards)."""
+    n = len(verts)
+    gmsh.model.add("solid")
+    try:
+        geo = gmsh.model.geo
+        pts = [geo.addPoint(float(x), float(y), 0, size) for x, y in verts]
+        lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
+        surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
+        geo.synchronize()
+        for ln in lines:
+            gmsh.model.mesh.setTransfiniteCurve(ln, 2)
+        gmsh.model.addPhysicalGroup(2, [surf], 1)
+        gmsh.model.addPhysicalGroup(1, lines, 1)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.setOrder(2)
+        types, _, _ = gmsh.model.mesh.getElements(2)
+        if list(types) != [10]:
+            raise RuntimeError(f"solid mesh of {shape.name} is not all 9-node quads: {types}")
+        for j, ln in enumerate(lines):
+            _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
+            gmsh.model.mesh.setNode(int(node_tags[0][2]), [*map(float, mids[j]), 0.0], [])
+        return gmshio.model_to_mesh(gmsh.model, MPI.COMM_SELF, 0, gdim=2)
+    finally:
+        gmsh.model.remove()
 
 
 def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolfinx.mesh.Mesh:
@@ -54,37 +99,10 @@ def reference_mesh(shape, size: float, angle: float, center: np.ndarray) -> dolf
     own = not gmsh.isInitialized()
     if own:
         gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    gmsh.model.add("solid")
     try:
-        geo = gmsh.model.geo
-        pts = [geo.addPoint(float(x), float(y), 0, size) for x, y in verts]
-        lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
-        surf = geo.addPlaneSurface([geo.addCurveLoop(lines)])
-        geo.synchronize()
-        for ln in lines:
-            gmsh.model.mesh.setTransfiniteCurve(ln, 2)
-        gmsh.model.addPhysicalGroup(2, [surf], 1)
-        gmsh.model.addPhysicalGroup(1, lines, 1)
-        opt = gmsh.option
-        opt.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
-        opt.setNumber("Mesh.MeshSizeMax", size)
-        opt.setNumber("Mesh.Algorithm", 8)
-        opt.setNumber("Mesh.RecombinationAlgorithm", 1)
-        opt.setNumber("Mesh.RecombineAll", 1)
-        opt.setNumber("Mesh.SecondOrderLinear", 1)
-        opt.setNumber("Mesh.SecondOrderIncomplete", 0)
-        gmsh.model.mesh.generate(2)
-        gmsh.model.mesh.setOrder(2)
-        types, _, _ = gmsh.model.mesh.getElements(2)
-        if list(types) != [10]:
-            raise RuntimeError(f"solid mesh of {shape.name} is not all 9-node quads: {types}")
-        for j, ln in enumerate(lines):
-            _, _, node_tags = gmsh.model.mesh.getElements(1, ln)
-            gmsh.model.mesh.setNode(int(node_tags[0][2]), [*map(float, mids[j]), 0.0], [])
-        data = gmshio.model_to_mesh(gmsh.model, MPI.COMM_SELF, 0, gdim=2)
+        with gmsh_options({**SOLID_OPTIONS, "Mesh.MeshSizeMax": size}):
+            data = _quad_mesh(shape, verts, mids, size)
     finally:
-        gmsh.model.remove()
         if own:
             gmsh.finalize()
     return data.mesh

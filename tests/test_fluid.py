@@ -10,7 +10,7 @@ import pytest
 import ufl
 
 import geometries
-from fsi import flows, remesh
+from fsi import flows
 from fsi.fluid import StokesSolver, total_force_torque
 from fsi.remesh import MeshSizes, Remesher
 
@@ -78,7 +78,7 @@ def errors(size: float) -> tuple[float, float, float, float]:
     area = integral(1.0)
     shift = (integral(p) - integral(pe)) / area
     ep = np.sqrt(integral((p - pe - shift) ** 2))
-    st.destroy()
+    st.close()
     return size, eu, eh1, ep
 
 
@@ -115,6 +115,36 @@ def test_undisturbed_flow_is_exact(kind):
     assert err_p < 1e-10
 
 
+# facet tags for surface integrals (only this test uses them)
+def particle_tag(k: int) -> int:
+    """Facet tag of particle k's interface."""
+    return 10 + k
+
+
+
+def particle_facets(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> dolfinx.mesh.MeshTags:
+    """Facet tags ``particle_tag(k)`` on each particle's interface (for surface integrals).
+
+    Exterior facets off the channel walls belong to the particle with the nearest loop.
+    """
+    tdim = mesh.topology.dim
+    mesh.topology.create_connectivity(tdim - 1, tdim)
+    facets = dolfinx.mesh.exterior_facet_indices(mesh.topology)
+    mid = dolfinx.mesh.compute_midpoints(mesh, tdim - 1, facets)[:, :2]
+    x = mesh.geometry.x
+    lo, hi = x[:, :2].min(axis=0), x[:, :2].max(axis=0)
+    tol = 1e-9 * float((hi - lo).max())
+    wall = np.any((np.abs(mid - lo) < tol) | (np.abs(mid - hi) < tol), axis=1)
+    facets, mid = facets[~wall], mid[~wall]
+    dist = np.array([np.sqrt(((mid[:, None, :] - lp[None]) ** 2).sum(-1)).min(axis=1)
+                     for lp in loops]).reshape(len(loops), len(facets))
+    owner = np.argmin(dist, axis=0) if len(loops) else np.zeros(0, dtype=int)
+    order = np.argsort(facets)
+    vals = np.array([particle_tag(int(k)) for k in owner], dtype=np.int32)
+    return dolfinx.mesh.meshtags(mesh, tdim - 1, facets[order].astype(np.int32), vals[order])
+
+
+
 def surface_integral(st: StokesSolver, loop: np.ndarray, k: int, center: np.ndarray
                      ) -> np.ndarray:
     """Force and torque on particle k from int sigma n_p ds (n_p out of the particle)."""
@@ -122,8 +152,8 @@ def surface_integral(st: StokesSolver, loop: np.ndarray, k: int, center: np.ndar
     u, p = st.velocity_pressure()
     n = -ufl.FacetNormal(mesh)
     sigma = 2 * st.flow.viscosity * ufl.sym(ufl.grad(u)) - p * ufl.Identity(2)
-    tags = remesh.particle_facets(mesh, [loop])
-    ds = ufl.Measure("ds", domain=mesh, subdomain_data=tags)(remesh.particle_tag(k))
+    tags = particle_facets(mesh, [loop])
+    ds = ufl.Measure("ds", domain=mesh, subdomain_data=tags)(particle_tag(k))
     x = ufl.SpatialCoordinate(mesh)
     t = ufl.dot(sigma, n)
     d = x - ufl.as_vector(center)
@@ -155,7 +185,7 @@ def test_reaction_matches_surface_integral():
             f = st.solve([None])
             F, T = total_force_torque(f[0], loop, np.zeros(2))
             out[size] = (np.array([F[0], F[1], T]), surface_integral(st, loop, 0, np.zeros(2)))
-            st.destroy()
+            st.close()
         fine_r, fine_s = out[1e-4]
         coarse_r, coarse_s = out[4e-4]
         fs = max(np.abs(fine_r[:2]).max(), abs(fine_r[2]) / 0.0045)

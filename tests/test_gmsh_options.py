@@ -5,6 +5,7 @@ from __future__ import annotations
 from mpi4py import MPI
 
 import gmsh
+import numpy as np
 import pytest
 
 from fsi.remesh import FLUID_OPTIONS, MeshSizes, Remesher, gmsh_options
@@ -45,5 +46,24 @@ def test_fluid_mesher_leaves_the_session_options_as_it_found_them():
         # (not the 0.5 m cap), none recombined into quads
         assert mesh.topology.cell_name() == "triangle"
         assert mesh.topology.index_map(2).size_local > 0.06 * 0.02 / (5e-3) ** 2
+    finally:
+        gmsh.finalize()
+
+
+def test_solid_mesher_leaves_the_session_options_as_it_found_them():
+    """The svk particle's quad mesher sets its options (recombination, algorithm 8) for
+    its own mesh only (fsi.svk_particle.SOLID_OPTIONS)."""
+    import geometries
+    from fsi.svk_particle import SOLID_OPTIONS, reference_mesh
+
+    gmsh.initialize(interruptible=False)
+    try:
+        names = [*SOLID_OPTIONS, "Mesh.MeshSizeMax"]
+        before = {k: gmsh.option.getNumber(k) for k in names}
+        mesh = reference_mesh(geometries.make("ellipse", 0.009, 3.0), 1e-3, 0.3,
+                              np.zeros(2))
+        after = {k: gmsh.option.getNumber(k) for k in names}
+        assert after == before
+        assert mesh.topology.cell_name() == "quadrilateral"
     finally:
         gmsh.finalize()

@@ -53,7 +53,7 @@ def test_curved_interface_follows_the_particle():
     itf = st.interfaces[0]
     found = np.unique(np.concatenate(itf.point))
     assert len(found) == len(loop)
-    st.destroy()
+    st.close()
 
 
 def rss_mb() -> float:
@@ -75,7 +75,7 @@ def test_no_memory_growth_over_many_remeshes():
             st.solve([None])
             if k % 50 == 0:
                 rss.append(rss_mb())
-    st.destroy()
+    st.close()
     growth = rss[-1] - rss[2]
     print("RSS [MB] every 50 remeshes:", [round(r, 1) for r in rss], "growth", growth)
     assert growth < 10.0
