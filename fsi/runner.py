@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import shutil
 import signal
 import sys
 import threading
@@ -199,6 +200,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
 
     sim.on_iteration = on_iteration
     last_row: dict[str, float | None] = {"t": None}
+    fields_bytes = {"last": 0}
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
@@ -218,9 +220,12 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         last_row["t"] = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
         if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
+            _room_for_fields(outdir, fields_bytes["last"], rec.time)
+            size0 = _size(outdir / "fields")
             u, p = s.fluid.velocity_pressure()
             writer.fluid_fields(s.step_index, rec.time, u, p)
             write_solids(rec.time)
+            fields_bytes["last"] = _size(outdir / "fields") - size0
         s.timings.add("output", time.perf_counter() - t0)
         if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
             raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
@@ -277,6 +282,26 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         comm.barrier()
     return RunSummary(sim.step_index, sim.t, time.perf_counter() - start, stopped,
                       sim.dt_stable, dict(sim.timings.values))
+
+
+def _size(d: Path) -> int:
+    """Bytes in the files of ``d`` (0 if it is missing)."""
+    try:
+        return sum(f.stat().st_size for f in d.iterdir() if f.is_file())
+    except OSError:
+        return 0
+
+
+def _room_for_fields(outdir: Path, last: int, t: float) -> None:
+    """Stop before writing fields onto a nearly full disk (a full disk made the VTK
+    writer crash): at least 50 MB and three times the last output's size free."""
+    need = max(50_000_000, 3 * last)
+    free = shutil.disk_usage(outdir).free
+    if free < need:
+        raise SimulationStopped(
+            f"t = {t:g} s: the disk holding {outdir} has {free / 1e6:.0f} MB free, under "
+            f"the {need / 1e6:.0f} MB the next fields need (output.fields; the rows so far "
+            "are whole): free space, then fsi resume")
 
 
 @contextlib.contextmanager

@@ -121,3 +121,41 @@ def test_disk_full_keeps_whole_rows(tmp_path: Path):
     plot = subprocess.run([sys.executable, "-m", "fsi.cli", "plot", str(out)],
                           capture_output=True, text=True, env=env, timeout=600)
     assert plot.returncode == 0, plot.stdout + plot.stderr
+
+
+def test_nearly_full_disk_stops_before_the_fields(tmp_path: Path, monkeypatch):
+    """Fields are not written onto a nearly full disk (the VTK writer crashed on a full
+    one): the run stops with the message, its rows and checkpoint kept."""
+    import shutil
+
+    import fsi.runner
+
+    real = shutil.disk_usage
+    calls = {"n": 0}
+
+    def nearly_full(path):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        total, used, free = real(path)
+        return type(real(path))(total, used, free if calls["n"] < 2 else 10_000_000)
+
+    monkeypatch.setattr(fsi.runner.shutil, "disk_usage", nearly_full)
+    case = load_case(tmp_path, BOUNDED_COUETTE, [*SVK, "output.every=1", "output.fields=true"])
+    s = run_case(case, tmp_path / "r", MPI.COMM_WORLD, progress=False)
+    assert s.stopped is not None and "10 MB free" in s.stopped, s.stopped
+    ts = read_timeseries(tmp_path / "r" / "timeseries.csv")
+    assert list(ts["time"]) == [0.0, 0.5]
+    assert (tmp_path / "r" / "checkpoint.npz").is_file()
+
+
+def test_last_step_lands_on_time_end(tmp_path: Path):
+    """dt = 0.3 s, end = 1 s: steps at 0.3, 0.6, 0.9 and a last one of 0.1 s to 1.0 s
+    (not 1.2 s); the rigid model's F0, A extrapolated over the unequal steps."""
+    case = load_case(tmp_path, BOUNDED_COUETTE, ["particles.0.model=rigid", "time.dt=0.3",
+                                                 "time.end=1.0"])
+    s = run_case(case, tmp_path / "r", MPI.COMM_WORLD, progress=False)
+    assert s.stopped is None and s.time == 1.0
+    ts = read_timeseries(tmp_path / "r" / "timeseries.csv")
+    assert np.allclose(ts["time"], [0.0, 0.3, 0.6, 0.9, 1.0], rtol=0, atol=1e-12)
+    # the shorter step continues the same smooth rotation (ellipse aligned: slowest)
+    w = ts["angular_velocity"]
+    assert np.all(w[1:] < 0) and abs(w[-1] - w[-2]) < abs(w[-2] - w[-3])
