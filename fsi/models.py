@@ -13,9 +13,9 @@ from collections.abc import Callable
 import numpy as np
 
 from fsi import case as case_mod
+from fsi.deformable import DeformableParticle, n_boundary
 from fsi.particle import Particle
 from fsi.rigid import RigidParticle
-from fsi.svk_particle import SVKParticle, n_boundary
 
 Factory = Callable[[case_mod.Case, int, "Callable[[], bool] | None"], Particle]
 
@@ -30,7 +30,7 @@ def _rigid(case: case_mod.Case, k: int, should_stop: Callable[[], bool] | None) 
 
 
 def _svk(case: case_mod.Case, k: int, should_stop: Callable[[], bool] | None) -> Particle:
-    return SVKParticle.from_case(case.particles[k], case.mesh, f"fsi_svk_{k}_",
+    return DeformableParticle.from_case(case.particles[k], case.mesh, f"fsi_svk_{k}_",
                                  case.solver.svk, should_stop)
 
 

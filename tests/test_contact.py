@@ -17,7 +17,7 @@ import pytest
 from fsi import contact, polygon
 from fsi.case import CaseError
 from fsi.coupler import Simulation, SimulationStopped
-from fsi.svk_particle import n_boundary
+from fsi.deformable import n_boundary
 
 from conftest import DEMOS, load_case
 

@@ -52,9 +52,9 @@ def test_fluid_mesher_leaves_the_session_options_as_it_found_them():
 
 def test_solid_mesher_leaves_the_session_options_as_it_found_them():
     """The svk particle's quad mesher sets its options (recombination, algorithm 8) for
-    its own mesh only (fsi.svk_particle.SOLID_OPTIONS)."""
+    its own mesh only (fsi.deformable.SOLID_OPTIONS)."""
     import geometries
-    from fsi.svk_particle import SOLID_OPTIONS, reference_mesh
+    from fsi.deformable import SOLID_OPTIONS, reference_mesh
 
     gmsh.initialize(interruptible=False)
     try:

@@ -17,8 +17,8 @@ import pytest
 
 from fsi import case as case_mod
 from fsi.coupler import Simulation
+from fsi.deformable import n_boundary
 from fsi.particle import Particle
-from fsi.svk_particle import n_boundary
 
 DEMO = Path(__file__).parents[1] / "demos" / "custom_particle"
 A = 1e-3  # circle radius [m]

@@ -113,10 +113,10 @@ def test_lowest_elastic_frequency_free_free_beam():
     rectangle (nu = 0) has its first bending frequency near Euler-Bernoulli's free-free
     value 4.730^2 sqrt(E I / (rho A L^4)) (shear makes the plate a little softer)."""
     import geometries
-    from fsi.svk_particle import SVKParticle
+    from fsi.deformable import DeformableParticle
 
     shape = geometries.make("rectangle", 0.1, 10.0)
-    p = SVKParticle(shape, make_law("svk", 1e6, 0.0), 1000.0, 0.0025, np.zeros(2), 0.0,
+    p = DeformableParticle(shape, make_law("svk", 1e6, 0.0), 1000.0, 0.0025, np.zeros(2), 0.0,
                     damping_ratio=0.02, prefix="test_free_beam_")
     w1, w2 = p.solver_frequencies()
     eb1 = 4.730**2 * np.sqrt(1e6 * 0.01**2 / 12 / (1000 * 0.1**4))

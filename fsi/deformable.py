@@ -1,4 +1,5 @@
-"""A deformable (svk) particle: its reference quad mesh, interface loop and kinematics.
+"""A deformable particle (the case's model = "svk", any law of fsi.materials): its reference
+quad mesh, interface loop and kinematics.
 
 The reference mesh is a gmsh quadrilateral mesh of the shape, made second order
 (9-node quads) with the boundary midside nodes on the exact outline. The
@@ -117,7 +118,7 @@ class _RigidModeLoad:
     Q: np.ndarray
 
 
-class SVKParticle:
+class DeformableParticle:
     """A deformable particle (the case's ``model = "svk"``, any hyperelastic law): a
     Total-Lagrangian solid, its interface loop and rigid-fit kinematics."""
 
@@ -158,7 +159,7 @@ class SVKParticle:
     @classmethod
     def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, prefix: str = "fsi_svk_",
                   petsc_options: Mapping[str, OptionValue] | None = None,
-                  should_stop: Callable[[], bool] | None = None) -> SVKParticle:
+                  should_stop: Callable[[], bool] | None = None) -> DeformableParticle:
         law = materials.make_law(p.law, p.youngs_modulus, p.poisson_ratio, p.plane)
         # default: size_near, but at least four elements through the thickness so a
         # slender particle can bend
