@@ -161,6 +161,28 @@ def test_kill_9_then_resume(tmp_path: Path, name: str):
     same_results(tmp_path / "ref", out)
 
 
+def test_kill_9_then_resume_soft_fibre(tmp_path: Path):
+    """The bending fibre (demos/flexible_fibre/bending.toml: E = 370 Pa, aspect 18,
+    neo-Hookean, motion split), coarse, killed with kill -9 at a random step and
+    resumed: the uninterrupted run's files to every digit."""
+    case = ROOT / "demos" / "flexible_fibre" / "bending.toml"
+    opts = ["--quiet", "--set", "time.end=0.5", "--set", "time.dt=0.05",
+            "--set", "mesh.size_far=0.003", "--set", "output.every=5",
+            "--set", "output.figures=false", "--set", "output.checkpoint_every=1"]
+    res = fsi("run", str(case), "-o", str(tmp_path / "ref"), *opts)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = tmp_path / "killed"
+    at = random.Random("fibre").randint(3, 8)  # of the 11 rows
+    proc = start("run", str(case), "-o", str(out), *opts)
+    wait_for_rows(proc, out, at)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert rows(out) < 11
+    res = fsi("run", str(case), "-o", str(out), "--resume", *opts)
+    assert res.returncode == 0, res.stdout + res.stderr
+    same_results(tmp_path / "ref", out)
+
+
 @pytest.mark.parametrize("sig,ranks", [(signal.SIGTERM, 1), (signal.SIGINT, 1),
                                        (signal.SIGTERM, 2)])
 def test_signal_stops_cleanly_and_resumes(tmp_path: Path, sig: signal.Signals, ranks: int):
