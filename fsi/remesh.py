@@ -157,6 +157,12 @@ class Remesher:
         # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
         mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
         curve_interface(mesh, loops)
+        worst = min_jacobian_ratio(mesh)
+        if worst <= 0.0:
+            raise MeshingError(
+                "a curved interface element is inverted (its P2 Jacobian changes sign, "
+                f"min det J / straight det J = {worst:.3g}): the boundary curves too much "
+                "over one fluid element; a smaller mesh.size_near or mesh.curved = false")
         self.count += 1
         if timings is not None:
             timings.add("meshing", t1 - t0)
@@ -231,3 +237,36 @@ def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
         x[iq, :2] = loop[1::2][ir]
         if mesh.comm.allreduce(len(iq), op=MPI.SUM) == 0:
             raise RuntimeError(f"particle {k}: no interface midside nodes found")
+
+
+# P2 triangle (basix order: vertices, then edges (1,2), (0,2), (0,1)): the reference
+# points where det J is checked (its nodes and centroid; det J is quadratic in them)
+_CHECK_POINTS = np.array([[0, 0], [1, 0], [0, 1], [0.5, 0.5], [0, 0.5], [0.5, 0],
+                          [1 / 3, 1 / 3]])
+
+
+def _p2_gradients(xi: float, eta: float) -> np.ndarray:
+    """d N_i / d(xi, eta), (6, 2), of the P2 triangle's shape functions."""
+    l0 = 1.0 - xi - eta
+    d0, d1, d2 = np.array([-1.0, -1.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    return np.array([(4 * l0 - 1) * d0, (4 * xi - 1) * d1, (4 * eta - 1) * d2,
+                     4 * (eta * d1 + xi * d2), 4 * (eta * d0 + l0 * d2),
+                     4 * (xi * d0 + l0 * d1)])
+
+
+def min_jacobian_ratio(mesh: dolfinx.mesh.Mesh) -> float:
+    """min over cells and check points of det J (P2 map) / det J of the straight cell,
+    on all ranks: <= 0 where a moved midside node inverted an element."""
+    x = mesh.geometry.x[:, :2]
+    n_local = mesh.topology.index_map(2).size_local
+    cells = x[mesh.geometry.dofmaps[0][:n_local]]  # (c, 6, 2)
+    worst = np.inf
+    if len(cells):
+        e1 = cells[:, 1] - cells[:, 0]
+        e2 = cells[:, 2] - cells[:, 0]
+        straight = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        for xi, eta in _CHECK_POINTS:
+            J = np.einsum("cik,ij->ckj", cells, _p2_gradients(xi, eta))  # (c, 2, 2)
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            worst = min(worst, float((det / straight).min()))
+    return float(mesh.comm.allreduce(worst, op=MPI.MIN))

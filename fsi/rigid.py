@@ -133,6 +133,7 @@ class RigidIntegrator:
         for i, p in enumerate(particles):
             self.M[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = p.M
         self.previous: tuple[np.ndarray, np.ndarray] | None = None
+        self.fallbacks = 0  # steps whose extrapolated resistance was not dissipative
 
     def _gather(self, name: str) -> np.ndarray:
         return np.concatenate([getattr(p, name) for p in self.particles])
@@ -188,6 +189,12 @@ class RigidIntegrator:
             F0p, Ap = self.previous
             F0h, Ah = F0 + 0.5 * ratio * (F0 - F0p), A + 0.5 * ratio * (A - Ap)
             F01, A1 = F0 + ratio * (F0 - F0p), A + ratio * (A - Ap)
+        if self.previous is not None and not (_dissipative(Ah) and _dissipative(A1)):
+            # the resistance fell fast (a body leaving a wall, say) and its linear
+            # extrapolation would feed energy in: this step uses the current F0, A
+            # (first order once) rather than an extrapolated A that is not dissipative
+            F0h, Ah, F01, A1 = F0, A, F0, A
+            self.fallbacks += 1
         self.previous = (F0.copy(), A.copy())
         M = self.M
         q0, v0 = self._gather("q"), self._gather("v")
@@ -218,6 +225,13 @@ class RigidIntegrator:
         self._scatter("q", q1)
         self._scatter("v", v1)
         self._scatter("a", a1)
+
+
+def _dissipative(A: np.ndarray) -> bool:
+    """Whether the resistance A (F = F0 + A v) takes energy out for every velocity: its
+    symmetric part negative semi-definite, to round-off."""
+    lam = np.linalg.eigvalsh(0.5 * (A + A.T))
+    return bool(lam.max() <= 1e-12 * max(np.abs(lam).max(), 1e-300))
 
 
 def _solve(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:

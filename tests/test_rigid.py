@@ -113,3 +113,28 @@ def test_lagged_load_is_only_first_order():
     errs, p = orders(Lagged)
     print("errors", errs, "orders", p)
     assert np.all(p < 1.2)
+
+
+def test_a_resistance_extrapolated_past_dissipation_is_not_used():
+    """A body leaving a wall: the resistance falls threefold between two meshes, so
+    2 A - A_prev would push energy in (positive). The step then uses the current F0, A
+    (the same as a first step), and says so in `fallbacks`; with a resistance that
+    changes slowly the extrapolation is kept."""
+    F0 = np.zeros(3)
+    A_now, A_prev = -1e-3 * np.eye(3), -3e-3 * np.eye(3)
+
+    def one_step(previous: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, int]:
+        ps = particles()[:1]
+        ps[0].v = np.array([1e-4, 0.0, 0.01])
+        it = RigidIntegrator(ps)
+        it.previous = previous
+        it.step(F0, A_now, 0.5)
+        return ps[0].v.copy(), it.fallbacks
+
+    v_fast, n_fast = one_step((F0, A_prev))
+    v_first, n_first = one_step(None)
+    assert n_fast == 1 and n_first == 0
+    assert np.array_equal(v_fast, v_first)
+    assert np.all(np.abs(v_fast) <= np.abs([1e-4, 0.0, 0.01]))  # still decaying
+    _, n_slow = one_step((F0, 1.1 * A_now))
+    assert n_slow == 0
