@@ -74,12 +74,17 @@ def execute_notebook(path: str | Path, output_dir: str | Path | None = None,
     if output_dir is not None:
         kernel_env["FSI_DEMO_OUTPUT"] = str(output_dir)
     kernel_env.update(env or {})
-    client = NotebookClient(nb, km=_kernel_manager(kernel_env), timeout=timeout,
+    km = _kernel_manager(kernel_env)
+    client = NotebookClient(nb, km=km, timeout=timeout,
                             kernel_name="python3",
                             resources={"metadata": {"path": str(cwd or p.parent)}})
     try:
         client.execute()
     finally:
+        # nbclient leaves a kernel it was given running: shut it down (a test run
+        # otherwise keeps one ~400 MB process per notebook until it ends)
+        if km.has_kernel:
+            km.shutdown_kernel(now=True)
         if save is not None:
             nbformat.write(nb, str(save))
     return nb
