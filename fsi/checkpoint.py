@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 NAME = "checkpoint.npz"
+REQUIRED = ("simulation", "runner", "case", "versions")  # what the runner writes
 
 
 class CheckpointError(RuntimeError):
@@ -96,8 +97,9 @@ def read(path: str | Path) -> dict[str, Any]:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             state = _decode(meta, data)
-    except (OSError, ValueError, KeyError) as err:
+    except Exception as err:  # a torn or foreign file: zipfile, OSError, ValueError...
         raise CheckpointError(f"{path}: not a readable checkpoint: {err}") from None
-    if not isinstance(state, dict):
-        raise CheckpointError(f"{path}: not a checkpoint")
+    missing = [k for k in REQUIRED if not isinstance(state, dict) or k not in state]
+    if missing:
+        raise CheckpointError(f"{path}: not a checkpoint of this fsi (no {', '.join(missing)})")
     return state

@@ -205,7 +205,12 @@ def run_main(args: argparse.Namespace) -> int:
     source = out / "case.toml" if args.command == "resume" else Path(args.case)
     # rank 0 checks the input and the results directory, the others learn its verdict
     # (each rank probing the directory itself would race with the others)
-    error = _check_input(args, source, out, resume) if comm.rank == 0 else None
+    error = None
+    if comm.rank == 0:
+        try:
+            error = _check_input(args, source, out, resume)
+        except Exception as err:  # rank 0 must reach the broadcast whatever happens
+            error = f"{source}: {type(err).__name__}: {err}"
     error = comm.bcast(error, root=0)
     if error is not None:
         if comm.rank == 0:

@@ -350,6 +350,9 @@ class Simulation:
         t0 = time.perf_counter()
         bodies = [p.checkpoint() for p in self.rigid]
         history = self.integrator.checkpoint() if self.integrator is not None else {}
+        # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
+        # wrench sees the deformables at t_n too: action equals reaction)
+        contact_loads = self._contact_loads()
         if self.integrator is not None:
             assert loads.F0 is not None and loads.A is not None
             self.integrator.step(loads.F0, loads.A, dt, self.t, ratio,
@@ -359,10 +362,11 @@ class Simulation:
             step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
                              [self._moving(k) for k in range(len(self.particles))],
                              self.dt_stable / 3.0 if self.dt_stable is not None else np.inf,
-                             ratio, contact=self._contact_loads())
+                             ratio, contact=contact_loads)
             try:
                 result = self.scheme.advance(step)
-            except (SolverError, CouplingDiverged, SimulationStopped, StepAborted) as err:
+            except (SolverError, CouplingDiverged, SimulationStopped, StepAborted,
+                    np.linalg.LinAlgError) as err:
                 # a failed step leaves every particle as it was at t_n
                 for p, snap in zip(self.flexible, start, strict=True):
                     p.restore(snap)
@@ -444,7 +448,8 @@ class Simulation:
             "particles": [p.checkpoint() for p in self.particles],
             "integrator": self.integrator.checkpoint() if self.integrator else {},
             "scheme": self.scheme.checkpoint() if self.scheme else {},
-            "coupling_log": [list(c) for c in self.coupling_log],
+            # the runner reads the last entry only (the whole log would grow each step)
+            "coupling_log": [list(c) for c in self.coupling_log[-1:]],
             "last_coupling": None if last is None else
             {"iterations": last.iterations, "residual": last.residual, "work": last.work},
         }
@@ -453,7 +458,7 @@ class Simulation:
         """Continue from :meth:`checkpoint`'s state."""
         self.t, self.step_index = float(state["t"]), int(state["step_index"])
         self.window_center = float(state["window_center"])
-        self.dt_prev = None if state["dt_prev"] is None else float(state["dt_prev"])
+        self.dt_prev = None if state.get("dt_prev") is None else float(state["dt_prev"])
         self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
         if len(state["particles"]) != len(self.particles):
             raise ValueError("the checkpoint holds another number of particles")

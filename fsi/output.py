@@ -20,6 +20,7 @@ import re
 import shutil
 import sys
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -96,35 +97,51 @@ class ResultWriter:
         self.lengths = [p.length for p in case.particles]
         self.index: list[tuple[float, str, int]] = []
         self.solid_index: dict[int, list[tuple[float, str, int]]] = {}
-        if self.root:
-            if resume_at is None:
-                for sub in ("fields", "figures"):  # a forced rerun starts clean
-                    if (self.dir / sub).is_dir():
-                        shutil.rmtree(self.dir / sub)
-                (self.dir / "coupling.csv").unlink(missing_ok=True)
-                (self.dir / "checkpoint.npz").unlink(missing_ok=True)
-            (self.dir / "figures").mkdir(parents=True, exist_ok=True)
-            self.fields_dir.mkdir(parents=True, exist_ok=True)
-            (self.dir / "case.toml").write_text(case_toml(case, versions()))
-            ts = self.dir / "timeseries.csv"
-            if resume_at is None:
-                ts.write_text(",".join(COLUMNS) + "\r\n")
-            else:
-                eps = 1e-9 * case.time.dt
-                _truncate_csv(ts, resume_at - eps)
-                _truncate_csv(self.dir / "coupling.csv", resume_at - eps)
-                self.index = _read_index(self.fields_dir / "fluid.pvd", resume_at - eps)
-                for k in range(len(case.particles)):
-                    if (self.fields_dir / f"solid_{k}.pvd").is_file():
-                        self.solid_index[k] = _read_index(
-                            self.fields_dir / f"solid_{k}.pvd", resume_at - eps)
+        self._on_root(lambda: self._prepare(case, resume_at))
         comm.barrier()
+
+    def _on_root(self, write: Callable[[], None]) -> None:
+        """Rank 0 writes; every rank learns of a failure (a full disk, say) and raises
+        it, so that no rank goes on alone into the next collective."""
+        error = None
+        if self.root:
+            try:
+                write()
+            except OSError as err:
+                error = str(err)
+        error = self.comm.bcast(error, root=0)
+        if error is not None:
+            raise OSError(error)
+
+    def _prepare(self, case: Case, resume_at: float | None) -> None:
+        """The directory's files: made anew, or cut back to ``resume_at``."""
+        if resume_at is None:
+            for sub in ("fields", "figures"):  # a forced rerun starts clean
+                if (self.dir / sub).is_dir():
+                    shutil.rmtree(self.dir / sub)
+            (self.dir / "coupling.csv").unlink(missing_ok=True)
+            (self.dir / "checkpoint.npz").unlink(missing_ok=True)
+        (self.dir / "figures").mkdir(parents=True, exist_ok=True)
+        self.fields_dir.mkdir(parents=True, exist_ok=True)
+        (self.dir / "case.toml").write_text(case_toml(case, versions()))
+        ts = self.dir / "timeseries.csv"
+        if resume_at is None:
+            ts.write_text(",".join(COLUMNS) + "\r\n")
+        else:
+            # rows at the checkpoint's time and after go: compared as printed
+            # (%.10g), since the time summed step by step is not the printed one
+            before = float(f"{resume_at:.10g}")
+            _truncate_csv(ts, before)
+            _truncate_csv(self.dir / "coupling.csv", before)
+            self.index = _read_index(self.fields_dir / "fluid.pvd", before)
+            for k in range(len(case.particles)):
+                if (self.fields_dir / f"solid_{k}.pvd").is_file():
+                    self.solid_index[k] = _read_index(
+                        self.fields_dir / f"solid_{k}.pvd", before)
 
     def row(self, rec: StepRecord) -> None:
         """The step's rows (one per particle), written whole or not at all: a failed
         write (a full disk) is cut back to the last complete row, then raised."""
-        if not self.root:
-            return
         buf = io.StringIO()
         out = csv.writer(buf)
         for k in range(len(rec.center)):
@@ -139,38 +156,43 @@ class ResultWriter:
                 f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
                 f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
             ])
-        _append_whole(self.dir / "timeseries.csv", buf.getvalue())
+        self._on_root(lambda: _append_whole(self.dir / "timeseries.csv", buf.getvalue()))
 
     def coupling_row(self, t: float, iterations: int, residual: float) -> None:
         """Strong coupling: iterations and final residual of the step ending at t."""
-        if not self.root:
-            return
         path = self.dir / "coupling.csv"
         new = not path.exists()
         text = ("time,iterations,residual\n" if new else "") + \
             f"{t:.10g},{iterations},{residual:.6g}\n"
-        _append_whole(path, text)
+        self._on_root(lambda: _append_whole(path, text))
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,
                      p: dolfinx.fem.Function) -> None:
         """Velocity and pressure on this step's mesh (one file per rank), then the index."""
         name = f"fluid_{step:06d}"
-        write_vtu(self.fields_dir / f"{name}_r{self.comm.rank}.vtu", u, {"pressure": p},
-                  "velocity")
+        error = None
+        try:
+            write_vtu(self.fields_dir / f"{name}_r{self.comm.rank}.vtu", u,
+                      {"pressure": p}, "velocity")
+        except OSError as err:
+            error = str(err)
+        errors = [e for e in self.comm.allgather(error) if e is not None]
+        if errors:  # every rank stops, whichever failed
+            raise OSError(errors[0])
         self.index += [(t, f"{name}_r{r}.vtu", r) for r in range(self.comm.size)]
-        self._write_index("fluid.pvd", self.index)
+        self._on_root(lambda: self._write_index("fluid.pvd", self.index))
 
     def solid_fields(self, k: int, t: float, u: dolfinx.fem.Function) -> None:
         """Displacement of svk particle k on its reference mesh (all steps in one index).
 
         The solid is replicated on every rank; rank 0 writes it."""
-        if not self.root:
-            return
-        n = len(self.solid_index.setdefault(k, []))
-        fname = f"solid_{k}_{n:06d}.vtu"
-        write_vtu(self.fields_dir / fname, u, {}, "displacement")
-        self.solid_index[k].append((t, fname, 0))
-        self._write_index(f"solid_{k}.pvd", self.solid_index[k])
+        def write() -> None:
+            n = len(self.solid_index.setdefault(k, []))
+            fname = f"solid_{k}_{n:06d}.vtu"
+            write_vtu(self.fields_dir / fname, u, {}, "displacement")
+            self.solid_index[k].append((t, fname, 0))
+            self._write_index(f"solid_{k}.pvd", self.solid_index[k])
+        self._on_root(write)
 
     def _write_index(self, name: str, entries: list[tuple[float, str, int]]) -> None:
         if not self.root:

@@ -1,8 +1,8 @@
 """PETSc options as dicts, the dolfinx way: a solver's defaults merged with the user's.
 
 Each solver has a ``default_petsc_options()`` (names without the prefix). The case's
-``[solver]`` tables override them, and options already in PETSc's database (the
-``PETSC_OPTIONS`` environment variable, the command line) win over both. The merged
+``[solver]`` tables override them, and options in the ``PETSC_OPTIONS`` environment
+variable win over both (fsi does not pass its command line to PETSc). The merged
 options live in the database under the solver's prefix while the solver does (MUMPS
 reads its ICNTLs at every factorisation) and are removed at :meth:`OptionsScope.close`,
 so one run's choices never leak into the next one in the same process.
@@ -42,7 +42,9 @@ def given_by_user() -> set[str]:
 class OptionsScope:
     """The options of one solver under ``prefix`` in PETSc's database, for its lifetime.
     Ours overwrite whatever the database holds under that name (a solver that was never
-    closed leaves its options behind), except the user's in PETSC_OPTIONS."""
+    closed leaves its options behind), except the user's in the PETSC_OPTIONS
+    environment variable (options given otherwise, e.g. in a .petscrc, are overwritten:
+    use the case's [solver] tables)."""
 
     def __init__(self, prefix: str, options: Mapping[str, OptionValue]) -> None:
         self.prefix = prefix

@@ -159,8 +159,15 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         """Write the state taken at the start of the current step (rank 0)."""
         if ckpt.state is None or ckpt.written is ckpt.state:
             return
+        error = None
         if comm.rank == 0:
-            ckpt.cost = checkpoint.write(outdir / checkpoint.NAME, ckpt.state)
+            try:
+                ckpt.cost = checkpoint.write(outdir / checkpoint.NAME, ckpt.state)
+            except OSError as err:
+                error = str(err)
+        error = comm.bcast(error, root=0)  # every rank stops, not rank 0 alone
+        if error is not None:
+            raise OSError(error)
         ckpt.written, ckpt.since, ckpt.steps = ckpt.state, time.perf_counter(), 0
 
     def at_step_start(s: Simulation) -> None:
@@ -220,7 +227,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         last_row["t"] = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
         if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
-            _room_for_fields(outdir, fields_bytes["last"], rec.time)
+            _room_for_fields(outdir, fields_bytes["last"], rec.time, comm)
             size0 = _size(outdir / "fields")
             u, p = s.fluid.velocity_pressure()
             writer.fluid_fields(s.step_index, rec.time, u, p)
@@ -253,8 +260,12 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         except SimulationStopped as err:
             stopped = str(err)
             # the solids as they were when the run stopped (a fold, say), for a look
-            if case.output.fields and fields_time["t"] != sim.t:
-                write_solids(sim.t)
+            # (not onto a full disk)
+            if case.output.fields and fields_time["t"] != sim.t and "MB free" not in stopped:
+                try:
+                    write_solids(sim.t)
+                except OSError as err2:
+                    say(comm, f"fsi: could not write the solids at the stop: {err2}")
         except OSError as err:  # a full disk, say: the rows so far are whole
             stopped = f"t = {sim.t:g} s: could not write the results: {err}"
         finally:
@@ -292,11 +303,13 @@ def _size(d: Path) -> int:
         return 0
 
 
-def _room_for_fields(outdir: Path, last: int, t: float) -> None:
+def _room_for_fields(outdir: Path, last: int, t: float, comm: MPI.Intracomm) -> None:
     """Stop before writing fields onto a nearly full disk (a full disk made the VTK
-    writer crash): at least 50 MB and three times the last output's size free."""
-    need = max(50_000_000, 3 * last)
-    free = shutil.disk_usage(outdir).free
+    writer crash): at least 50 MB and three times the last output's size free (rank 0
+    decides, for every rank)."""
+    need = max(50_000_000, 3 * comm.allreduce(last, op=MPI.MAX))
+    free = shutil.disk_usage(outdir).free if comm.rank == 0 else 0
+    free = comm.bcast(free, root=0)
     if free < need:
         raise SimulationStopped(
             f"t = {t:g} s: the disk holding {outdir} has {free / 1e6:.0f} MB free, under "

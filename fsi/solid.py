@@ -339,6 +339,9 @@ class Solid:
                 self.newton_iterations += self.snes.getIterationNumber()
             finally:
                 self._fresh = False
+            if self._aborted:
+                x.destroy()
+                raise SolverAborted(f"the {what}'s Newton solve was stopped")
         if not self.snes.is_converged:
             # retry once from the same start with a backtracking line search (large
             # strains: plain Newton can overshoot into compressed, unstable SVK states)
@@ -357,6 +360,9 @@ class Solid:
                 ls.setType(kind)
                 self.snes.setTolerances(max_it=self._max_it)
                 self._fresh = False
+            if self._aborted:
+                x.destroy()
+                raise SolverAborted(f"the {what}'s Newton solve was stopped")
         if not self.snes.is_converged:
             x.destroy()
             raise SolverError(f"SVK Newton did not converge in the {what} (SNES reason {reason})")

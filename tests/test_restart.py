@@ -242,7 +242,8 @@ def test_a_kill_while_writing_leaves_the_previous_checkpoint(tmp_path: Path):
     """The checkpoint is written to a temporary file and renamed: a torn temporary
     file (a kill during writing) changes nothing."""
     path = tmp_path / checkpoint.NAME
-    checkpoint.write(path, {"a": np.arange(3.0), "b": [1, (2.0, None)], "c": float("nan")})
+    checkpoint.write(path, {"a": np.arange(3.0), "b": [1, (2.0, None)], "c": float("nan"),
+                            **{k: {} for k in checkpoint.REQUIRED}})
     (tmp_path / (checkpoint.NAME + ".tmp")).write_bytes(b"PK\x03\x04 torn")
     state = checkpoint.read(path)
     assert np.array_equal(state["a"], np.arange(3.0)) and state["b"] == [1, (2.0, None)]
@@ -250,3 +251,32 @@ def test_a_kill_while_writing_leaves_the_previous_checkpoint(tmp_path: Path):
     path.write_bytes(b"not a checkpoint")
     with pytest.raises(checkpoint.CheckpointError, match="not a readable checkpoint"):
         checkpoint.read(path)
+    checkpoint.write(path, {"a": np.arange(3.0)})  # readable, but not the runner's
+    with pytest.raises(checkpoint.CheckpointError, match="no simulation"):
+        checkpoint.read(path)
+
+
+def test_resume_drops_rows_by_their_printed_time(tmp_path: Path):
+    """Time summed step by step drifts from the printed time (after ~8,000 steps of
+    dt = 1e-3 by more than 1e-9 dt): rows are cut where the printed value says, so the
+    row at the checkpoint's time is written once."""
+    path = tmp_path / "timeseries.csv"
+    t, rows, times = 0.0, ["time,particle\r\n"], []
+    for _ in range(8001):
+        rows.append(f"{t:.10g},0\r\n")
+        times.append(t)
+        t += 1e-3
+    path.write_text("".join(rows), newline="")
+    at = times[7981]  # the checkpoint's (summed) time: 7.981000000001
+    assert at - float(f"{at:.10g}") > 1e-9 * 1e-3  # the drift the test is about
+    from mpi4py import MPI
+
+    from fsi.output import ResultWriter
+
+    from conftest import BOUNDED_COUETTE, load_case
+
+    case = load_case(tmp_path / "case", BOUNDED_COUETTE, ["time.dt=0.001"]) \
+        if (tmp_path / "case").mkdir() is None else None
+    ResultWriter(tmp_path, case, MPI.COMM_WORLD, resume_at=at).close()
+    kept = path.read_text().splitlines()
+    assert len(kept) == 1 + 7981 and kept[-1].startswith("7.98,")
