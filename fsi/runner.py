@@ -178,6 +178,9 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         ckpt.steps += 1
         due = (ckpt.steps >= n) if n > 0 else \
             time.perf_counter() - ckpt.since >= 50.0 * ckpt.cost
+        # rank 0 (which writes, and times the writing) decides for every rank: the
+        # write is followed by a broadcast all ranks must reach together
+        due = comm.bcast(due, root=0)
         if due or s.step_index == 0:
             save_checkpoint()
         if guard.expired(step=False):
