@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import signal
 import sys
@@ -329,14 +330,22 @@ def _stop_on_signals(guard: Guard, comm: MPI.Comm, enabled: bool = True) -> Iter
         yield
         return
 
+    count = {"n": 0}
+
     def handler(signum: int, frame: object) -> None:
         name = signal.Signals(signum).name
+        count["n"] += 1
         if guard.request is None:
             guard.request = "Ctrl-C" if name == "SIGINT" else name
             print(f"fsi: {name}: stopping after this step (a checkpoint is kept)",
                   file=sys.stderr, flush=True)
-        else:
-            print(f"fsi: {name}: already stopping", file=sys.stderr, flush=True)
+        elif count["n"] == 2:
+            print(f"fsi: {name}: already stopping (a third one ends the process at once)",
+                  file=sys.stderr, flush=True)
+        else:  # a solver that never returns (or ranks waiting on each other)
+            print(f"fsi: {name}: ending now; the last checkpoint is kept", file=sys.stderr,
+                  flush=True)
+            os._exit(128 + signum)
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
