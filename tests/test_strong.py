@@ -7,6 +7,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
+import pytest
 
 from fsi import case as case_mod
 from fsi import plots
@@ -24,6 +25,7 @@ def load(tmp_path: Path, overrides: list[str]) -> case_mod.Case:
     return load_case(tmp_path, BOUNDED_COUETTE, [*STRONG, *overrides])
 
 
+@pytest.mark.validate  # 400 strongly coupled steps, ~90 s: make validate
 def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path):
     """Density 1300 and dt = 0.25 s, over 1500 times the explicit scheme's stable step:
     the strongly coupled svk ellipse turns like the rigid one (half turn within 1 %)."""
