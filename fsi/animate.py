@@ -89,7 +89,7 @@ class _Particles:
 
     def __init__(self, results: Path, case: dict[str, Any]) -> None:
         import geometries
-        from fsi.study import read_timeseries
+        from fsi.timeseries import read_timeseries
 
         self.parts = case["particles"]
         self.shapes = [geometries.make(p["shape"], p["length"], p["aspect_ratio"])

@@ -37,6 +37,7 @@ from fsi.coupling import (
     MotionSplit,
     StepInput,
     StrongScheme,
+    mode_problems,
     wrench,
 )
 from fsi.fluid import StokesSolver
@@ -239,12 +240,8 @@ class Simulation:
         # rigid bodies held still (but for a surface velocity of their own), deformable
         # particles at their nodes' velocity; then one solve per rigid mode
         vel = [self._held(k) for k in range(len(self.particles))]
-        problems = [(vel, True)]
-        for i in self.rigid_idx:
-            for c in range(3):
-                mode: list[np.ndarray | None] = [None] * len(self.particles)
-                mode[i] = self.particles[i].mode_velocity(np.eye(3)[c], loops[i])
-                problems.append((mode, False))
+        problems = [(vel, True), *mode_problems(
+            ((i, self.particles[i]) for i in self.rigid_idx), loops)]
         results = self.fluid.solve_many(problems, keep=True)
         forces = results[0]
         F0 = A = None
@@ -295,14 +292,8 @@ class Simulation:
         rigid modes (R from one multi-right-hand-side solve, M = diag(m, m, I))."""
         if not self.flexible:
             return np.inf
-        n = len(self.particles)
-        problems = []
-        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            for c in range(3):
-                vel: list[np.ndarray | None] = [None] * n
-                vel[k] = p.mode_velocity(np.eye(3)[c], self.loops_now[k])
-                problems.append((vel, False))
-        res = self.fluid.solve_many(problems)
+        res = self.fluid.solve_many(mode_problems(
+            zip(self.flexible_idx, self.flexible, strict=True), self.loops_now))
         best = np.inf
         for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
             R = np.column_stack([-self._wrench(res[3 * j + c][k], k) for c in range(3)])

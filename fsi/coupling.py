@@ -21,7 +21,7 @@ coupling is :class:`fsi.rigid.RigidIntegrator`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,7 +30,7 @@ import numpy as np
 from fsi.fluid import StokesSolver, total_force_torque
 from fsi.guard import StepAborted
 from fsi.iqn import IQNILS
-from fsi.particle import Deformable, InterfaceLoads, InterfaceMotion
+from fsi.particle import Deformable, InterfaceLoads, InterfaceMotion, Particle
 
 
 class CouplingDiverged(RuntimeError):
@@ -41,6 +41,22 @@ def wrench(forces: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.nda
     """(Fx, Fy, torque about ``center``) of nodal forces (n, 2) at ``points``."""
     F, T = total_force_torque(forces, points, center)
     return np.array([F[0], F[1], T])
+
+
+Problem = tuple[list[np.ndarray | None], bool]  # (velocity per particle, walls moving)
+
+
+def mode_problems(particles: Iterable[tuple[int, Particle]],
+                  loops: list[np.ndarray]) -> list[Problem]:
+    """The Stokes problems of the unit rigid modes (U, V, Omega) of each (index k,
+    particle) on its loop k, all other boundaries still: three per particle, in order."""
+    out: list[Problem] = []
+    for k, p in particles:
+        for c in range(3):
+            vel: list[np.ndarray | None] = [None] * len(loops)
+            vel[k] = p.mode_velocity(np.eye(3)[c], loops[k])
+            out.append((vel, False))
+    return out
 
 
 @dataclass
@@ -220,13 +236,8 @@ class StrongScheme(CouplingScheme):
     def _rigid_modes(self, step: StepInput) -> _Modes:
         """Background force (walls and rigid bodies moving) and rigid-mode responses of
         every solid on this mesh: one multi-right-hand-side solve."""
-        n = len(step.loops)
-        problems: list[tuple[list[np.ndarray | None], bool]] = [(step.base, True)]
-        for k, p in zip(self.idx, self.solids, strict=True):
-            for c in range(3):
-                vel: list[np.ndarray | None] = [None] * n
-                vel[k] = p.mode_velocity(np.eye(3)[c], step.loops[k])
-                problems.append((vel, False))
+        problems = [(step.base, True),
+                    *mode_problems(zip(self.idx, self.solids, strict=True), step.loops)]
         res = self.fluid.solve_many(problems)
         bg, mds, loads = [], [], []
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):

@@ -6,30 +6,12 @@ of a wall or of the window's ends. The case file checks the initial placement wi
 gap = mesh.size_near (:func:`fsi.case.from_dict`); the coupler checks every step's
 boundaries with gap = mesh.size_near / 2 and stops the run on the first problem.
 
-How the coupler's ``Simulation._check_geometry(loops, x0, x1)`` uses it (its loops
-alternate vertices and edge midpoints, so the polygon gmsh meshes, ``lp[0::2]``, is
-checked for self-crossing too: ``strides=(1, 2)``)::
-
-    h, gap = 0.5 * self.case.channel.height, 0.5 * self.case.mesh.size_near
-    found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2))
-    if found:
-        q, t = found[0], f"t = {self.t:g} s"
-        k = q.particles[-1]
-        x, y = q.point
-        raise SimulationStopped({
-            "self_crossing": f"{t}: particle {k}'s boundary crosses itself near "
-                             f"({x:.4g}, {y:.4g}) m: the solid has folded over " + FOLDED,
-            "too_close": f"{t}: particles {q.particles[0]} and {k} are closer than "
-                         f"{gap:g} m (half of mesh.size_near); contact is not modelled",
-            "wall": f"{t}: particle {k} reached a wall (gap < {gap:g} m)",
-            "window": f"{t}: particle {k} left the channel window [{x0:g}, {x1:g}] m "
-                      "(use channel.follow = true for a long run)",
-        }[q.kind])
-
-with ``FOLDED`` the rest of today's message ("(an element turned inside out), so no
-fluid mesh can be made. A finer solid mesh ..."). The list is in the coupler's order
-of checks: every self-crossing, then every pair too close, then each particle's wall
-and window problems, so ``found[0]`` is the problem it reports now.
+The coupler's :meth:`fsi.coupler.Simulation._check_geometry` calls it with
+``self_crossing=True, strides=(1, 2)`` (its loops alternate vertices and edge
+midpoints, so the polygon gmsh meshes, ``lp[0::2]``, is checked too) and turns
+``found[0]`` into its stop message. The list is in the order of those checks: every
+self-crossing, then every pair too close, then each particle's wall and window
+problems.
 """
 
 from __future__ import annotations

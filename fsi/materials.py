@@ -11,7 +11,7 @@ feels cannot disagree. Adding a law is one more dataclass here and a name in
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import ufl
 
@@ -55,17 +55,23 @@ def lame(youngs_modulus: float, poisson_ratio: float, plane: str) -> tuple[float
 
 
 @dataclass(frozen=True, slots=True)
-class StVenantKirchhoff:
-    """The paper's law: W = lambda/2 tr(E)^2 + mu E:E with E = (C - I)/2 (Eq. 3.10)."""
+class _Isotropic:
+    """The elastic constants every law here takes (SI)."""
 
     youngs_modulus: float
     poisson_ratio: float
     plane: str = "strain"  # strain | stress
-    positive_jacobian_only: bool = False
 
     @property
     def lame(self) -> tuple[float, float]:
         return lame(self.youngs_modulus, self.poisson_ratio, self.plane)
+
+
+@dataclass(frozen=True, slots=True)
+class StVenantKirchhoff(_Isotropic):
+    """The paper's law: W = lambda/2 tr(E)^2 + mu E:E with E = (C - I)/2 (Eq. 3.10)."""
+
+    positive_jacobian_only: ClassVar[bool] = False
 
     def strain_energy(self, C: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
         lam, mu = self.lame
@@ -74,18 +80,11 @@ class StVenantKirchhoff:
 
 
 @dataclass(frozen=True, slots=True)
-class NeoHookean:
+class NeoHookean(_Isotropic):
     """Compressible neo-Hookean, W = mu/2 (tr C - 2) - mu ln J + lambda/2 (ln J)^2,
     J = sqrt(det C): the same small-strain limit as SVK, stable in strong compression."""
 
-    youngs_modulus: float
-    poisson_ratio: float
-    plane: str = "strain"
-    positive_jacobian_only: bool = True
-
-    @property
-    def lame(self) -> tuple[float, float]:
-        return lame(self.youngs_modulus, self.poisson_ratio, self.plane)
+    positive_jacobian_only: ClassVar[bool] = True
 
     def strain_energy(self, C: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
         lam, mu = self.lame

@@ -18,7 +18,6 @@ import os
 import platform
 import re
 import shutil
-import sys
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +32,7 @@ from fsi import __version__
 from fsi.case import Case, to_toml
 from fsi.coupler import StepRecord
 from fsi.schema import toml_value
+from fsi.timeseries import read_timeseries  # noqa: F401 (fsi.output.read_timeseries)
 
 COLUMNS = [
     "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
@@ -288,21 +288,3 @@ def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.
         out[vdofs[:, 5]] = 0.5 * (pv_[:, 0] + pv_[:, 1])
         grid.point_data[name] = out
     grid.save(str(path), compression=None)  # uncompressed: several times faster to write
-
-
-def read_timeseries(path: str | Path) -> dict[str, np.ndarray]:
-    """timeseries.csv as columns of floats ({} without rows); a torn last row (a run
-    killed while writing it) is skipped with a warning."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-
-    def whole(r: dict[str, str | None]) -> bool:
-        try:
-            return all(v is not None and v != "" and (float(v) or True) for v in r.values())
-        except ValueError:
-            return False
-
-    if rows and not whole(rows[-1]):
-        print(f"fsi: {path}: skipping a torn last row", file=sys.stderr)
-        rows = rows[:-1]
-    return {c: np.array([float(r[c]) for r in rows]) for c in (rows[0].keys() if rows else [])}

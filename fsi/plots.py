@@ -13,7 +13,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from fsi import flows, theory
-from fsi.output import read_timeseries
+from fsi.timeseries import half_turn_time, read_timeseries
 
 
 def _figure(figsize: tuple[float, float], rows: int = 1, **kwargs: Any) -> tuple[Figure, Any]:
@@ -54,16 +54,6 @@ def jeffery_reference(case: dict) -> tuple[float, float, float] | None:
         return None
     shear = flows.couette_shear_rate(case["flow"]["wall_speed"], case["channel"]["height"])
     return p["aspect_ratio"], shear, np.radians(p["angle"])
-
-
-def half_turn_time(t: np.ndarray, angle: np.ndarray) -> float:
-    """First time the angle has changed by pi from its start (linear interpolation)."""
-    turned = np.abs(angle - angle[0])
-    idx = np.nonzero(turned >= np.pi)[0]
-    if len(idx) == 0:
-        return float("nan")
-    i = idx[0]
-    return float(np.interp(np.pi, turned[i - 1 : i + 1], t[i - 1 : i + 1]))
 
 
 def jeffery_comparison(t: np.ndarray, angle: np.ndarray, aspect_ratio: float,

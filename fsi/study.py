@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from fsi.case import CaseError, apply_override, from_dict, parse_override, to_toml
+from fsi.timeseries import half_turn_time, read_timeseries
 
 MODES = ("product", "zip")
 STUDY_KEYS = ("base", "mode", "vary", "set")
@@ -292,25 +293,6 @@ def expand(spec: StudySpec) -> list[StudyCase]:
 
 
 # --------------------------------------------------------------------- one case
-def read_timeseries(path: Path) -> dict[str, np.ndarray]:
-    """timeseries.csv as float columns (as :func:`fsi.output.read_timeseries`, without
-    importing dolfinx into the study's process)."""
-    with open(path) as fh:
-        rows = list(csv.DictReader(fh))
-    return {c: np.array([float(r[c]) for r in rows]) for c in (rows[0].keys() if rows else [])}
-
-
-def half_turn_time(t: np.ndarray, angle: np.ndarray) -> float:
-    """First time the angle has changed by pi from its start (linear interpolation);
-    as :func:`fsi.plots.half_turn_time` (which sets matplotlib's backend on import)."""
-    turned = np.abs(angle - angle[0])
-    idx = np.nonzero(turned >= np.pi)[0]
-    if len(idx) == 0:
-        return float("nan")
-    i = idx[0]
-    return float(np.interp(np.pi, turned[i - 1 : i + 1], t[i - 1 : i + 1]))
-
-
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
