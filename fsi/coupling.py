@@ -156,6 +156,81 @@ class GeometricChange:
         return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
 
 
+class Transfer:
+    """Interface velocities between the solid at a substep time and the fluid on this
+    step's (t_n) mesh, with the particle's rotation over the substep taken out.
+
+    A velocity at t + s is attached to the material nodes, which have turned by delta
+    since t_n. Imposed as is on the t_n mesh, a rigid rotation omega J R(delta) d reads
+    as omega cos(delta) J d - omega sin(delta) d: a spurious dilation of rate
+    omega delta = O(omega^2 dt) with a net flux (a first-order error, largest in a
+    closed channel, where the pinned pressure dof absorbs it as a source). The fluid
+    therefore takes U + R(-delta) (v - U): the same rigid rates (U, V, Omega) about the
+    t_n centroid, the rest turned back with the body; the change of configuration
+    itself is the geometric term's (:class:`GeometricChange`), as for rigid particles.
+    The turns follow the solid's kinematics: delta_h = dt/4 (omega_n + omega_h)
+    (trapezoidal), delta_1 = (dt omega_1 + 4 delta_h) / 3 (three-point backward)."""
+
+    def __init__(self, solids: list[Deformable], modes: _Modes, v_now: list[np.ndarray],
+                 dt: float) -> None:
+        self.solids, self.loads, self.dt = solids, modes.loads, dt
+        self.omega = [float(p.rigid_rates(ld, v)[2])
+                      for p, ld, v in zip(solids, modes.loads, v_now, strict=True)]
+
+    def turns(self, j: int, vh: np.ndarray, v1: np.ndarray) -> tuple[float, float]:
+        """The turns delta_h, delta_1 of particle j over the substeps, from the rotation
+        rates of its interface velocities vh, v1 (either frame: the rates agree)."""
+        p, ld = self.solids[j], self.loads[j]
+        dh = 0.25 * self.dt * (self.omega[j] + float(p.rigid_rates(ld, vh)[2]))
+        d1 = (self.dt * float(p.rigid_rates(ld, v1)[2]) + 4.0 * dh) / 3.0
+        return dh, d1
+
+    def _turn(self, j: int, v: np.ndarray, delta: float) -> np.ndarray:
+        U = self.solids[j].rigid_rates(self.loads[j], v)[:2]
+        c, s = np.cos(delta), np.sin(delta)
+        return U + (v - U) @ np.array([[c, s], [-s, c]])  # rows turned by +delta
+
+    def to_mesh(self, j: int, vh: np.ndarray, v1: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The solid's substep velocities as the fluid takes them on the t_n mesh."""
+        dh, d1 = self.turns(j, vh, v1)
+        return self._turn(j, vh, -dh), self._turn(j, v1, -d1)
+
+    def solid_to_mesh(self, x0: np.ndarray, v0: np.ndarray, vh: np.ndarray,
+                      v1: np.ndarray, x1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The substep velocities vh, v1 of a solid's loop (positions x0 at t_n, x1 at
+        t + dt, velocity v0 at t_n) as the fluid takes them on the t_n mesh: the rigid
+        motion of the loop's positions (its best rigid fit: centroid c, turn Delta) at
+        the rates the rigid model's kinematics give, U_h = 4 (c_h - c_n)/dt - U_n,
+        Omega_h = 4 Delta_h/dt - Omega_n, U_1 = (3 c_1 - 4 c_h + c_n)/dt, Omega_1 =
+        (3 Delta_1 - 4 Delta_h)/dt, plus the velocity not explained by that motion's
+        own secant velocities (the deformation rate), turned back by -Delta. A rigidly
+        turning body gives exactly a rigid field, without the O(Omega^2 dt) dilation
+        its nodal secant velocities carry."""
+        dt = self.dt
+        xh = x0 + 0.25 * dt * (v0 + vh)  # the trapezoidal substep, nodewise
+        c0 = x0.mean(axis=0)
+        d0 = x0 - c0
+        U0, W0 = _rigid_fit(d0, v0)
+        ch, Dh = _procrustes(d0, xh)
+        c1, D1 = _procrustes(d0, x1)
+        rig_h = ch + d0 @ _rot(Dh).T
+        rig_1 = c1 + d0 @ _rot(D1).T
+        wh = vh - (4.0 * (rig_h - x0) / dt - v0)
+        w1 = v1 - (x0 - 4.0 * rig_h + 3.0 * rig_1) / dt
+        Uh, Wh = 4.0 * (ch - c0) / dt - U0, 4.0 * Dh / dt - W0
+        U1, W1 = (3.0 * c1 - 4.0 * ch + c0) / dt, (3.0 * D1 - 4.0 * Dh) / dt
+        Jd = np.column_stack([-d0[:, 1], d0[:, 0]])
+        return (Uh + Wh * Jd + wh @ _rot(Dh), U1 + W1 * Jd + w1 @ _rot(D1))
+
+    def from_mesh(self, j: int, vh: np.ndarray, v1: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """The fluid's interface velocities on the t_n mesh as the solid's, at the
+        substep times (the inverse of :meth:`to_mesh`)."""
+        dh, d1 = self.turns(j, vh, v1)
+        return self._turn(j, vh, dh), self._turn(j, v1, d1)
+
+
 class StrongScheme(CouplingScheme):
     """Strongly coupled step (on this step's mesh): the fixed point on the interface
     velocities at t + dt/2 and t + dt, both Bathe substeps. Each iteration is one
@@ -176,17 +251,19 @@ class StrongScheme(CouplingScheme):
         # called after every coupling iteration with (iteration, residual)
         self.on_iteration = on_iteration
         self._prev: _Modes | None = None  # the last mesh's rigid-mode data
+        self.transfer: Transfer | None = None  # this step's (set by advance)
 
     # ------------------------------------------------------------------ one step
     def advance(self, step: StepInput) -> CouplingResult:
         modes = self._rigid_modes(step)
         geometric = GeometricChange(self.solids, modes, self._prev, step.ratio)
         self._prev = modes
-        self.before(step)
+        self.before(step, modes)
         self._release(step, modes)
         snaps = [p.snapshot() for p in self.solids]
         sizes = [2 * len(step.loops[k]) for k in self.idx]
         v_now = [p.loop_velocity() for p in self.solids]
+        self.transfer = Transfer(self.solids, modes, v_now, step.dt)
         x = _pack(v_now, v_now)
         self.iqn.start_step()
         scale = max(np.abs(x).max(), self.velocity_scale)
@@ -205,7 +282,7 @@ class StrongScheme(CouplingScheme):
                 break
             if self.should_stop is not None and self.should_stop():
                 raise StepAborted(f"stopped at coupling iteration {it}")
-            x = self.iqn.update(x, hx)
+            x = self.iqn.update(x, self.precondition(x, hx, sizes))
         else:
             raise CouplingDiverged(
                 f"strong coupling did not converge in {self.max_iterations} iterations "
@@ -214,8 +291,17 @@ class StrongScheme(CouplingScheme):
         self.iqn.end_step()
         return self.result(step, modes, geometric, v_now, (vh, v1), (new_h, new_1), it, resid)
 
-    def before(self, step: StepInput) -> None:
+    def _transfer(self) -> Transfer:
+        assert self.transfer is not None
+        return self.transfer
+
+    def before(self, step: StepInput, modes: _Modes) -> None:
         """Split-specific work once per mesh, before the iterations."""
+
+    def precondition(self, x: np.ndarray, hx: np.ndarray, sizes: list[int]) -> np.ndarray:
+        """The image the accelerator takes for the iterate x: H(x) itself, or a map with
+        the same fixed point that converges faster (:class:`MotionSplit`)."""
+        return hx
 
     def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
                  vh: list[np.ndarray], v1: list[np.ndarray]
@@ -300,7 +386,12 @@ class StrongScheme(CouplingScheme):
 class LoadSplit(StrongScheme):
     """The solid takes the fluid load at the iterate's velocities plus, implicit in its
     Newton solve, its own rigid-mode resistance (rank 3); the fluid takes the solid's
-    velocities. Stiff or heavy particles (4 mu / (E dt) < 1)."""
+    velocities. Stiff or heavy particles (4 mu / (E dt) < 1).
+
+    The iterate is the interface velocity on the t_n mesh (what the fluid takes); the
+    solid's substep velocities come back through :meth:`Transfer.to_mesh`, its turn
+    taken from its own rotation rates, so the secant velocities of a turning stiff
+    body never reach the fluid as a dilation."""
 
     name = "load"
 
@@ -315,15 +406,22 @@ class LoadSplit(StrongScheme):
             vel_h[k], vel_1[k] = vh[j], v1[j]
         fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
         self._fluid = (fh, f1)
-        new_h, new_1 = [], []
+        new_h, new_1, solid_h, solid_1 = [], [], [], []
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
             c = step.contact_load(j)  # contact, explicit
+            # the implicit part acts on the rigid rates only, which the two frames share
             loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]) + c,
                                    f1[k] + geometric(j, 1.0, v1[j]) + c,
                                    modes.loads[j], (vh[j], v1[j]))
+            x0, v0 = p.loop_points(), p.loop_velocity()
             res = p.step(step.dt, loads)
-            new_h.append(res.v_half)
-            new_1.append(res.v_full)
+            solid_h.append(res.v_half)
+            solid_1.append(res.v_full)
+            a, b = self._transfer().solid_to_mesh(x0, v0, res.v_half, res.v_full,
+                                                  p.loop_points())
+            new_h.append(a)
+            new_1.append(b)
+        self._solid = (solid_h, solid_1)
         return new_h, new_1
 
     def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
@@ -336,12 +434,13 @@ class LoadSplit(StrongScheme):
             load, new_1[j] - v1[j])
         applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.rigid_mode_force(
             load, new_h[j] - vh[j])
-        return applied_h, applied_1, new_h[j], new_1[j]
+        solid_h, solid_1 = self._solid
+        return applied_h, applied_1, solid_h[j], solid_1[j]
 
     def result(self, *args: Any, **kwargs: Any) -> CouplingResult:
         out = super().result(*args, **kwargs)
-        x, hx = args[4], args[5]
-        out.velocity, out.fluid_velocity = list(hx[1]), list(x[1])
+        x = args[4]
+        out.velocity, out.fluid_velocity = list(self._solid[1]), list(x[1])
         return out
 
 
@@ -353,8 +452,43 @@ class MotionSplit(StrongScheme):
 
     name = "motion"
 
-    def before(self, step: StepInput) -> None:
+    def before(self, step: StepInput, modes: _Modes) -> None:
         self.fluid.factor_free(self.idx)
+        # the rigid-mode gain of H: B = R^-1 M / dt per particle (R the fluid's
+        # rigid-mode resistance on this mesh, M = diag(m, m, I))
+        self._gain = []
+        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+            R = -np.column_stack([wrench(m, step.loops[k], p.center) for m in modes.modes[j]])
+            M = np.diag([p.mass, p.mass, p.inertia])
+            self._gain.append(np.linalg.solve(R, M) / step.dt)
+        self._loops = [step.loops[k] for k in self.idx]
+        self._loads = modes.loads
+
+    def precondition(self, x: np.ndarray, hx: np.ndarray, sizes: list[int]) -> np.ndarray:
+        """The particle's rigid modes implicit: x + (I - J)^-1 (H(x) - x), J the rigid-mode
+        block of H's Jacobian, exact but for the configuration's change. The solid's
+        reaction to rigid interface rates q_h, q_1 is its inertia, M a_h = M (4 (q_h -
+        q_n)/dt - a_n), M a_1 = M (q_n - 4 q_h + 3 q_1)/dt, and the fluid (interfaces
+        free) turns a wrench W into rates -R^-1 W, so with B = R^-1 M / dt
+
+            J = [[-4 B, 0], [4 B, -3 B]]:
+
+        the plain fixed point would amplify the rigid modes by ~4 m / (R dt) (heavy
+        particles, paper Table 4.5); this is Newton's method on them. In velocity space
+        J is Phi J Q (Phi the unit rigid modes on the loop, Q the rigid fit, Q Phi = I),
+        so (I - Phi J Q)^-1 r = r + Phi (I - J)^-1 J Q r."""
+        r_h, r_1 = _unpack(hx - x, sizes)
+        out_h, out_1 = [], []
+        for j, p in enumerate(self.solids):
+            B = self._gain[j]
+            Z = np.zeros((3, 3))
+            J = np.block([[-4.0 * B, Z], [4.0 * B, -3.0 * B]])
+            q = np.concatenate([p.rigid_rates(self._loads[j], r_h[j]),
+                                p.rigid_rates(self._loads[j], r_1[j])])
+            s = np.linalg.solve(np.eye(6) - J, J @ q)
+            out_h.append(r_h[j] + p.mode_velocity(s[:3], self._loops[j]))
+            out_1.append(r_1[j] + p.mode_velocity(s[3:], self._loops[j]))
+        return x + _pack(out_h, out_1)
 
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
@@ -377,8 +511,13 @@ class MotionSplit(StrongScheme):
             need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
             need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
         self._solid = (need_h, react)
-        new_h, new_1 = self.fluid.solve_free([(step.base, True, need_h),
-                                              (step.base, True, need_1)])
+        mesh_h, mesh_1 = self.fluid.solve_free([(step.base, True, need_h),
+                                                (step.base, True, need_1)])
+        new_h, new_1 = [], []
+        for j in range(len(self.solids)):
+            a, b = self._transfer().from_mesh(j, mesh_h[j], mesh_1[j])
+            new_h.append(a)
+            new_1.append(b)
         return new_h, new_1
 
     def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
@@ -392,6 +531,26 @@ class MotionSplit(StrongScheme):
         x, hx = args[4], args[5]
         out.velocity, out.fluid_velocity = list(x[1]), list(hx[1])
         return out
+
+
+def _rot(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def _rigid_fit(d: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares rigid velocity (U, Omega) of v at offsets d from the centroid."""
+    U = v.mean(axis=0)
+    w = float(np.sum(d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0]) / np.sum(d * d))
+    return U, w
+
+
+def _procrustes(d0: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centroid and turn of the best rigid fit of points x to the offsets d0."""
+    c = x.mean(axis=0)
+    d = x - c
+    return c, float(np.arctan2(np.sum(d0[:, 0] * d[:, 1] - d0[:, 1] * d[:, 0]),
+                               np.sum(d0 * d)))
 
 
 def _pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:
