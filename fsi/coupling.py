@@ -282,7 +282,7 @@ class StrongScheme(CouplingScheme):
                 break
             if self.should_stop is not None and self.should_stop():
                 raise StepAborted(f"stopped at coupling iteration {it}")
-            x = self.iqn.update(x, self.precondition(x, hx, sizes))
+            x = self.iqn.update(x, hx)
         else:
             raise CouplingDiverged(
                 f"strong coupling did not converge in {self.max_iterations} iterations "
@@ -297,11 +297,6 @@ class StrongScheme(CouplingScheme):
 
     def before(self, step: StepInput, modes: _Modes) -> None:
         """Split-specific work once per mesh, before the iterations."""
-
-    def precondition(self, x: np.ndarray, hx: np.ndarray, sizes: list[int]) -> np.ndarray:
-        """The image the accelerator takes for the iterate x: H(x) itself, or a map with
-        the same fixed point that converges faster (:class:`MotionSplit`)."""
-        return hx
 
     def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
                  vh: list[np.ndarray], v1: list[np.ndarray]
@@ -454,41 +449,6 @@ class MotionSplit(StrongScheme):
 
     def before(self, step: StepInput, modes: _Modes) -> None:
         self.fluid.factor_free(self.idx)
-        # the rigid-mode gain of H: B = R^-1 M / dt per particle (R the fluid's
-        # rigid-mode resistance on this mesh, M = diag(m, m, I))
-        self._gain = []
-        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
-            R = -np.column_stack([wrench(m, step.loops[k], p.center) for m in modes.modes[j]])
-            M = np.diag([p.mass, p.mass, p.inertia])
-            self._gain.append(np.linalg.solve(R, M) / step.dt)
-        self._loops = [step.loops[k] for k in self.idx]
-        self._loads = modes.loads
-
-    def precondition(self, x: np.ndarray, hx: np.ndarray, sizes: list[int]) -> np.ndarray:
-        """The particle's rigid modes implicit: x + (I - J)^-1 (H(x) - x), J the rigid-mode
-        block of H's Jacobian, exact but for the configuration's change. The solid's
-        reaction to rigid interface rates q_h, q_1 is its inertia, M a_h = M (4 (q_h -
-        q_n)/dt - a_n), M a_1 = M (q_n - 4 q_h + 3 q_1)/dt, and the fluid (interfaces
-        free) turns a wrench W into rates -R^-1 W, so with B = R^-1 M / dt
-
-            J = [[-4 B, 0], [4 B, -3 B]]:
-
-        the plain fixed point would amplify the rigid modes by ~4 m / (R dt) (heavy
-        particles, paper Table 4.5); this is Newton's method on them. In velocity space
-        J is Phi J Q (Phi the unit rigid modes on the loop, Q the rigid fit, Q Phi = I),
-        so (I - Phi J Q)^-1 r = r + Phi (I - J)^-1 J Q r."""
-        r_h, r_1 = _unpack(hx - x, sizes)
-        out_h, out_1 = [], []
-        for j, p in enumerate(self.solids):
-            B = self._gain[j]
-            Z = np.zeros((3, 3))
-            J = np.block([[-4.0 * B, Z], [4.0 * B, -3.0 * B]])
-            q = np.concatenate([p.rigid_rates(self._loads[j], r_h[j]),
-                                p.rigid_rates(self._loads[j], r_1[j])])
-            s = np.linalg.solve(np.eye(6) - J, J @ q)
-            out_h.append(r_h[j] + p.mode_velocity(s[:3], self._loops[j]))
-            out_1.append(r_1[j] + p.mode_velocity(s[3:], self._loops[j]))
-        return x + _pack(out_h, out_1)
 
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
@@ -513,6 +473,7 @@ class MotionSplit(StrongScheme):
         self._solid = (need_h, react)
         mesh_h, mesh_1 = self.fluid.solve_free([(step.base, True, need_h),
                                                 (step.base, True, need_1)])
+        self._mesh_1 = mesh_1
         new_h, new_1 = [], []
         for j in range(len(self.solids)):
             a, b = self._transfer().from_mesh(j, mesh_h[j], mesh_1[j])
@@ -528,8 +489,8 @@ class MotionSplit(StrongScheme):
 
     def result(self, *args: Any, **kwargs: Any) -> CouplingResult:
         out = super().result(*args, **kwargs)
-        x, hx = args[4], args[5]
-        out.velocity, out.fluid_velocity = list(x[1]), list(hx[1])
+        x = args[4]
+        out.velocity, out.fluid_velocity = list(x[1]), list(self._mesh_1)
         return out
 
 

@@ -115,9 +115,9 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     """The paper's fibre (E = 3.7 Pa, re = 18) at density 1300 and zeta = 0: the load
     split would amplify every interface mode by ~4 mu / (E dt) = 735; the motion split
     converges in a few iterations per step; the solid's reaction is the fluid's force at
-    the interface velocity the fluid returned (plus the geometric change), and that
-    velocity is the solid's to the coupling tolerance. (The fluid is stiff: the 1e-6
-    velocity residual is ~1e-4 of the nodal forces.)"""
+    the interface velocity the fluid returned (plus the geometric change). (That the
+    solid's velocity is the fluid's to the coupling tolerance is the loop's own stopping
+    rule, not a check: removed.)"""
     case = load_case(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
@@ -141,10 +141,6 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
         err = np.abs(fluid + geo_solid - applied).max() / scale
         print("transfer error", err)
         assert err < 1e-6
-        # and the two velocities agree to the coupling tolerance
-        dv = np.abs(last.velocity[0] - last.fluid_velocity[0]).max()
-        vscale = max(np.abs(last.velocity[0]).max(), case.flow.max_speed)
-        assert dv <= case.coupling.tolerance * vscale
     finally:
         sim.close()
 

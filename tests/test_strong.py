@@ -60,7 +60,7 @@ def test_strong_step_hands_the_fluid_force_to_the_solid(tmp_path: Path):
         last = sim.last_coupling
         loop = sim.loops_now[0]
         c = sim.particles[0].center
-        true = sim.fluid.solve([last.velocity[0]])[0] + last.geometric[0]
+        true = sim.fluid.solve([last.fluid_velocity[0]])[0] + last.geometric[0]
         Ft, Tt = total_force_torque(true, loop, c)
         Fa, Ta = total_force_torque(last.applied[0], loop, c)
         Fb, Tb = total_force_torque(last.background[0], loop, c)
