@@ -443,12 +443,21 @@ class MotionSplit(StrongScheme):
     """The solid takes the iterate's interface motion and returns its reaction; the
     fluid (interfaces free, its second factorisation) takes that as the interface
     force. Soft particles: the fluid's resistance 4 mu / dt to any interface mode
-    dwarfs the solid's E, which would amplify every mode in the load split."""
+    dwarfs the solid's E, which would amplify every mode in the load split.
+
+    The fluid's interface condition is Robin, f + z v = r(v*) + z v* with z = 4 m_i/dt
+    (m_i the solid's lumped mass at loop node i: the impedance of its inertia over the
+    first substep) and v* the iterate, so it cancels at the fixed point. Without it a heavy
+    particle's inertia, which the fluid (Neumann) does not see, is handed back each
+    iteration with the gain ~4 m/(R dt) on its rigid and long bending modes. The
+    iterate is the interface velocity on the t_n mesh; the solid takes it through
+    :meth:`Transfer.from_mesh`."""
 
     name = "motion"
 
     def before(self, step: StepInput, modes: _Modes) -> None:
-        self.fluid.factor_free(self.idx)
+        self._z = [4.0 / step.dt * p.loop_mass() for p in self.solids]
+        self.fluid.factor_free(self.idx, self._z)
 
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
@@ -459,9 +468,11 @@ class MotionSplit(StrongScheme):
     def evaluate(self, step: StepInput, modes: _Modes, geometric: GeometricChange,
                  vh: list[np.ndarray], v1: list[np.ndarray]
                  ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        need_h, need_1, react = [], [], []
+        need_h, need_1, react, solid = [], [], [], []
         for j, p in enumerate(self.solids):
-            res = p.step(step.dt, motion=InterfaceMotion(vh[j], v1[j]))
+            sh, s1 = self._transfer().from_mesh(j, vh[j], v1[j])
+            solid.append((sh, s1))
+            res = p.step(step.dt, motion=InterfaceMotion(sh, s1))
             assert res.reactions is not None
             rh, r1 = res.reactions
             react.append(r1)
@@ -470,27 +481,23 @@ class MotionSplit(StrongScheme):
             c = step.contact_load(j)
             need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
             need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
-        self._solid = (need_h, react)
-        mesh_h, mesh_1 = self.fluid.solve_free([(step.base, True, need_h),
-                                                (step.base, True, need_1)])
-        self._mesh_1 = mesh_1
-        new_h, new_1 = [], []
-        for j in range(len(self.solids)):
-            a, b = self._transfer().from_mesh(j, mesh_h[j], mesh_1[j])
-            new_h.append(a)
-            new_1.append(b)
+        self._solid = (need_h, react, solid)
+        new_h, new_1 = self.fluid.solve_free([(step.base, True, need_h),
+                                              (step.base, True, need_1)],
+                                             reference=[list(vh), list(v1)])
         return new_h, new_1
 
     def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        need_h, react = self._solid
+        need_h, react, solid = self._solid
         (vh, v1) = x
-        return need_h[j] + geometric(j, 0.5, vh[j]), react[j], vh[j], v1[j]
+        return need_h[j] + geometric(j, 0.5, vh[j]), react[j], solid[j][0], solid[j][1]
 
     def result(self, *args: Any, **kwargs: Any) -> CouplingResult:
         out = super().result(*args, **kwargs)
-        x = args[4]
-        out.velocity, out.fluid_velocity = list(x[1]), list(self._mesh_1)
+        hx = args[5]
+        out.velocity = [s[1] for s in self._solid[2]]
+        out.fluid_velocity = list(hx[1])
         return out
 
 

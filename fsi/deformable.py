@@ -239,6 +239,16 @@ class DeformableParticle:
     def loop_points(self) -> np.ndarray:
         return self.positions()[self.loop_nodes]
 
+    def loop_mass(self) -> np.ndarray:
+        ones = self.solver.M.createVecRight()
+        ones.set(1.0)
+        lumped = self.solver.M.createVecLeft()
+        self.solver.M.mult(ones, lumped)  # row sums: the lumped mass
+        out = self.restrict(lumped.array.copy())
+        ones.destroy()
+        lumped.destroy()
+        return out
+
     def loop_velocity(self) -> np.ndarray:
         return self._arr(self.solver.v)[self.loop_nodes].copy()
 

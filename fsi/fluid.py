@@ -216,6 +216,7 @@ class StokesSolver:
         self._wall_bc = np.concatenate(wall_dofs).astype(np.int32)
         self._pin = pin
         self.ksp_free: PETSc.KSP | None = None
+        self._robin: list[np.ndarray] | None = None
         bc_dofs = np.unique(
             np.concatenate(
                 wall_dofs + pin + [d for itf in self.interfaces for d in itf.dofs]
@@ -405,14 +406,20 @@ class StokesSolver:
         return u, p
 
     # ------------------------------------------------------------------ free interfaces
-    def factor_free(self, free: list[int]) -> None:
+    def factor_free(self, free: list[int], robin: list[np.ndarray] | None = None) -> None:
         """Factorise the Stokes matrix with the interfaces of particles ``free`` left
         free (nodal forces given there, velocities unknown): the fluid half of the
         coupling in which the solid takes the fluid's velocity. The walls and the
         other particles stay Dirichlet; the pressure is not pinned (its level is set
-        by the forces on the free interfaces). Once per mesh."""
+        by the forces on the free interfaces). Once per mesh.
+
+        ``robin`` (per free particle, loop order (n, 2)): impedances z [N s/m^2 per
+        node] added to the interface rows, (K x)_i + z_i v_i = -f_i + z_i v*_i, with the
+        reference velocity v* given per solve (:meth:`solve_free`): a Robin condition
+        whose z cancels when v = v*."""
         t0 = time.perf_counter()
         self.free = list(free)
+        self._robin = robin
         fixed = [self._wall_bc]
         if not free:
             fixed += self._pin
@@ -426,6 +433,15 @@ class StokesSolver:
         assert self.K is not None
         K_free = self.K.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
+        if robin is not None:
+            for k, z in zip(self.free, robin, strict=True):
+                itf = self.interfaces[k]
+                for c in range(2):
+                    own = itf.owned[c]
+                    grow = imap.local_to_global(itf.dofs[c][own]).astype(PETSc.IntType)
+                    for r, val in zip(grow, z[itf.point[c][own], c], strict=True):
+                        K_free.setValue(int(r), int(r), float(val), addv=True)
+            K_free.assemble()
         self.K_free = K_free
         if len(self._options) == 1:
             self._options.append(OptionsScope(self.prefix + "free_", self._free_options))
@@ -434,12 +450,14 @@ class StokesSolver:
         self.timings.add("factorization", time.perf_counter() - t0)
 
     def solve_free(
-        self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]]
+        self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]],
+        reference: list[list[np.ndarray]] | None = None,
     ) -> list[list[np.ndarray]]:
         """Solves on the free-interface factorisation (:meth:`factor_free`).
 
         Each problem is (velocities of the Dirichlet particles, walls, nodal forces
-        the fluid exerts on each free particle, loop order (n, 2)). Returns, per
+        the fluid exerts on each free particle, loop order (n, 2)); ``reference``, per
+        problem and free particle, the Robin reference velocities v*. Returns, per
         problem, the fluid velocity at each free particle's loop points (n, 2).
         The force on the fluid at a free interface is minus the force on the particle,
         so the momentum rows there read (K x)_i = -f_i.
@@ -448,6 +466,15 @@ class StokesSolver:
             vel, walls, forces = problems[j]
             self._rhs(vel, walls, col, dict(zip(self.free, forces, strict=True)),
                       self.bc_free_owned)
+            if self._robin is None:
+                return
+            assert reference is not None, "a Robin factorisation needs reference velocities"
+            for k, z, v in zip(self.free, self._robin, reference[j], strict=True):
+                itf = self.interfaces[k]
+                for c in range(2):
+                    own = itf.owned[c]
+                    pts = itf.point[c][own]
+                    col[itf.dofs[c][own]] += z[pts, c] * v[pts, c]
         assert self.ksp_free is not None
         xarr = self._solve_columns(self.ksp_free, len(problems), fill,
                                    "Stokes solve (free interfaces)")

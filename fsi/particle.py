@@ -189,6 +189,11 @@ class Deformable(Particle, Protocol):
 
     def at_rest(self) -> bool: ...
 
+    def loop_mass(self) -> np.ndarray:
+        """The mass the solid carries at each loop node (2n, 2) [kg/m]: its lumped
+        (row-sum) mass there (the motion split's Robin impedance)."""
+        ...
+
     def set_rigid_velocity(self, q: np.ndarray) -> None:
         """Velocity field of the rigid motion (U, V, Omega) about the centroid."""
         ...
