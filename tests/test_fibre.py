@@ -149,3 +149,22 @@ def test_curvature_only_for_svk(tmp_path: Path):
     text = BENT.replace('model = "svk"', 'model = "rigid"')
     with pytest.raises(case_mod.CaseError, match=r"particles\[0\]\.curvature"):
         load_case(tmp_path, text)
+
+
+@pytest.mark.parametrize("density, most", [(1.3e6, 7.5), (1.3e7, 10.0)])
+def test_heavy_fibre_iterations(tmp_path: Path, density: float, most: float):
+    """The paper fibre at 1000 and 10,000 times its density: the motion split's Robin
+    fluid (z = 4 m_i/dt) takes the heavy solid's inertia into the fluid's solve; mean
+    coupling iterations over the first 10 steps 7.1 and 8.5 (with the plain Neumann
+    fluid 8.1 and 14.8; issue 11 asks for <= 6 at 1.3e6, not reached)."""
+    case = load_case(tmp_path, PAPER, [f"particles.0.density={density}"])
+    sim = Simulation(case, MPI.COMM_WORLD)
+    try:
+        assert sim.split == "motion"
+        for _ in range(10):
+            sim.advance(sim.prepare())
+        its = np.array([c[0] for c in sim.coupling_log])
+    finally:
+        sim.close()
+    print("density", density, "iterations", its, "mean", its.mean())
+    assert its.mean() <= most
