@@ -88,10 +88,10 @@ def measure(model: str, steps: int) -> dict[str, Any]:
 
         sim.fluid.solve_many = counted  # type: ignore[method-assign]
         # warm-up step (form compilation, first factorisation)
-        forces, F0, A = sim.prepare()
-        sim.advance(forces, F0, A)
+        sim.advance(sim.prepare())
         # "one solve": a single right-hand side on this factorisation, timed alone
-        vel = [p.loop_velocity(lp) for p, lp in zip(sim.particles, sim.loops_now, strict=True)]
+        vel = [p.mode_velocity(p.v, lp) if p.coupling == "rigid" else p.loop_velocity()
+               for p, lp in zip(sim.particles, sim.loops_now, strict=True)]
         t0 = time.perf_counter()
         for _ in range(5):
             orig([(vel, True)])

@@ -84,7 +84,9 @@ def with_solver_defaults(case: Case) -> Case:
     """The case with its [solver] tables completed by the solvers' defaults (what a run
     uses, written to the results' case.toml; PETSC_OPTIONS still wins over both)."""
     sv = case.solver
-    stokes = StokesSolver.default_petsc_options()
+    fl = case.flow
+    flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed, fl.max_speed)
+    stokes = StokesSolver.default_petsc_options(flow.dirichlet_outlet)
     solver = replace(sv, stokes=merged(stokes, sv.stokes),
                      stokes_free=merged(stokes, sv.stokes_free),
                      svk=merged(Solid.default_petsc_options(), sv.svk))

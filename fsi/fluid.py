@@ -74,7 +74,7 @@ class StokesSolver:
         self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
         self.prefix = prefix
-        defaults = self.default_petsc_options()
+        defaults = self.default_petsc_options(flow.dirichlet_outlet)
         self._options = [OptionsScope(prefix, merged(defaults, petsc_options))]
         # the free-interface factorisation's, made when it is first needed
         self._free_options = merged(defaults, free_petsc_options)
@@ -123,10 +123,17 @@ class StokesSolver:
         self.K_bc: PETSc.Mat | None = None
 
     @staticmethod
-    def default_petsc_options() -> dict[str, OptionValue]:
-        """A direct solve, MUMPS LU (for both factorisations, the Dirichlet one under
-        ``fsi_stokes_`` and the free-interface one under ``fsi_stokes_free_``)."""
-        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+    def default_petsc_options(symmetric: bool = True) -> dict[str, OptionValue]:
+        """A direct solve with MUMPS (for both factorisations, the Dirichlet one under
+        ``fsi_stokes_`` and the free-interface one under ``fsi_stokes_free_``), the
+        approximate minimum fill ordering (ICNTL(7) = 2). A ``symmetric`` system (all
+        boundaries Dirichlet: the do-nothing outlet's term is not symmetric) is
+        factorised as symmetric indefinite LDL^T, else LU. Measured side by side
+        (``benchmarks/factorization.py``, 11k and 27k dofs): LDL^T AMF 0.46 and 0.53 of
+        the time of LU with MUMPS's automatic (METIS) ordering, half its factor; LU
+        AMF 0.54 and 0.59; solutions equal to 1e-12."""
+        return {"ksp_type": "preonly", "pc_type": "cholesky" if symmetric else "lu",
+                "pc_factor_mat_solver_type": "mumps", "mat_mumps_icntl_7": 2}
 
     def close(self) -> None:
         """Free this mesh's objects and the solver's PETSc options."""
