@@ -33,6 +33,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
+	$(PY) benchmarks/factorization.py
 
 clean-venv:
 	rm -rf $(VENV)
