@@ -1,4 +1,5 @@
-"""Coupling: force transfer is exact, svk (explicit) agrees with rigid, several particles."""
+"""Coupling: the force the solid takes is the fluid's, svk (explicit) agrees with rigid,
+several particles."""
 
 from __future__ import annotations
 
@@ -9,42 +10,90 @@ from mpi4py import MPI
 import numpy as np
 
 from fsi import case as case_mod
-from fsi import plots
+from fsi import flows, plots
 from fsi.coupler import Simulation
-from fsi.fluid import total_force_torque
+from fsi.coupling import wrench
+from fsi.fluid import StokesSolver
+from fsi.particle import InterfaceLoads
+from fsi.remesh import MeshSizes, Remesher
+from fsi.rigid import rotation
 from fsi.runner import run_case
 
 from conftest import BOUNDED_COUETTE, COUETTE_CHANNEL, DEMOS, QUIET_OUTPUT, load_case, run_to_end
 
 
-def test_force_and_torque_handed_to_solid_equal_fluids(tmp_path: Path):
-    case = load_case(tmp_path, BOUNDED_COUETTE, ["particles.0.angle=30"])
+def held_still_reference(case: case_mod.Case, center: np.ndarray, angle: float,
+                         size: float) -> np.ndarray:
+    """Force and torque on the case's particle held still at (center, angle), from a
+    fluid mesh of its own: the exact outline sampled at ``size`` (no solid, no coupler)."""
+    shape = case.particles[0].shape_object()
+    n = int(np.ceil(shape.perimeter() / size))
+    v, m = shape.sample(n + n % 2)
+    R = rotation(angle)
+    loop = np.empty((2 * len(v), 2))
+    loop[0::2], loop[1::2] = v @ R.T + center, m @ R.T + center
+    fl = case.flow
+    flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed, fl.max_speed)
+    half, h = 0.5 * case.channel.length, 0.5 * case.channel.height
+    st = StokesSolver(MPI.COMM_WORLD, flow)
+    try:
+        with Remesher(MPI.COMM_WORLD, MeshSizes(size, case.mesh.size_far,
+                                                case.mesh.refine_distance)) as rm:
+            st.set_mesh(rm.build(-half, half, h, [loop]), [loop], (-half, half))
+        return wrench(st.solve([None])[0], loop, center)
+    finally:
+        st.close()
+
+
+def test_force_and_torque_handed_to_solid_are_the_fluids(tmp_path: Path):
+    """The load the explicit scheme hands the svk solid in its first step (captured at
+    the particle's ``step``), its force and torque against an independent fluid solve:
+    the particle's exact outline held still on a fine mesh of its own (size 0.05 mm).
+    The ellipse sits off the channel's centre so that the net force is not zero by
+    symmetry. Measured (scale: max(|F|, |T| / (L/2)) = 0.168 N/m): 7.4e-5 of the scale
+    (force), torque 4.5e-5 relative, at size_near 0.2 mm and solid_size 0.4 mm (the
+    solid's boundary edges are the fluid's); 7.1e-4 at 0.4/0.8 mm, 9.6e-6 at 0.1/0.2 mm
+    (discretisation, third order); the reference itself is within 1e-5 (0.1 mm vs
+    0.05 mm). The solid takes it: after the step m dv/dt of its rigid fit is that
+    force to 1e-15 (Bathe conserves momentum exactly for a held load), and I d omega/dt
+    is the torque of the captured load about its nodes at t + dt to 1e-9."""
+    center, angle = np.array([0.0, 0.003]), 30.0
+    case = load_case(tmp_path, BOUNDED_COUETTE, [
+        f"particles.0.angle={angle}", f"particles.0.center=[{center[0]}, {center[1]}]",
+        "mesh.size_near=0.0002", "mesh.solid_size=0.0004"])
+    ref = held_still_reference(case, center, np.radians(angle), 5e-5)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
-        forces, _, _ = sim.prepare()
         p = sim.particles[0]
-        f_ext = p.embed(forces[0]).reshape(-1, 2)  # the solid's nodal load
-        x = p.positions()
-        c = p.center
-        F_solid = f_ext.sum(axis=0)
-        T_solid = float(np.sum((x[:, 0] - c[0]) * f_ext[:, 1] - (x[:, 1] - c[1]) * f_ext[:, 0]))
-        # the fluid's nodal forces at the solid's loop nodes: exactly the solid's load
-        # (so its power on any solid velocity, which is what the fluid is given, too)
-        F_fluid, T_fluid = total_force_torque(forces[0], p.loop_points(), c)
-        print("fluid", F_fluid, T_fluid, "solid", F_solid, T_solid)
-        scale = abs(T_fluid) / 0.0045
-        assert np.abs(F_solid - F_fluid).max() < 1e-12 * scale
-        assert abs(T_solid - T_fluid) < 1e-12 * abs(T_fluid)
-        # the fluid mesh's loop is the solid's rounded to q (Simulation._snap): its
-        # lever arms differ by at most q / sqrt(2)
-        q = 1e-5 * case.mesh.size_near
-        snapped = np.abs(sim.loops_now[0] - p.loop_points())
-        assert snapped.max() <= 0.5 * q * (1 + 1e-9)
-        _, T_mesh = total_force_torque(forces[0], sim.loops_now[0], c)
-        bound = q / np.sqrt(2) * np.linalg.norm(forces[0], axis=1).sum()
-        print("torque on the fluid mesh", T_mesh, "bound", bound)
-        assert abs(T_mesh - T_solid) <= bound
-        assert abs(T_fluid) > 0  # a torque is actually transferred
+        got: list[InterfaceLoads] = []
+        step = p.step
+
+        def recording_step(dt, loads=None, motion=None):
+            got.append(loads)
+            return step(dt, loads=loads, motion=motion)
+
+        p.step = recording_step  # type: ignore[method-assign]
+        loads = sim.prepare()
+        x0, c0 = p.loop_points(), p.center
+        assert np.abs(c0 - center).max() < 1e-12
+        sim.advance(loads)
+        (received,) = got
+        assert received is not None and received.rigid_modes is None
+        assert np.array_equal(received.half, received.full)  # held over the step
+        W = wrench(received.full, x0, c0)
+        scale = max(np.abs(ref[:2]).max(), abs(ref[2]) / (0.5 * p.shape.length))
+        err = (W - ref) / np.array([scale, scale, 0.5 * p.shape.length * scale])
+        print("received", W, "independent", ref, "error / scale", err,
+              "torque relative", W[2] / ref[2] - 1)
+        assert np.abs(err).max() < 2.5e-4
+        assert abs(W[2] / ref[2] - 1) < 2.5e-4
+        # the solid moved by it: momentum (exact) and angular acceleration at t + dt
+        dt = case.time.dt
+        assert np.abs(p.mass * p.v[:2] / dt - W[:2]).max() < 1e-12 * scale
+        assert np.abs(p.mass * p.a[:2] - W[:2]).max() < 1e-12 * scale
+        T1 = wrench(received.full, p.loop_points(), p.center)[2]
+        print("I alpha", p.inertia * p.a[2], "torque at t + dt", T1)
+        assert abs(p.inertia * p.a[2] / T1 - 1) < 1e-6
     finally:
         sim.close()
 
