@@ -12,7 +12,7 @@ import pytest
 from fsi import case as case_mod
 from fsi import plots
 from fsi.coupler import Simulation
-from fsi.fluid import total_force_torque
+from fsi.coupling import mode_problems, wrench
 from fsi.runner import run_case
 
 from conftest import BOUNDED_COUETTE, load_case, run_cli, run_to_end
@@ -115,30 +115,91 @@ def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path, dt: float)
     assert iters.mean() <= 10
 
 
-def test_strong_step_hands_the_fluid_force_to_the_solid(tmp_path: Path):
-    """After a converged coupled step, the load the solid received at t + dt equals the
-    coupled fluid model's force for the solid's final interface velocity (the Stokes
-    response on this step's mesh plus the extrapolated change of geometry), to the
-    coupling tolerance. Scale: the force and torque on the particle held still."""
-    case = load(tmp_path, ["particles.0.angle=40", "time.dt=0.25"])
+def rigid_loads(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal forces on particle 0 on the current mesh: held still (walls moving), and
+    per unit rigid mode (U, V, Omega) about its current centre (walls still)."""
+    p = sim.particles[0]
+    res = sim.fluid.solve_many([([None], True), *mode_problems([(0, p)], sim.loops_now)])
+    return res[0][0], np.stack([r[0] for r in res[1:]])
+
+
+def steps_to(tmp_path: Path, dt: float, t_end: float, extra: tuple[str, ...] = ()
+             ) -> tuple[Simulation, tuple[np.ndarray, np.ndarray]]:
+    """The strongly coupled ellipse (angle 40) stepped to t_end; the rigid loads on the
+    last step's mesh (at t_end - dt)."""
+    work = tmp_path / f"dt{dt}"
+    work.mkdir()
+    case = load_case(work, BOUNDED_COUETTE,
+                     [*STRONG, "particles.0.angle=40", f"time.dt={dt}", *extra])
     sim = Simulation(case, MPI.COMM_WORLD)
+    for _ in range(round(t_end / dt)):
+        loads = sim.prepare()
+        last_mesh = rigid_loads(sim)
+        sim.advance(loads)
+    return sim, last_mesh
+
+
+def test_geometric_term_is_the_change_between_meshes(tmp_path: Path):
+    """The strong scheme's geometric term (the change of the fluid load over the step
+    from the change of configuration, extrapolated from the last two meshes) against
+    the change itself: the force at the solid's rigid velocity at t + dt on a fresh mesh
+    of the t + dt configuration minus that on the step's mesh (held still plus rigid
+    modes, independent solves). The ellipse 2 mm above the centre line, so that it
+    translates and the net force changes too; third step, dt = 0.25 s. The change is
+    1.8 % of the held-still torque and 0.42 % of the force scale; measured error 4.7 %
+    of the change (torque), 12.7 % (force; 2.7 % / 16 % and 0.12 % / 2.6 % at
+    dt = 0.125, 0.0625 s: remeshing noise, not a clean order). A dropped term is a
+    100 % error, half of it 44-48 %."""
+    sim, (bg0, m0) = steps_to(tmp_path, 0.25, 0.75, ("particles.0.center=[0.0, 0.002]",))
     try:
-        for _ in range(3):
-            sim.advance(sim.prepare())
-        last = sim.last_coupling
-        loop = sim.loops_now[0]
-        c = sim.particles[0].center
-        true = sim.fluid.solve([last.fluid_velocity[0]])[0] + last.geometric[0]
-        Ft, Tt = total_force_torque(true, loop, c)
-        Fa, Ta = total_force_torque(last.applied[0], loop, c)
-        Fb, Tb = total_force_torque(last.background[0], loop, c)
-        print("fluid", Ft, Tt, "applied", Fa, Ta, "held still", Fb, Tb,
-              "iterations", sim.coupling_log)
-        assert abs(Tb) > 0
-        assert np.abs(Fa - Ft).max() < 1e-5 * abs(Tb) / 0.0045
-        assert abs(Ta - Tt) < 1e-5 * abs(Tb)
+        geo = sim.last_coupling.geometric[0]
+        sim.prepare()  # the t + dt configuration's own mesh
+        bg1, m1 = rigid_loads(sim)
+        p = sim.particles[0]
+        q = p.v  # the solid's rigid velocity at t + dt
+        actual = bg1 + np.tensordot(q, m1, axes=1) - (bg0 + np.tensordot(q, m0, axes=1))
+        loop, c = p.loop_points(), p.center
+        Wa, Wg = wrench(actual, loop, c), wrench(geo, loop, c)
+        Tb = abs(wrench(bg1, loop, c)[2])
+        err_f = np.linalg.norm(Wg[:2] - Wa[:2]) / np.linalg.norm(Wa[:2])
+        err_t = abs(Wg[2] - Wa[2]) / abs(Wa[2])
+        print("actual change", Wa, "geometric term", Wg, "held-still torque", Tb,
+              "errors: force", err_f, "torque", err_t)
+        assert abs(Wa[2]) > 0.01 * Tb  # the configuration does change the load
+        assert err_t < 0.1
+        assert err_f < 0.25
     finally:
         sim.close()
+
+
+def test_strong_step_ends_force_free_on_a_fresh_mesh(tmp_path: Path):
+    """Density 1300 (m/R ~ 5e-5 s): the particle is force- and torque-free, so at t + dt
+    the fluid's force at the solid's velocity on a mesh rebuilt at the t + dt
+    configuration (not the step's mesh, its factorisation or the geometric term) is
+    m a ~ 0, up to the extrapolation error (second order) and remeshing noise. Scale:
+    the held-still torque / (L / 2). Measured at t = 0.75 s: force 1.25e-4 (dt = 0.25 s),
+    3.2e-5 (0.125 s), falling 3.9 x; torque 5.1e-4, 7.6e-4 (noise). With the solid's
+    nodal secant velocities put on the t_n nodes as they are (the code before 06265c2):
+    force 1.5e-2, 8.0e-3 (first order), torque 2.3e-2; without the geometric term:
+    torque 1.6e-2, 7.7e-3."""
+    err = {}
+    for dt in (0.25, 0.125):
+        sim, _ = steps_to(tmp_path, dt, 0.75)
+        try:
+            p = sim.particles[0]
+            Tb = abs(wrench(sim.last_coupling.background[0], sim.loops_now[0], p.center)[2])
+            fresh = sim.prepare().forces[0]
+            W = wrench(fresh, p.loop_points(), p.center)
+            ma = np.array([p.mass * p.a[0], p.mass * p.a[1], p.inertia * p.a[2]])
+            scale = Tb / (0.5 * p.shape.length)
+            err[dt] = (np.linalg.norm(W[:2] - ma[:2]) / scale, abs(W[2] - ma[2]) / Tb)
+        finally:
+            sim.close()
+    print("force, torque imbalance on a fresh mesh at t + dt:", err)
+    for dt in err:
+        assert err[dt][0] < 5e-4
+        assert err[dt][1] < 2e-3
+    assert err[0.125][0] < err[0.25][0] / 3.0  # second order (first: / 2)
 
 
 def test_unconverged_step_stops_cleanly(tmp_path: Path, capsys):
