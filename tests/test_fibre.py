@@ -12,7 +12,7 @@ import pytest
 
 from fsi import case as case_mod
 from fsi.coupler import Simulation
-from fsi.fluid import total_force_torque
+from fsi.coupling import wrench
 
 from conftest import load_case, run_to_end
 
@@ -114,10 +114,17 @@ def test_bent_fibre_energy_balance(tmp_path: Path):
 def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     """The paper's fibre (E = 3.7 Pa, re = 18) at density 1300 and zeta = 0: the load
     split would amplify every interface mode by ~4 mu / (E dt) = 735; the motion split
-    converges in a few iterations per step; the solid's reaction is the fluid's force at
-    the interface velocity the fluid returned (plus the geometric change). (That the
-    solid's velocity is the fluid's to the coupling tolerance is the loop's own stopping
-    rule, not a check: removed.)"""
+    converges in a few iterations per step (measured 6, 5, 4, 4, 4, 4, 4, 4, 4, 4).
+
+    And it moves as a force- and torque-free body should: after 10 steps the fluid's
+    force at the solid's interface velocity, on a mesh rebuilt at the t + dt
+    configuration (not the coupling's mesh, factorisation or geometric term), balances
+    m a (~0: density 1300 at zero Reynolds number). Scale: the held-still force,
+    0.95 N/m (torque: x L/2). Measured: force 1.1e-4, torque 1.6e-5 of the scale at
+    dt = 0.025 s (6.8e-5, 3.1e-5 at 0.0125 s). Faults: the fluid's velocities taken by
+    the solid without turning them with the particle (before 06265c2) give torque
+    3.2e-4 (first order); no geometric term: force 2.5e-4, torque 3.2e-4; fluid
+    velocities 1 % off: force 1.1e-2."""
     case = load_case(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
@@ -127,20 +134,16 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
         its = np.array([c[0] for c in sim.coupling_log])
         print("iterations", its)
         assert its.mean() <= 10
-        last = sim.last_coupling
-        loop, c = sim.loops_now[0], sim.particles[0].center
-        # the fluid's Dirichlet response at the velocity its Neumann solve returned,
-        # plus the extrapolated geometric change, is exactly what the solid received
-        geo_solid = last.geometric[0]  # evaluated at the solid's velocity
-        fluid = sim.fluid.solve([last.fluid_velocity[0]])[0]
-        applied = last.applied[0]
-        scale = np.abs(applied).max()
-        Fa, Ta = total_force_torque(applied, loop, c)
-        print("applied force", Fa, "torque", Ta, "nodal force scale", scale)
-        # (geometric() at the fluid's velocity differs by O(tolerance); use the solid's)
-        err = np.abs(fluid + geo_solid - applied).max() / scale
-        print("transfer error", err)
-        assert err < 1e-6
+        p = sim.particles[0]
+        held = wrench(sim.last_coupling.background[0], sim.loops_now[0], p.center)
+        scale = np.abs(held[:2]).max()
+        fresh = wrench(sim.prepare().forces[0], p.loop_points(), p.center)
+        ma = np.array([p.mass * p.a[0], p.mass * p.a[1], p.inertia * p.a[2]])
+        err_f = np.linalg.norm(fresh[:2] - ma[:2]) / scale
+        err_t = abs(fresh[2] - ma[2]) / (0.5 * p.shape.length * scale)
+        print("held still", held, "fresh mesh", fresh, "m a", ma, "imbalance", err_f, err_t)
+        assert err_f < 3e-4
+        assert err_t < 1e-4
     finally:
         sim.close()
 
