@@ -39,13 +39,20 @@ def test_jeffery_half_turn_and_angle(tmp_path: Path):
 
 
 def test_circle_rotates_at_half_the_shear_rate(tmp_path: Path):
+    """A circle (the coarse case's 9 mm ellipse at aspect ratio 1) turns at -G/2.
+    Measured over t = 2 ... 10 s: mean angular velocity -1.5e-6 relative (size_near
+    0.4 mm; -2.5e-7 at 0.2 mm, -1.0e-6 at 0.1 mm, +1.3e-6 at dt = 0.25 s: remeshing
+    noise of the far mesh, -3.9e-9 with size_far halved), spread 3.3e-5 (2.2e-5 to
+    4.1e-5 in those variants), the angle's slope -2.1e-6. A resistance 0.1 % off
+    gives 1e-3."""
     ts = run(tmp_path, ["particles.0.aspect_ratio=1.0", "time.end=10.0"])
     late = ts["time"] >= 2.0
     omega = ts["angular_velocity"][late]
     expected = theory.circle_rate(0.15)
-    print("circle omega", omega.mean(), expected)
-    assert omega.mean() == pytest.approx(expected, rel=0.005)
-    assert np.ptp(omega) < 0.002 * abs(expected)
-    # the angle grows at the same rate
     rate = np.polyfit(ts["time"][late], ts["angle"][late], 1)[0]
-    assert rate == pytest.approx(expected, rel=0.005)
+    print("circle omega", omega.mean(), expected, "relative", omega.mean() / expected - 1,
+          "spread", np.ptp(omega) / abs(expected), "slope", rate / expected - 1)
+    assert omega.mean() == pytest.approx(expected, rel=1e-5)
+    assert np.ptp(omega) < 1e-4 * abs(expected)
+    # the angle grows at the same rate
+    assert rate == pytest.approx(expected, rel=1e-5)
