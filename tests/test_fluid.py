@@ -14,6 +14,8 @@ from fsi import flows
 from fsi.fluid import StokesSolver, total_force_torque
 from fsi.remesh import MeshSizes, Remesher
 
+from conftest import QUIET_OUTPUT, load_case
+
 MU = 1.7
 
 
@@ -196,3 +198,63 @@ def test_reaction_matches_surface_integral():
         err_s = np.abs(coarse_s - fine_r) / scale
         assert err_r.max() < 5e-3
         assert err_r.max() < err_s.max()
+
+
+HELD = """
+[flow]
+kind = "KIND"
+viscosity = MU
+wall_speed = SPEED
+max_speed = SPEED
+[channel]
+length = 0.04
+height = 0.02
+[[particles]]
+shape = "ellipse"
+length = 0.009
+aspect_ratio = 3.0
+center = [0.001, 0.003]
+angle = 30.0
+model = "rigid"
+[time]
+dt = 0.5
+end = 0.5
+[mesh]
+size_near = 0.0004
+size_far = 0.002
+""" + QUIET_OUTPUT
+
+
+@pytest.mark.parametrize("kind", ["double_couette", "poiseuille"])
+def test_forces_scale_with_viscosity_and_flow_speed(tmp_path, kind):
+    """Stokes flow is linear in mu and in the boundary data: through the ordinary path
+    (Simulation.prepare: mesh, factorisation, the walls' and inlet's data, Poiseuille's
+    outlet pressure and its datum at the particle) the force and torque on a rigid
+    ellipse held still off the centre line are 6 x at 2 mu and 3 x the flow speed, its
+    resistance to the rigid modes 2 x, the nodal forces 6 x (the meshes are the same).
+    Measured to <= 2e-13 relative (round-off; asserted 1e-10). Fails with a wall speed
+    entering squared (the wrench 18 x), and with a Poiseuille pressure gradient without
+    mu in the outlet pressure (in the nodal forces: a uniform pressure level leaves the
+    net wrench alone, not a soft particle)."""
+    from fsi.coupler import Simulation
+
+    out = {}
+    for mu, speed in ((17.0, 0.0015), (34.0, 0.0045)):
+        text = HELD.replace("KIND", kind).replace("MU", str(mu)).replace("SPEED", str(speed))
+        d = tmp_path / f"{mu}"
+        d.mkdir()
+        sim = Simulation(load_case(d, text), MPI.COMM_WORLD)
+        try:
+            loads = sim.prepare()
+            out[mu] = (loads.F0, loads.A, loads.forces[0])
+        finally:
+            sim.close()
+    (F0, A, f), (F1, A1, f1) = out[17.0], out[34.0]
+    print(kind, "wrench", F0, "ratio - 6", F1 / F0 - 6.0, "resistance ratio - 2",
+          np.abs(A1 / A - 2.0).max(), "nodal", np.abs(f1 - 6.0 * f).max() / np.abs(f).max())
+    assert min(abs(F0[0]), abs(F0[1]), abs(F0[2]) / 0.0045) > 1e-3 * np.abs(F0[:2]).max()
+    assert np.abs(F1 - 6.0 * F0).max() < 1e-10 * np.abs(F0).max()
+    assert abs(F1[2] / F0[2] - 6.0) < 6e-10
+    assert np.abs(A1 - 2.0 * A).max() < 1e-10 * np.abs(A).max()
+    assert np.abs(f1 - 6.0 * f).max() < 1e-10 * np.abs(f).max()
+

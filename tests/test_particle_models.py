@@ -107,7 +107,9 @@ def test_rotor_torque_is_the_rotlets(tmp_path: Path):
 
 def test_forces_scale_with_viscosity_and_velocity(tmp_path: Path):
     """Stokes flow is linear in mu and in the boundary velocity: twice the viscosity and
-    three times the rate give six times the torque, on the same mesh (t = 0)."""
+    three times the rate give six times the torque, on the same mesh (t = 0); measured
+    to 2e-14. (This is the rigid-mode path, walls still; the imposed flow's, walls and
+    outlet pressure, is tests/test_fluid.py::test_forces_scale_with_viscosity_and_flow_speed.)"""
     _, base = rotor_torque_excess(tmp_path, 0.04, omega=0.01, mu=17.0)
     _, scaled = rotor_torque_excess(tmp_path, 0.04, omega=0.03, mu=34.0)
     t0, t1 = base[0][4], scaled[0][4]
