@@ -88,8 +88,9 @@ class Particle:
     damping_ratio: float = option(
         0.0, help="svk: Rayleigh damping ratio zeta at the two lowest elastic frequencies",
         ge=0.0, le=1.0,
-        doc="Frequencies from SLEPc; the stiffness part acts on the Green-strain rate, so "
-            "rigid motion is not damped")
+        doc="Frequencies from SLEPc; the stiffness part acts on the Green-strain rate and "
+            "the mass part on the velocity relative to the particle's rigid fit, so rigid "
+            "motion is not damped")
     plane: str = option("strain", help="svk: 2D assumption", choices=("strain", "stress"))
     curvature: float = option(
         0.0, help="svk only: start bent to this centreline curvature, at rest", unit="1/m",

@@ -3,9 +3,13 @@
 ``F = I + grad u``, ``C = F^T F``, ``S = 2 dW/dC`` from the law's strain energy
 (:mod:`fsi.materials`; St. Venant-Kirchhoff is the paper's), ``P = F S``, consistent
 mass ``M = int rho N^T N`` (Eq. 3.13), Rayleigh damping ``C = alpha M + beta K``
-(Eq. 3.14) with the stiffness part acting on the rate of Green strain (objective:
-rigid motions are not damped). Time stepping: Bathe (2007) two substeps (Eq. 3.15),
-each a SNES Newton solve:
+(Eq. 3.14), objective in both parts: the stiffness part acts on the rate of Green
+strain, and for a free solid (no clamp) the mass part on the velocity relative to its
+rigid fit, ``alpha M (I - P) v`` with ``P = Phi (Phi^T M Phi)^-1 Phi^T M`` the
+M-orthogonal projection onto the rigid modes Phi (two translations, the rotation
+about the centroid) at the current configuration: rigid motions are not damped, and
+the damping force has no net force or torque. Time stepping: Bathe (2007) two
+substeps (Eq. 3.15), each a SNES Newton solve:
 
   substep 1 (trapezoidal, dt/2): v_h = 4 (u_h - u_n)/dt - v_n, a_h = 4 (v_h - v_n)/dt - a_n
   substep 2 (3-point backward):  v_1 = (u_n - 4 u_h + 3 u_1)/dt, a_1 = (v_n - 4 v_h + 3 v_1)/dt
@@ -14,7 +18,10 @@ Each substep solves ``rho (A0 u + a_k) . w + C(B0 u + v_k) + P(u) : grad w = f_e
 for u with the constants A0, B0 and known fields a_k, v_k of that substep, so one
 compiled form serves both substeps and every step. A step's inputs (interface loads
 per substep, an implicit low-rank load, prescribed boundary motion) are arguments of
-:meth:`Solid.step`, which returns what the step produced (:class:`SolidStep`).
+:meth:`Solid.step`, which returns what the step produced (:class:`SolidStep`). The two
+nonlocal terms of rank 3, the implicit fluid load and the projection P of the damping,
+enter the residual outside the form and its Jacobian as a Woodbury correction of the
+form's LU (:class:`_Woodbury`), so Newton stays exact.
 """
 
 from __future__ import annotations
@@ -81,6 +88,30 @@ class SolidStep:
     newton_retries: int
 
 
+@dataclass(frozen=True)
+class _RigidFit:
+    """The rigid modes of a free solid at a configuration x = X + u: ``Phi`` (n, 3) the
+    translations e_x, e_y and the rotation J (x - c) about the mass centroid c (J turns
+    each node's vector by +90 degrees), ``MPhi`` = M Phi and ``G`` the diagonal of
+    Phi^T M Phi (m, m, I: the modes are M-orthogonal about the centroid)."""
+
+    Phi: np.ndarray
+    MPhi: np.ndarray
+    G: np.ndarray
+
+    def rates(self, v: np.ndarray) -> np.ndarray:
+        """(U, V, Omega) of the M-weighted rigid fit of the velocity v: G^-1 Phi^T M v."""
+        return (self.MPhi.T @ v) / self.G
+
+
+def _perp(a: np.ndarray) -> np.ndarray:
+    """J a: every node's vector of the interleaved dof array ``a`` (n, ...) turned by
+    +90 degrees."""
+    out = np.empty_like(a)
+    out[0::2], out[1::2] = -a[1::2], a[0::2]
+    return out
+
+
 @dataclass
 class _Call:
     """The inputs of the step being taken, read by the SNES callbacks (private)."""
@@ -131,6 +162,8 @@ class Solid:
         V = dolfinx.fem.functionspace(mesh, ("Lagrange", degree, (2,)))
         self.V = V
         self.bcs = []
+        # a free solid has rigid modes: its mass damping acts relative to their fit
+        self.free = clamp is None
         if clamp is not None:  # zero displacement where clamp(x) is true
             dofs = dolfinx.fem.locate_dofs_geometrical(V, clamp)
             self.bcs = [dolfinx.fem.dirichletbc(np.zeros(2), dofs, V)]
@@ -143,6 +176,8 @@ class Solid:
         alpha, beta = damping
         self.alpha = dolfinx.fem.Constant(mesh, float(alpha))
         self.beta = dolfinx.fem.Constant(mesh, float(beta))
+        # the rigid-fit damping's local Jacobian term -alpha Omega M J (_fit_jacobian)
+        self.gyro = dolfinx.fem.Constant(mesh, 0.0)
         self._body_force_at = body_force if callable(body_force) else None
         g0 = body_force(0.0) if callable(body_force) else body_force
         self.g = dolfinx.fem.Constant(mesh, np.array(g0, dtype=float))
@@ -171,7 +206,13 @@ class Solid:
             - rho * ufl.inner(self.g, w) * dx
         )
         self.R_form = dolfinx.fem.form(R)
-        self.J_form = dolfinx.fem.form(ufl.derivative(R, u, ufl.TrialFunction(V)))
+        du = ufl.TrialFunction(V)
+        # + the one local part of the rigid fit's derivative, the turned mass term
+        # gyro M J (gyro = -alpha Omega); the rest of the fit's Jacobian is rank 3
+        self.J_form = dolfinx.fem.form(
+            ufl.derivative(R, u, du)
+            + self.gyro * self.inertia_on * rho * ufl.inner(ufl.as_vector((-du[1], du[0])), w)
+            * dx)
         # tangent stiffness of the material alone (no inertia, damping or substep
         # constants), for extending a boundary move into the body
         self.K_form = dolfinx.fem.form(
@@ -179,6 +220,12 @@ class Solid:
         self.M_form = dolfinx.fem.form(rho * ufl.inner(ufl.TrialFunction(V), w) * dx)
         self.M = dolfinx.fem.petsc.assemble_matrix(self.M_form)
         self.M.assemble()
+        self._Mx, self._Mb = self.M.createVecs()
+        self.X = V.tabulate_dof_coordinates()[:, :2].ravel()  # reference, interleaved
+        ones = np.zeros((2, self.X.size))
+        ones[0, 0::2] = ones[1, 1::2] = 1.0
+        self._Me = np.column_stack([self._mult(e) for e in ones])  # M e_x, M e_y
+        self.mass = float(ones[0] @ self._Me[:, 0])
         self.strain_form = dolfinx.fem.form(ufl.inner(E, E) * dx)
         # stored energy (per unit depth)
         self.energy_form = dolfinx.fem.form(W * dx)
@@ -224,7 +271,61 @@ class Solid:
 
     def set_damping(self, alpha: float, beta: float) -> None:
         """Rayleigh coefficients of C = alpha M + beta K (Eq. 3.14)."""
+        if alpha > 0.0 and self.free and self.mesh.comm.size > 1:
+            raise NotImplementedError("the rigid-fit mass damping needs the solid on one "
+                                      "process (fsi's solids live on COMM_SELF)")
         self.alpha.value, self.beta.value = np.asarray(alpha), np.asarray(beta)
+
+    # ------------------------------------------------------------------ rigid fit
+    def _mult(self, a: np.ndarray) -> np.ndarray:
+        """M a for a dof array (the solid on one process)."""
+        self._Mb.array[:] = a
+        self.M.mult(self._Mb, self._Mx)
+        return self._Mx.array.copy()
+
+    def rigid_fit(self, u: np.ndarray) -> _RigidFit:
+        """The rigid modes at the configuration X + u (:class:`_RigidFit`)."""
+        x = self.X + u
+        Mx = self._mult(x)
+        c = (self._Me.T @ x) / self.mass
+        d = x.copy()
+        d[0::2] -= c[0]
+        d[1::2] -= c[1]
+        Md = Mx - self._Me @ c
+        Phi = np.zeros((x.size, 3))
+        Phi[0::2, 0] = Phi[1::2, 1] = 1.0
+        Phi[:, 2] = _perp(d)
+        MPhi = np.column_stack([self._Me, _perp(Md)])
+        return _RigidFit(Phi, MPhi, np.array([self.mass, self.mass, float(d @ Md)]))
+
+    def _fit_damped(self) -> bool:
+        """Whether the mass damping acts relative to the rigid fit now (a free solid,
+        alpha > 0, inertia on)."""
+        return (self.free and float(self.alpha.value) > 0.0
+                and float(self.inertia_on.value) != 0.0)
+
+    def _fit_force(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The nonlocal part of the mass damping, -alpha M P v = -alpha M Phi G^-1 Phi^T M v
+        (the form holds alpha M v): the damping of the rigid fit taken back out."""
+        fit = self.rigid_fit(u)
+        return -float(self.alpha.value) * (fit.MPhi @ fit.rates(v))
+
+    def _fit_jacobian(self, u: np.ndarray, v: np.ndarray, dvdu: float
+                      ) -> tuple[np.ndarray, np.ndarray, float]:
+        """The derivative of -alpha M P(u) v(u), v = dvdu u + v_known, as -U V^T + gyro M J.
+
+        With w = (I - P) v, Omega the fit's rotation rate and dPhi = (0, 0, J du) (the
+        centroid drops out: span(Phi) does not depend on it),
+        d(P v) = P dv + (I - P) dPhi G^-1 Phi^T M v + Phi G^-1 dPhi^T M w, so
+        U = alpha M Phi, V^T = G^-1 (dvdu (M Phi)^T + Omega (J M Phi)^T - e_3 (J M w)^T)
+        and gyro = -alpha Omega (the local term, in J_form)."""
+        fit = self.rigid_fit(u)
+        alpha = float(self.alpha.value)
+        q = fit.rates(v)
+        Mw = self._mult(v) - fit.MPhi @ q
+        Vt = dvdu * fit.MPhi.T + q[2] * _perp(fit.MPhi).T
+        Vt[2] -= _perp(Mw)
+        return alpha * fit.MPhi, Vt / fit.G[:, None], -alpha * float(q[2])
 
     # ------------------------------------------------------------------ SNES
     def _setup_snes(self) -> None:
@@ -234,6 +335,9 @@ class Solid:
         self.J = self.Js[0]
         # Newton iterations Js[i] has served since it was built (LAG: build anew)
         self._age = [self.LAG, self.LAG]
+        # the rigid-fit damping's Jacobian factors (U, V^T) Js[i] was built with (kept
+        # with it), or None
+        self._fit_lr: list[tuple[np.ndarray, np.ndarray] | None] = [None, None]
         self._fresh = False  # rebuild the Jacobian at every Newton iteration
         self._stale = False  # the last Newton iteration used a kept Jacobian
         self.b = dolfinx.fem.petsc.create_vector(self.V)
@@ -273,6 +377,9 @@ class Solid:
             F, Q, vref = self._call.lowrank
             vel = self.B0.value * self.uk.x.array + self.v_known.x.array
             b.array[:] -= (F @ (Q @ (vel - vref)))[: b.getLocalSize()]
+        if self._fit_damped():
+            u = self.uk.x.array
+            b.array[:] += self._fit_force(u, self.B0.value * u + self.v_known.x.array)
         dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self._active_bcs], x0=[x],
                                         alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
@@ -290,6 +397,17 @@ class Solid:
             self._age[i] += 1
             return  # J unchanged: the LU is reused
         self._age[i] = 1
+        self._fit_lr[i] = None
+        self.gyro.value = np.asarray(0.0)
+        if self._fit_damped():
+            u = self.uk.x.array  # x, set by the residual just evaluated there
+            U, Vt, gyro = self._fit_jacobian(u, self.B0.value * u + self.v_known.x.array,
+                                             float(self.B0.value))
+            if self._call.prescribed is not None:  # no correction in Dirichlet rows
+                U = U.copy()
+                U[(2 * self._call.prescribed.nodes[:, None] + np.arange(2)).ravel()] = 0.0
+            self._fit_lr[i] = (U, Vt)
+            self.gyro.value = np.asarray(gyro)
         J.zeroEntries()
         # the stubs see only the singledispatch base signature assemble_matrix(form, bcs)
         dolfinx.fem.petsc.assemble_matrix(J, self.J_form, bcs=self._active_bcs)  # type: ignore[misc, arg-type]
@@ -383,7 +501,8 @@ class Solid:
 
     def initialize_acceleration(self, loads: np.ndarray | None) -> None:
         """Consistent a(0): M a = f_ext + body force - f_int(u) - C v (Eq. 3.15 at t = 0)
-        under the nodal ``loads``; None: start from a(0) = 0."""
+        under the nodal ``loads``; None: start from a(0) = 0. (The form's mass damping
+        is off with its inertia here, so alpha M (I - P) v is added by hand.)"""
         self._initialized = True
         if loads is None:
             self.a.x.array[:] = 0.0
@@ -397,6 +516,12 @@ class Solid:
         b = dolfinx.fem.petsc.assemble_vector(self.R_form)
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
         b.scale(-1.0)
+        if (alpha := float(self.alpha.value)) > 0.0:
+            v = self.v.x.array
+            damp = alpha * self._mult(v)
+            if self.free:
+                damp += self._fit_force(self.u.x.array, v)
+            b.array[:] -= damp
         dolfinx.fem.petsc.set_bc(b, self.bcs, alpha=0.0)
         M = dolfinx.fem.petsc.assemble_matrix(self.M_form, bcs=self.bcs)
         M.assemble()
@@ -498,6 +623,9 @@ class Solid:
         b = dolfinx.fem.petsc.assemble_vector(self.R_form)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         b.axpy(-1.0, self.f_ext.x.petsc_vec)
+        if self._fit_damped():
+            u = self.uk.x.array
+            b.array[:] += self._fit_force(u, self.B0.value * u + self.v_known.x.array)
         self._reactions.append(b.array.reshape(-1, 2)[self._call.prescribed.nodes].copy())
         b.destroy()
 
@@ -568,6 +696,12 @@ class Solid:
     def natural_frequencies(self, scale_length: float) -> list[float]:
         """The lowest elastic natural frequencies [rad/s] of the free solid at its
         reference state (SLEPc shift-invert, options ``eps_``, ``st_``; rigid modes skipped)."""
+        return [w for w, _ in self.natural_modes(scale_length)]
+
+    def natural_modes(self, scale_length: float) -> list[tuple[float, np.ndarray]]:
+        """The lowest elastic natural frequencies [rad/s] with their mode shapes (dof
+        arrays, M-normalised) at the reference state, lowest first (as
+        :meth:`natural_frequencies`)."""
         from slepc4py import SLEPc
 
         self.inertia_on.value = np.asarray(0.0)
@@ -584,10 +718,16 @@ class Solid:
         eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
         eps.setFromOptions()
         eps.solve()
-        vals = sorted(eps.getEigenvalue(i).real for i in range(eps.getConverged()))
-        K.destroy()
-        eps.destroy()
-        return [float(np.sqrt(v)) for v in vals if v > 1e-6 * scale]
+        vec = K.createVecRight()
+        pairs = []
+        for i in range(eps.getConverged()):
+            lam = eps.getEigenpair(i, vec).real
+            if lam > 1e-6 * scale:
+                phi = vec.array.copy()
+                pairs.append((float(np.sqrt(lam)), phi / np.sqrt(phi @ self._mult(phi))))
+        for obj in (vec, K, eps):
+            obj.destroy()
+        return sorted(pairs, key=lambda pair: pair[0])
 
     def energies(self) -> tuple[float, float]:
         """Stored and kinetic energy per unit depth [J/m] of the current state."""
@@ -606,8 +746,8 @@ class Solid:
         return float(np.sqrt(max(val, 0.0) / self.area))
 
     def destroy(self) -> None:
-        for obj in (self.snes, *self._lus, *self.Js, self.b, self.M, self._K_ext,
-                    self._ksp_ext):
+        for obj in (self.snes, *self._lus, *self.Js, self.b, self.M, self._Mx, self._Mb,
+                    self._K_ext, self._ksp_ext):
             if obj is not None:
                 obj.destroy()
         self._options.close()
@@ -615,20 +755,28 @@ class Solid:
 
 class _Woodbury:
     """PC for J - U V^T: the LU of J plus a Woodbury correction for the low-rank
-    implicit fluid load (U = B0 F, V^T = Q), so Newton stays exact with it."""
+    terms, so Newton stays exact with them: the implicit fluid load (U = B0 F, V^T = Q)
+    and the rigid fit of the mass damping (:meth:`Solid._fit_jacobian`), side by side."""
 
     def __init__(self, solver: Solid) -> None:
         self.s = solver
 
     def setUp(self, pc: PETSc.PC) -> None:
         A, _ = pc.getOperators()
-        lu = self.s._lus[self.s._call.substep]
+        i = self.s._call.substep
+        lu = self.s._lus[i]
         lu.setOperators(A)
         lu.setUp()
         self.Z = None
+        parts: list[tuple[np.ndarray, np.ndarray]] = []
+        if (fit := self.s._fit_lr[i]) is not None:
+            parts.append(fit)
         if self.s._call.lowrank is not None:
             F, Q, _ = self.s._call.lowrank
-            U = self.s.B0.value * F
+            parts.append((self.s.B0.value * F, Q))
+        if parts:
+            U = np.column_stack([u for u, _ in parts])
+            Vt = np.vstack([vt for _, vt in parts])
             x, y = cast(tuple[PETSc.Vec, PETSc.Vec], A.createVecs())  # side None: both
             Z = np.zeros_like(U)
             for j in range(U.shape[1]):
@@ -638,13 +786,13 @@ class _Woodbury:
             x.destroy()
             y.destroy()
             self.Z = Z
-            self.C = np.eye(U.shape[1]) - Q @ Z
-            self.Q = Q
+            self.C = np.eye(U.shape[1]) - Vt @ Z
+            self.Vt = Vt
 
     def apply(self, pc: PETSc.PC, x: PETSc.Vec, y: PETSc.Vec) -> None:
         self.s._lus[self.s._call.substep].solve(x, y)
         if self.Z is not None:
-            y.array[:] += self.Z @ np.linalg.solve(self.C, self.Q @ y.array_r)
+            y.array[:] += self.Z @ np.linalg.solve(self.C, self.Vt @ y.array_r)
 
 
 def rayleigh_coefficients(omega1: float, omega2: float, zeta: float) -> tuple[float, float]:
