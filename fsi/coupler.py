@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple, overload
 
 from mpi4py import MPI
@@ -40,7 +40,7 @@ from fsi.coupling import (
     mode_problems,
     wrench,
 )
-from fsi.fluid import StokesSolver
+from fsi.fluid import StokesSolver, loop_flux, loop_length
 from fsi.guard import Guard, StepAborted
 from fsi.linalg import SolverAborted, SolverError
 from fsi.particle import Deformable, Particle, RigidBody
@@ -70,6 +70,64 @@ class StepRecord:
     kinetic_energy: list[float]  # J/m
     fluid_work: list[float]  # work of the fluid on the particle over the last step [J/m]
     dissipation: float  # viscous dissipation rate of the whole fluid at this time [W/m]
+    # net outward flux int v . n ds of the particle's fluid Dirichlet data [m^2/s]: the
+    # rate its area changes (loop_flux)
+    interface_flux: list[float] = field(default_factory=list)
+
+
+@dataclass
+class ClosedChannelFlux:
+    """The check of a closed channel (double Couette: every wall Dirichlet, so the fluid
+    pins its pressure at one dof, the corner (x1, -h)). A deformable particle whose
+    interface velocity, the fluid's Dirichlet data, has a net outflow Q = int v . n ds
+    (its area changes) gives the incompressible fluid a problem it cannot satisfy: its
+    continuity equations sum to Q (:func:`fsi.fluid.loop_flux`), and the one dropped at
+    the pin absorbs it, a mass source at that corner, while the particle feels the pin's
+    pressure level rather than the one that would hold its area. Warns once when
+    |Q| / (U P) > ``threshold`` (U the flow's velocity scale or the particle's own
+    speed, P its perimeter).
+
+    The default 1e-3 is above the flux the Bathe velocity of a turning particle has
+    without any area change (measured: up to 1.5e-4 for the stiff 37 GPa ellipse of the
+    bounded Couette tests at dt = 0.5 s, whose area changes by 1e-10) and below that of
+    the soft compressible particle whose area oscillation the pin drives unstable in
+    the explicit scheme (2.8e-3 at its second step, tests/test_closed_channel.py).
+
+    Only for couplings where the fluid takes the particle's velocity (explicit, load
+    split). The motion split solves the fluid with the interface free and the pressure
+    unpinned: the velocity it returns has no net flux (round-off), so the fluid holds
+    the particle's area at each step's configuration (the area then drifts with the
+    configuration's change over the step, first order in dt)."""
+
+    velocity_scale: float
+    threshold: float = 1e-3
+    warned: bool = False
+
+    def __call__(self, t: float, loops: list[np.ndarray], velocities: list[np.ndarray],
+                 flexible: list[int], fluxes: list[float]) -> str | None:
+        """The warning, the first time a deformable particle's flux is over the threshold."""
+        if self.warned:
+            return None
+        for k in flexible:
+            scale = max(self.velocity_scale, float(np.abs(velocities[k]).max()))
+            rel = abs(fluxes[k]) / (scale * loop_length(loops[k]))
+            if rel > self.threshold:
+                self.warned = True
+                return (
+                    f"t = {t:g} s: particle {k}'s interface velocity has a net outflow "
+                    f"int v.n ds = {fluxes[k]:.3g} m^2/s, {rel:.2g} of velocity scale x "
+                    "perimeter: its area changes, which the incompressible fluid of this "
+                    "closed channel cannot take. The fluid puts the flux through its one "
+                    "pinned pressure dof, a mass source at the corner (x1, -h), and the "
+                    "particle feels that pin's pressure, not the one that would hold its "
+                    "area (the explicit scheme can drive its area oscillation unstable this "
+                    "way). Less of it: the strong coupling (coupling.scheme = 'strong'; "
+                    "with split 'motion' the fluid, its interface free and the pressure "
+                    "unpinned, holds the area at each step's configuration), a channel with "
+                    "an outlet (flow.kind = 'poiseuille'), a less compressible particle "
+                    "(law = 'neo_hookean', poisson_ratio near 0.5). timeseries.csv's "
+                    "interface_flux has each step's flux. (Said once.)")
+        return None
 
 
 class FluidLoads(NamedTuple):
@@ -139,6 +197,11 @@ class Simulation:
         self.loops_now: list[np.ndarray] = []
         self.end = case.time.end  # the run's end time (Simulation.run may change it)
         self.dt_prev: float | None = None  # the last step taken [s]
+        # closed channel, a deformable particle the fluid takes as Dirichlet data
+        self.flux_check = (
+            ClosedChannelFlux(self._velocity_scale())
+            if self.flow.dirichlet_outlet and self.flexible and self.split != "motion"
+            else None)
 
     def _scheme(self) -> CouplingScheme:
         cp = self.case.coupling
@@ -278,6 +341,23 @@ class Simulation:
         slip = p.surface_velocity(lp)  # type: ignore[attr-defined]
         return v if slip is None else v + slip
 
+    def _dirichlet(self, k: int) -> np.ndarray:
+        """Particle k's fluid Dirichlet data at its current velocity (loop order)."""
+        v = self._moving(k)
+        if v is not None:
+            return v
+        held = self._held(k)
+        assert held is not None
+        return held
+
+    def flux_warning(self, rec: StepRecord) -> str | None:
+        """The closed channel's warning (:class:`ClosedChannelFlux`), once, or None."""
+        if self.flux_check is None:
+            return None
+        return self.flux_check(rec.time, self.loops_now,
+                               [self._dirichlet(k) for k in range(len(self.particles))],
+                               self.flexible_idx, rec.interface_flux)
+
     def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
         return wrench(f, self.loops_now[k], self.particles[k].center)
 
@@ -326,6 +406,8 @@ class Simulation:
             kinetic_energy=[r.kinetic_energy for r in rows],
             fluid_work=work,
             dissipation=self.fluid.dissipation(),
+            interface_flux=[loop_flux(self.loops_now[k], self._dirichlet(k))
+                            for k in range(len(self.particles))],
         )
 
     def _dt(self) -> float:

@@ -504,3 +504,39 @@ def total_force_torque(
     """Net force (2,) and torque about ``center`` of nodal forces at ``points``."""
     d = points - center
     return forces.sum(axis=0), float(np.sum(d[:, 0] * forces[:, 1] - d[:, 1] * forces[:, 0]))
+
+
+# 3-point Gauss-Legendre on [0, 1]: exact for the cubic integrand of a quadratic edge
+_GAUSS = (np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)]),
+          np.array([5.0, 8.0, 5.0]) / 18.0)
+
+
+def _edges(points: np.ndarray, values: np.ndarray
+           ) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(weight, dx/dxi, value) at the Gauss points of every quadratic edge of the
+    closed loop ``points`` (vertex, midside, vertex, ...; (2n, 2)), ``values`` (2n, 2)
+    at its nodes."""
+    a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
+    va, vm, vb = values[0::2], values[1::2], np.roll(values[0::2], -1, axis=0)
+    out = []
+    for xi, w in zip(*_GAUSS, strict=True):
+        dx = (4 * xi - 3) * a + (4 - 8 * xi) * m + (4 * xi - 1) * b
+        v = (1 - xi) * (1 - 2 * xi) * va + 4 * xi * (1 - xi) * vm + xi * (2 * xi - 1) * vb
+        out.append((float(w), dx, v))
+    return out
+
+
+def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
+    """Net outward flux int v . n ds [m^2/s] of nodal velocities (2n, 2) through the
+    closed counter-clockwise loop of quadratic edges through ``points`` (the fluid's
+    interface, exactly): the rate at which a particle's area changes. The P2-P1
+    continuity equations sum to it, so a Dirichlet solve can satisfy them all only
+    when the boundary data's fluxes add up to zero."""
+    return sum(w * float(np.sum(v[:, 0] * dx[:, 1] - v[:, 1] * dx[:, 0]))
+               for w, dx, v in _edges(points, velocity))
+
+
+def loop_length(points: np.ndarray) -> float:
+    """Length [m] of the closed loop of quadratic edges through ``points``."""
+    return sum(w * float(np.linalg.norm(dx, axis=1).sum())
+               for w, dx, _ in _edges(points, points))

@@ -38,7 +38,7 @@ COLUMNS = [
     "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
     "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
     "end_to_end_x", "end_to_end_y", "end_to_end_ratio",
-    "elastic_energy", "kinetic_energy", "fluid_work", "dissipation",
+    "elastic_energy", "kinetic_energy", "fluid_work", "dissipation", "interface_flux",
 ]
 
 
@@ -155,6 +155,7 @@ class ResultWriter:
                 f"{np.linalg.norm(rec.end_to_end[k]) / self.lengths[k]:.10g}",
                 f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
                 f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
+                f"{rec.interface_flux[k]:.10g}",
             ])
         self._on_root(lambda: _append_whole(self.dir / "timeseries.csv", buf.getvalue()))
 

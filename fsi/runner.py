@@ -226,6 +226,8 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
                 say(comm, f"WARNING: dt = {case.time.dt:g} s exceeds the explicit scheme's "
                           f"stable step {s.dt_stable:.4g} s: expect oscillation or blow-up "
                           "(raise the density or lower dt)")
+        if (warning := s.flux_warning(rec)) is not None:
+            say(comm, f"WARNING: {warning}")
         t0 = time.perf_counter()
         writer.row(rec)
         last_row["t"] = rec.time
