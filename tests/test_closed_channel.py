@@ -84,7 +84,7 @@ def test_no_warning_below_the_threshold_or_with_an_outlet(
     """No warning for: a rigid particle (flux 1e-18 measured); the stiff 37 GPa svk
     ellipse at 30 degrees, whose Bathe velocity while it turns has a flux up to 1.5e-4
     though its area changes by 1e-10; the soft one strongly coupled (load split), its
-    flux at most 6e-5 and stable; and the soft one with an outlet (Poiseuille, explicit),
+    flux at most 5e-5 and stable; and the soft one with an outlet (Poiseuille, explicit),
     whose flux (2e-2 at the first step, from the outlet pressure) is the outlet's to
     take."""
     extra = {"rigid": [*SOFT, "particles.0.model=rigid"],
