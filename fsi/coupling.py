@@ -216,11 +216,12 @@ class Transfer:
         c1, D1 = _procrustes(d0, x1)
         rig_h = ch + d0 @ _rot(Dh).T
         rig_1 = c1 + d0 @ _rot(D1).T
-        wh = vh - (4.0 * (rig_h - x0) / dt - v0)
+        Jd = np.column_stack([-d0[:, 1], d0[:, 0]])
+        r0 = U0 + W0 * Jd  # v0's rigid part: the fitted motion's secant starts from it
+        wh = vh - (4.0 * (rig_h - x0) / dt - r0)
         w1 = v1 - (x0 - 4.0 * rig_h + 3.0 * rig_1) / dt
         Uh, Wh = 4.0 * (ch - c0) / dt - U0, 4.0 * Dh / dt - W0
         U1, W1 = (3.0 * c1 - 4.0 * ch + c0) / dt, (3.0 * D1 - 4.0 * Dh) / dt
-        Jd = np.column_stack([-d0[:, 1], d0[:, 0]])
         return (Uh + Wh * Jd + wh @ _rot(Dh), U1 + W1 * Jd + w1 @ _rot(D1))
 
     def from_mesh(self, j: int, vh: np.ndarray, v1: np.ndarray
