@@ -385,9 +385,8 @@ class LoadSplit(StrongScheme):
     velocities. Stiff or heavy particles (4 mu / (E dt) < 1).
 
     The iterate is the interface velocity on the t_n mesh (what the fluid takes); the
-    solid's substep velocities come back through :meth:`Transfer.to_mesh`, its turn
-    taken from its own rotation rates, so the secant velocities of a turning stiff
-    body never reach the fluid as a dilation."""
+    solid's substep velocities come back through :meth:`Transfer.solid_to_mesh`, so the
+    secant velocities of a turning stiff body never reach the fluid as a dilation."""
 
     name = "load"
 
