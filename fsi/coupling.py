@@ -31,6 +31,7 @@ from fsi.fluid import StokesSolver, total_force_torque
 from fsi.guard import StepAborted
 from fsi.iqn import IQNILS
 from fsi.particle import Deformable, InterfaceLoads, InterfaceMotion, Particle
+from fsi.rigid import rotation
 
 
 class CouplingDiverged(RuntimeError):
@@ -158,18 +159,20 @@ class GeometricChange:
 
 class Transfer:
     """Interface velocities between the solid at a substep time and the fluid on this
-    step's (t_n) mesh, with the particle's rotation over the substep taken out.
+    step's (t_n) mesh.
 
     A velocity at t + s is attached to the material nodes, which have turned by delta
     since t_n. Imposed as is on the t_n mesh, a rigid rotation omega J R(delta) d reads
     as omega cos(delta) J d - omega sin(delta) d: a spurious dilation of rate
     omega delta = O(omega^2 dt) with a net flux (a first-order error, largest in a
-    closed channel, where the pinned pressure dof absorbs it as a source). The fluid
-    therefore takes U + R(-delta) (v - U): the same rigid rates (U, V, Omega) about the
-    t_n centroid, the rest turned back with the body; the change of configuration
-    itself is the geometric term's (:class:`GeometricChange`), as for rigid particles.
-    The turns follow the solid's kinematics: delta_h = dt/4 (omega_n + omega_h)
-    (trapezoidal), delta_1 = (dt omega_1 + 4 delta_h) / 3 (three-point backward)."""
+    closed channel, where the pinned pressure dof absorbs it as a source). The solid's
+    velocities reach the fluid as its loop's rigid motion at the rigid model's rates
+    plus the deformation rate turned back (:meth:`solid_to_mesh`, the load split); the
+    fluid's reach the solid as U + R(delta) (v - U), the rigid rates kept and the rest
+    turned with the body (:meth:`from_mesh`, the motion split), with delta_h = dt/4
+    (omega_n + omega_h) (trapezoidal), delta_1 = (dt omega_1 + 4 delta_h) / 3
+    (three-point backward). The change of configuration itself is the geometric term's
+    (:class:`GeometricChange`), as for rigid particles."""
 
     def __init__(self, solids: list[Deformable], modes: _Modes, v_now: list[np.ndarray],
                  dt: float) -> None:
@@ -187,14 +190,7 @@ class Transfer:
 
     def _turn(self, j: int, v: np.ndarray, delta: float) -> np.ndarray:
         U = self.solids[j].rigid_rates(self.loads[j], v)[:2]
-        c, s = np.cos(delta), np.sin(delta)
-        return U + (v - U) @ np.array([[c, s], [-s, c]])  # rows turned by +delta
-
-    def to_mesh(self, j: int, vh: np.ndarray, v1: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """The solid's substep velocities as the fluid takes them on the t_n mesh."""
-        dh, d1 = self.turns(j, vh, v1)
-        return self._turn(j, vh, -dh), self._turn(j, v1, -d1)
+        return U + (v - U) @ rotation(delta).T  # rows turned by +delta
 
     def solid_to_mesh(self, x0: np.ndarray, v0: np.ndarray, vh: np.ndarray,
                       v1: np.ndarray, x1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -214,20 +210,20 @@ class Transfer:
         U0, W0 = _rigid_fit(d0, v0)
         ch, Dh = _procrustes(d0, xh)
         c1, D1 = _procrustes(d0, x1)
-        rig_h = ch + d0 @ _rot(Dh).T
-        rig_1 = c1 + d0 @ _rot(D1).T
+        rig_h = ch + d0 @ rotation(Dh).T
+        rig_1 = c1 + d0 @ rotation(D1).T
         Jd = np.column_stack([-d0[:, 1], d0[:, 0]])
         r0 = U0 + W0 * Jd  # v0's rigid part: the fitted motion's secant starts from it
         wh = vh - (4.0 * (rig_h - x0) / dt - r0)
         w1 = v1 - (x0 - 4.0 * rig_h + 3.0 * rig_1) / dt
         Uh, Wh = 4.0 * (ch - c0) / dt - U0, 4.0 * Dh / dt - W0
         U1, W1 = (3.0 * c1 - 4.0 * ch + c0) / dt, (3.0 * D1 - 4.0 * Dh) / dt
-        return (Uh + Wh * Jd + wh @ _rot(Dh), U1 + W1 * Jd + w1 @ _rot(D1))
+        return (Uh + Wh * Jd + wh @ rotation(Dh), U1 + W1 * Jd + w1 @ rotation(D1))
 
     def from_mesh(self, j: int, vh: np.ndarray, v1: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
         """The fluid's interface velocities on the t_n mesh as the solid's, at the
-        substep times (the inverse of :meth:`to_mesh`)."""
+        substep times."""
         dh, d1 = self.turns(j, vh, v1)
         return self._turn(j, vh, dh), self._turn(j, v1, d1)
 
@@ -499,11 +495,6 @@ class MotionSplit(StrongScheme):
         out.velocity = [s[1] for s in self._solid[2]]
         out.fluid_velocity = list(hx[1])
         return out
-
-
-def _rot(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
 
 
 def _rigid_fit(d: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
