@@ -111,6 +111,14 @@ def test_bent_fibre_energy_balance(tmp_path: Path):
         assert abs(defects[0.0025][m]) < 0.7 * abs(defects[0.005][m])
 
 
+def first_motion_steps(sim: Simulation, steps: int = 10) -> np.ndarray:
+    """Coupling iterations of ``sim``'s first ``steps`` steps (the motion split)."""
+    assert sim.split == "motion"
+    for _ in range(steps):
+        sim.advance(sim.prepare())
+    return np.array([c[0] for c in sim.coupling_log])
+
+
 def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     """The paper's fibre (E = 3.7 Pa, re = 18) at density 1300 and zeta = 0: the load
     split would amplify every interface mode by ~4 mu / (E dt) = 735; the motion split
@@ -128,10 +136,7 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     case = load_case(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
-        assert sim.split == "motion"
-        for _ in range(10):
-            sim.advance(sim.prepare())
-        its = np.array([c[0] for c in sim.coupling_log])
+        its = first_motion_steps(sim)
         print("iterations", its)
         assert its.mean() <= 10
         p = sim.particles[0]
@@ -163,10 +168,7 @@ def test_heavy_fibre_iterations(tmp_path: Path, density: float, most: float):
     case = load_case(tmp_path, PAPER, [f"particles.0.density={density}"])
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
-        assert sim.split == "motion"
-        for _ in range(10):
-            sim.advance(sim.prepare())
-        its = np.array([c[0] for c in sim.coupling_log])
+        its = first_motion_steps(sim)
     finally:
         sim.close()
     print("density", density, "iterations", its, "mean", its.mean())

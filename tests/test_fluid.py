@@ -14,7 +14,7 @@ from fsi import flows
 from fsi.fluid import StokesSolver, total_force_torque
 from fsi.remesh import MeshSizes, Remesher
 
-from conftest import QUIET_OUTPUT, load_case
+from conftest import BOUNDED_COUETTE, load_case
 
 MU = 1.7
 
@@ -200,29 +200,9 @@ def test_reaction_matches_surface_integral():
         assert err_r.max() < err_s.max()
 
 
-HELD = """
-[flow]
-kind = "KIND"
-viscosity = MU
-wall_speed = SPEED
-max_speed = SPEED
-[channel]
-length = 0.04
-height = 0.02
-[[particles]]
-shape = "ellipse"
-length = 0.009
-aspect_ratio = 3.0
-center = [0.001, 0.003]
-angle = 30.0
-model = "rigid"
-[time]
-dt = 0.5
-end = 0.5
-[mesh]
-size_near = 0.0004
-size_far = 0.002
-""" + QUIET_OUTPUT
+# the bounded-Couette ellipse as a rigid particle held still off the centre line
+HELD = ["particles.0.model=rigid", "particles.0.center=[0.001, 0.003]",
+        "particles.0.angle=30.0", "time.end=0.5"]
 
 
 @pytest.mark.parametrize("kind", ["double_couette", "poiseuille"])
@@ -240,10 +220,11 @@ def test_forces_scale_with_viscosity_and_flow_speed(tmp_path, kind):
 
     out = {}
     for mu, speed in ((17.0, 0.0015), (34.0, 0.0045)):
-        text = HELD.replace("KIND", kind).replace("MU", str(mu)).replace("SPEED", str(speed))
         d = tmp_path / f"{mu}"
         d.mkdir()
-        sim = Simulation(load_case(d, text), MPI.COMM_WORLD)
+        flow = [f"flow.kind={kind}", f"flow.viscosity={mu}", f"flow.wall_speed={speed}",
+                f"flow.max_speed={speed}"]
+        sim = Simulation(load_case(d, BOUNDED_COUETTE, [*HELD, *flow]), MPI.COMM_WORLD)
         try:
             loads = sim.prepare()
             out[mu] = (loads.F0, loads.A, loads.forces[0])

@@ -13,6 +13,7 @@ from fsi import case as case_mod
 from fsi import plots
 from fsi.coupler import Simulation
 from fsi.coupling import mode_problems, wrench
+from fsi.fluid import loop_flux, loop_length
 from fsi.runner import run_case
 
 from conftest import BOUNDED_COUETTE, load_case, run_cli, run_to_end
@@ -39,20 +40,6 @@ def angle_at_end(tmp_path: Path, model: str, dt: float, end: float) -> float:
     return float(ts["angle"][-1])
 
 
-def loop_flux(points: np.ndarray, v: np.ndarray) -> float:
-    """int v . n ds over a closed P2 loop (vertex, midside, ...), counter-clockwise."""
-    g, w = np.polynomial.legendre.leggauss(4)
-    s, w = 0.5 * (g + 1.0), 0.5 * w
-    N = np.stack([2 * (s - 0.5) * (s - 1), -4 * s * (s - 1), 2 * s * (s - 0.5)])
-    dN = np.stack([4 * s - 3, 4 - 8 * s, 4 * s - 1])
-    total = 0.0
-    for e in range(len(points) // 2):
-        idx = [2 * e, 2 * e + 1, (2 * e + 2) % len(points)]
-        dx, vq = dN.T @ points[idx], N.T @ v[idx]
-        total += float(np.sum(w * (vq[:, 0] * dx[:, 1] - vq[:, 1] * dx[:, 0])))
-    return total
-
-
 def test_strong_svk_turns_with_the_rigid_model(tmp_path: Path):
     """Bounded Couette, dt = 0.5 s, the same interface vertices: the stiff svk ellipse's
     angle at t = 50 s (past the fast turn through the vertical) is the rigid model's
@@ -68,9 +55,7 @@ def test_strong_svk_turns_with_the_rigid_model(tmp_path: Path):
         for _ in range(20):
             sim.advance(sim.prepare())
         v, loop = sim.last_coupling.fluid_velocity[0], sim.loops_now[0]
-        perimeter = float(np.sum(np.linalg.norm(np.diff(loop[::2], axis=0, append=loop[:1]),
-                                                axis=1)))
-        flux = loop_flux(loop, v) / (np.abs(v).max() * perimeter)
+        flux = loop_flux(loop, v) / (np.abs(v).max() * loop_length(loop))
     finally:
         sim.close()
     print(f"angle at 50 s: svk {svk:.6f}, rigid {rigid:.6f} ({100 * (svk / rigid - 1):+.4f} %);"
