@@ -136,8 +136,10 @@ class Coupling:
         "strong", help="svk particles' coupling scheme", choices=("strong", "explicit"),
         doc="explicit: the paper's staggered scheme (fluid with the current surface "
             "velocity, forces to the solid, one Bathe step); stable only for dt below "
-            "3 m/R (derived for Bathe's scheme with the load held over the step, the run "
-            "prints it; measured limit 1.00 x that, docs/coupling-stability.md). strong: "
+            "the step the run prints (the particles' interface modes against the fluid's "
+            "resistance, docs/verification.md): 3 m/R for a stiff particle, far less for "
+            "a soft one (6.3e-9 s for the paper's E = 3.7 Pa fibre, 3 m/R = 2.9e-5 s); "
+            "the run warns when dt is unstable. strong: "
             "per step, IQN-ILS iterations on the interface velocities at t + dt/2 and "
             "t + dt, both Bathe substeps; one factorisation serves all iterations; the "
             "change of geometry over the step is extrapolated from the last two meshes; "

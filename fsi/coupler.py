@@ -26,7 +26,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi import contact, flows, layout, models
+from fsi import contact, flows, layout, models, stability
 from fsi.case import Case
 from fsi.coupling import (
     CouplingDiverged,
@@ -133,7 +133,10 @@ class Simulation:
         self.t = 0.0
         self.step_index = 0
         self.window_center = 0.0
-        self.dt_stable: float | None = None
+        self.dt_stable: float | None = None  # the explicit scheme's stable step [s]
+        self.inertia_time = np.inf  # min m/R of the deformable particles' rigid modes [s]
+        # explicit, time.dt above dt_stable: whether time.dt's own modes are stable
+        self.dt_stable_at_dt: bool | None = None
         self.loops_now: list[np.ndarray] = []
         self.end = case.time.end  # the run's end time (Simulation.run may change it)
         self.dt_prev: float | None = None  # the last step taken [s]
@@ -256,7 +259,7 @@ class Simulation:
                 for k in range(len(forces)):
                     forces[k] = forces[k] + w * fm[k]
         if self.dt_stable is None:
-            self.dt_stable = self._stable_dt()
+            self.dt_stable, self.inertia_time, self.dt_stable_at_dt = self._stable_dt()
         return FluidLoads(forces, F0, A)
 
     def _held(self, k: int) -> np.ndarray | None:
@@ -279,28 +282,32 @@ class Simulation:
     def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
         return wrench(f, self.loops_now[k], self.particles[k].center)
 
-    def _stable_dt(self) -> float:
-        """The explicit scheme's stable step 3 m/R, min over the deformable particles.
-
-        Rigid-mode test equation m a = -R v with the fluid's force taken at v_n and held
-        over the step. Bathe's first substep (trapezoidal) uses the acceleration a_n of
-        the previous step, so with x = R dt / m:
-        v_{n+1/2} = v_n - x/4 (v_{n-1} + v_n), 3 v_{n+1} = 4 v_{n+1/2} - v_n - x v_n,
-        i.e. v_{n+1} = (1 - 2x/3) v_n - (x/3) v_{n-1}. By the Jury conditions
-        (|x/3| < 1, x > 0, 2 - x/3 > 0) it is stable iff x < 3: dt < 3 m/R, 1.5 times
-        forward Euler's 2 m/R. R/m is the largest eigenvalue of M^-1 R over the three
-        rigid modes (R from one multi-right-hand-side solve, M = diag(m, m, I))."""
+    def _stable_dt(self) -> tuple[float, float, bool | None]:
+        """The explicit scheme's estimated stable step, the deformable particles' min
+        rigid-mode inertia time m/R, and (explicit scheme, time.dt above that step)
+        whether time.dt itself is stable, on this mesh (:mod:`fsi.stability`): the
+        fluid's resistance on their loop dofs (one Stokes solve per loop dof) against
+        each solid's response to loads held over a step."""
         if not self.flexible:
-            return np.inf
-        res = self.fluid.solve_many(mode_problems(
-            zip(self.flexible_idx, self.flexible, strict=True), self.loops_now))
-        best = np.inf
-        for j, (k, p) in enumerate(zip(self.flexible_idx, self.flexible, strict=True)):
-            R = np.column_stack([-self._wrench(res[3 * j + c][k], k) for c in range(3)])
-            s = 1.0 / np.sqrt(np.array([p.mass, p.mass, p.inertia]))
-            rate = float(np.linalg.eigvalsh(0.5 * (R + R.T) * np.outer(s, s)).max())
-            best = min(best, 3.0 / rate)
-        return best
+            return np.inf, np.inf, None
+        loops = self.loops_now
+        R = stability.resistance(self.fluid, self.flexible_idx, loops)
+        at, inertia = 0, np.inf
+        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
+            n = 2 * len(loops[k])
+            phi = stability.rigid_modes(loops[k], p.center)
+            inertia = min(inertia, stability.inertia_time(R[at:at + n, at:at + n], phi,
+                                                          p.mass, p.inertia))
+            at += n
+
+        def response(tau: float) -> list[tuple[np.ndarray, np.ndarray]]:
+            return [p.interface_response(tau) for p in self.flexible]
+
+        dt = stability.stable_step(R, response)
+        run_dt = self.case.time.dt
+        ok = (stability.stable_at(R, response, run_dt)
+              if self.scheme is not None and not self.strong and run_dt > dt else None)
+        return dt, inertia, ok
 
     def record(self, loads: FluidLoads) -> StepRecord:
         """The state at t_n with the hydrodynamic loads on it."""
@@ -352,8 +359,7 @@ class Simulation:
             start = [p.snapshot() for p in self.flexible]
             step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
                              [self._moving(k) for k in range(len(self.particles))],
-                             self.dt_stable / 3.0 if self.dt_stable is not None else np.inf,
-                             ratio, contact=contact_loads)
+                             self.inertia_time, ratio, contact=contact_loads)
             try:
                 result = self.scheme.advance(step)
             except (SolverError, CouplingDiverged, SimulationStopped, StepAborted,
@@ -402,8 +408,9 @@ class Simulation:
                 f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
                 "is straining too far in one step: lower time.dt")
         return SimulationStopped(
-            f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme "
-            f"is stable only for dt below ~3 m/R = {self.dt_stable:.3g} s")
+            f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme's "
+            f"estimated stable step is {self.dt_stable:.3g} s: use coupling.scheme = "
+            "\"strong\" or a smaller time.dt")
 
     def _split(self) -> str:
         """Which side takes which interface condition (case key coupling.split).
@@ -436,6 +443,7 @@ class Simulation:
             "t": self.t, "step_index": self.step_index, "window_center": self.window_center,
             "dt_prev": self.dt_prev,
             "dt_stable": self.dt_stable,
+            "inertia_time": self.inertia_time,
             "particles": [p.checkpoint() for p in self.particles],
             "integrator": self.integrator.checkpoint() if self.integrator else {},
             "scheme": self.scheme.checkpoint() if self.scheme else {},
@@ -451,6 +459,9 @@ class Simulation:
         self.window_center = float(state["window_center"])
         self.dt_prev = None if state.get("dt_prev") is None else float(state["dt_prev"])
         self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
+        # a checkpoint of before the interface-mode estimate: dt_stable was 3 m/R
+        self.inertia_time = float(state.get("inertia_time", (
+            np.inf if self.dt_stable is None else self.dt_stable / 3.0)))
         if len(state["particles"]) != len(self.particles):
             raise ValueError("the checkpoint holds another number of particles")
         for p, ps in zip(self.particles, state["particles"], strict=True):

@@ -419,6 +419,12 @@ class DeformableParticle:
         rows[:, dofs] = fit
         return rows
 
+    def interface_response(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`fsi.solid.Solid.response` to unit loads on the loop dofs (loop order,
+        x and y per node)."""
+        dofs = (2 * self.loop_nodes[:, None] + np.arange(2)[None, :]).ravel()
+        return self.solver.response(dofs, tau)
+
     def set_rigid_velocity(self, q: np.ndarray) -> None:
         """Velocity field of the rigid motion q = (U, V, Omega) about the centroid."""
         self.solver.v.x.array[:] = rigid_velocity(q, self.positions(), self.center).ravel()

@@ -204,6 +204,14 @@ class Deformable(Particle, Protocol):
         """One Bathe step under ``loads`` or with the interface ``motion``."""
         ...
 
+    def interface_response(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """The solid's answer to unit loads on its loop dofs (order of
+        ``loop_velocity().ravel()``) held over a time ~tau: with Z = (M + tau^2 K)^-1 E
+        (M its mass, K its tangent stiffness, E the loop dofs' unit columns), the mass
+        and stiffness of those fields, Z^T M Z and Z^T K Z (4n x 4n). For the explicit
+        scheme's stable step (:mod:`fsi.stability`)."""
+        ...
+
     def rigid_mode_load(self, mode_forces: np.ndarray, points: np.ndarray) -> Any:
         """The implicit rigid-mode load of :class:`InterfaceLoads` from the nodal forces
         (3, 2n, 2) of the unit rigid modes on this mesh's loop ``points``."""

@@ -216,16 +216,24 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
             say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
-                      f"estimated stable time step 3 m/R = {s.dt_stable:.4g} s; "
+                      f"estimated stable time step {s.dt_stable:.4g} s; "
                       f"dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
             assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
-            say(comm, f"explicit coupling: estimated stable time step 3 m/R = "
-                      f"{s.dt_stable:.4g} s (dt = {case.time.dt:g} s)")
-            if s.dt_stable is not None and case.time.dt > s.dt_stable:
-                say(comm, f"WARNING: dt = {case.time.dt:g} s exceeds the explicit scheme's "
-                          f"stable step {s.dt_stable:.4g} s: expect oscillation or blow-up "
-                          "(raise the density or lower dt)")
+            say(comm, f"explicit coupling: estimated stable time step {s.dt_stable:.4g} s "
+                      f"(interface modes; 3 m/R of the rigid modes alone "
+                      f"{3.0 * s.inertia_time:.4g} s; dt = {case.time.dt:g} s)")
+            if s.dt_stable_at_dt is False:
+                say(comm, f"WARNING: dt = {case.time.dt:g} s is above the explicit "
+                          f"scheme's estimated stable step {s.dt_stable:.4g} s, and the "
+                          "estimate finds it unstable too: expect oscillation or blow-up. Use "
+                          "coupling.scheme = \"strong\" (its split \"auto\" takes "
+                          "\"motion\" for a soft particle), or time.dt below "
+                          f"{s.dt_stable:.4g} s")
+            elif s.dt_stable_at_dt:
+                say(comm, f"dt = {case.time.dt:g} s is above the estimated stable step, "
+                          "but the estimate finds dt itself stable (its stable steps are "
+                          "not one interval)")
         t0 = time.perf_counter()
         writer.row(rec)
         last_row["t"] = rec.time

@@ -565,6 +565,40 @@ class Solid:
             obj.destroy()
         return out
 
+    def response(self, dofs: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """How the free solid answers unit loads on ``dofs`` held over a time ~tau:
+        Z = (M + tau^2 K)^-1 E (E the unit columns of ``dofs``, K the material's tangent
+        at the current u, no damping); returns the mass and stiffness of those fields,
+        Z^T M Z and Z^T K Z (dense, symmetric). Their sum Z^T M Z + tau^2 Z^T K Z is the
+        block of (M + tau^2 K)^-1 on ``dofs``: the inverse of M + tau^2 K condensed onto
+        them. tau = 0: the mass the dofs move at once; tau = dt/4: Bathe's first substep
+        operator 16/dt^2 M + K over 16/dt^2."""
+        self.uk.x.array[:] = self.u.x.array
+        K = dolfinx.fem.petsc.assemble_matrix(self.K_form)  # a free solid: no clamp
+        K.assemble()
+        A = K.duplicate(copy=True)
+        A.scale(tau**2)
+        A.axpy(1.0, self.M)
+        ksp = mumps_lu(self.mesh.comm, A, self.prefix + "mass_", "solid response")
+        n, m = A.getSize()[0], len(dofs)
+        E = PETSc.Mat().createDense((n, m), comm=self.mesh.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        E.setUp()
+        E.getDenseArray()[dofs, np.arange(m)] = 1.0
+        E.assemble()
+        Z = E.duplicate()
+        ksp.matSolve(E, Z)
+        check(ksp, "solid response solve")
+        z = Z.getDenseArray().copy()
+        out = []
+        for op in (self.M, K):
+            W = op.matMult(Z)
+            w = z.T @ W.getDenseArray()
+            W.destroy()
+            out.append(0.5 * (w + w.T))
+        for obj in (ksp, K, A, E, Z):
+            obj.destroy()
+        return out[0], out[1]
+
     def natural_frequencies(self, scale_length: float) -> list[float]:
         """The lowest elastic natural frequencies [rad/s] of the free solid at its
         reference state (SLEPc shift-invert, options ``eps_``, ``st_``; rigid modes skipped)."""

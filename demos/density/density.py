@@ -21,8 +21,8 @@
 # "oscillates intensely", which the paper reads as a slight instability.
 #
 # The physical scale: a particle relaxes to the flow in m/R, its mass over its
-# hydrodynamic resistance, here <= 0.07 s even at 1300 x 1000 (the svk runs print the
-# explicit scheme's stable step 3 m/R). After that, in Stokes flow its motion is fixed
+# hydrodynamic resistance, here <= 0.07 s even at 1300 x 1000 (the svk runs print
+# 3 m/R). After that, in Stokes flow its motion is fixed
 # by the flow alone.
 #
 # Three studies over `case.toml`:
