@@ -66,14 +66,15 @@ def test_soft_compressible_particle_in_a_closed_channel_warns(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     """The soft nu = 0.3 ellipse, explicit scheme, four steps of 0.5 s: the pinned
     pressure drives its area oscillation unstable (relative flux 4.3e-4, 2.8e-3, 1.9e-2,
-    0.10 measured; it folds at t = 2.5 s, where the same case with an outlet stays
-    bounded); the run warns once, at t = 1 s."""
+    0.10 measured; it folds at t = 2.5 s; the same case with an outlet grows later,
+    1.4 times a step from t = 8.5 s, the explicit step itself being unstable); the run warns of the flux once, at t = 1 s."""
     rel, printed = run(tmp_path, capsys, SOFT)
     print(printed)
     assert rel[0] == 0.0  # at rest
     assert rel[1] < 1e-3 < rel[2]
     assert rel[4] > 10 * rel[2]  # growing
-    assert printed.count("WARNING") == 1
+    # once (the explicit stable-step estimate warns of dt = 0.5 s as well)
+    assert printed.count("WARNING: t = ") == 1
     assert "WARNING: t = 1 s: particle 0's interface velocity has a net outflow" in printed
     assert "mass source at the corner" in printed
 
@@ -86,13 +87,19 @@ def test_no_warning_below_the_threshold_or_with_an_outlet(
     though its area changes by 1e-10; the soft one strongly coupled (load split), its
     flux at most 5e-5 and stable; and the soft one with an outlet (Poiseuille, explicit),
     whose flux (2e-2 at the first step, from the outlet pressure) is the outlet's to
-    take."""
+    take (it warns of its time step instead)."""
     extra = {"rigid": [*SOFT, "particles.0.model=rigid"],
              "stiff": ["particles.0.angle=30", "time.end=2"],
              "load": [*SOFT, "coupling.scheme=strong", "coupling.split=load"],
              "poiseuille": [*SOFT, "flow.kind=poiseuille", "flow.max_speed=0.0015"]}[variant]
     rel, printed = run(tmp_path, capsys, extra)
-    assert "WARNING" not in printed
+    assert "WARNING: t = " not in printed  # no flux warning
+    # explicit at dt = 0.5 s, the soft ellipse with an outlet is unstable after all
+    # (its rms strain grows 1.4 times a step from t = 8.5 s): the stable-step estimate
+    # (1.9e-3 s) says so, and is the only warning
+    assert ("WARNING" in printed) == (variant == "poiseuille")
+    if variant == "poiseuille":
+        assert "is above the explicit scheme's estimated stable step" in printed
     if variant == "rigid":
         assert rel.max() < 1e-12
     elif variant == "poiseuille":
