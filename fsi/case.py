@@ -165,8 +165,13 @@ class Coupling:
         50, help="strong: coupling iterations per step", ge=1,
         doc="The run stops with a message (results kept) when a step needs more")
     reuse: int = option(
-        2, help="strong: past steps whose secant information IQN-ILS keeps", ge=0,
-        doc="Dropped when the residual grows")
+        -1, help="strong: past steps whose secant information IQN-ILS keeps (-1: by split)",
+        ge=-1,
+        doc="Dropped when the residual grows. -1: 2 for the load split, 0 for the motion "
+            "split, whose Robin fluid already contracts the error about 30-fold an "
+            "iteration for the paper's fibre, and to which past steps' secants (another "
+            "mesh, another impedance) cost iterations: mean 5.6 / 6.0 / 6.7 over its "
+            "first 10 steps at density 1.3e6 with 0 / 1 / 2")
 
 
 @dataclass

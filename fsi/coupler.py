@@ -209,9 +209,11 @@ class Simulation:
         cp = self.case.coupling
         if cp.scheme == "explicit":
             return Explicit(self.fluid, self.flexible, self.flexible_idx)
-        split = {"load": LoadSplit, "motion": MotionSplit}[self._split()]
+        name = self._split()
+        split = {"load": LoadSplit, "motion": MotionSplit}[name]
+        reuse = cp.reuse if cp.reuse >= 0 else {"load": 2, "motion": 0}[name]
         return split(self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
-                     cp.max_iterations, cp.reuse, self._velocity_scale(), self._iteration,
+                     cp.max_iterations, reuse, self._velocity_scale(), self._iteration,
                      self.guard.expired)
 
     def _solid_should_stop(self) -> bool:

@@ -441,19 +441,24 @@ class MotionSplit(StrongScheme):
     force. Soft particles: the fluid's resistance 4 mu / dt to any interface mode
     dwarfs the solid's E, which would amplify every mode in the load split.
 
-    The fluid's interface condition is Robin, f + z v = r(v*) + z v* with z = 4 m_i/dt
-    (m_i the solid's lumped mass at loop node i: the impedance of its inertia over the
-    first substep) and v* the iterate, so it cancels at the fixed point. Without it a heavy
+    The fluid's interface condition is Robin, f + Z v = r(v*) + Z v* with v* the iterate,
+    so Z cancels at the fixed point, and Z the solid's own answer to a loop velocity:
+    its first substep's Dirichlet-to-Neumann map (:meth:`Deformable.loop_impedance`),
+    kept between the points of each interface edge (the fluid matrix's room). It carries
+    the inertia of the whole body, interior included, to the loop. Without it a heavy
     particle's inertia, which the fluid (Neumann) does not see, is handed back each
-    iteration with the gain ~4 m/(R dt) on its rigid and long bending modes. The
+    iteration with the gain ~4 m/(R dt) on its rigid and long bending modes; with the
+    lumped mass of the loop nodes alone (4 m_i/dt: 9 % of the paper fibre's mass) the
+    linearised iteration's spectral radius is 0.55, with the edge-kept map 0.035. The
     iterate is the interface velocity on the t_n mesh; the solid takes it through
     :meth:`Transfer.from_mesh`."""
 
     name = "motion"
 
     def before(self, step: StepInput, modes: _Modes) -> None:
-        self._z = [4.0 / step.dt * p.loop_mass() for p in self.solids]
-        self.fluid.factor_free(self.idx, self._z)
+        imp = [p.loop_impedance(step.dt) for p in self.solids]
+        self.fluid.factor_free(self.idx, [z[0] for z in imp])
+        self._cross = [z[1] for z in imp]
 
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
@@ -478,9 +483,12 @@ class MotionSplit(StrongScheme):
             need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
             need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
         self._solid = (need_h, react, solid)
-        new_h, new_1 = self.fluid.solve_free([(step.base, True, need_h),
-                                              (step.base, True, need_1)],
-                                             reference=[list(vh), list(v1)])
+        [new_h] = self.fluid.solve_free([(step.base, True, need_h)], reference=[list(vh)])
+        # the second substep's reaction at the fluid's new half-step velocity (block
+        # Gauss-Seidel: the half-step error would otherwise come back in it at ~O(1))
+        need_1 = [n1 + (z @ (a - b).ravel()).reshape(-1, 2)
+                  for n1, z, a, b in zip(need_1, self._cross, new_h, vh, strict=True)]
+        [new_1] = self.fluid.solve_free([(step.base, True, need_1)], reference=[list(v1)])
         return new_h, new_1
 
     def received(self, j: int, k: int, geometric: GeometricChange, x: tuple, hx: tuple

@@ -239,15 +239,8 @@ class DeformableParticle:
     def loop_points(self) -> np.ndarray:
         return self.positions()[self.loop_nodes]
 
-    def loop_mass(self) -> np.ndarray:
-        ones = self.solver.M.createVecRight()
-        ones.set(1.0)
-        lumped = self.solver.M.createVecLeft()
-        self.solver.M.mult(ones, lumped)  # row sums: the lumped mass
-        out = self.restrict(lumped.array.copy())
-        ones.destroy()
-        lumped.destroy()
-        return out
+    def loop_impedance(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.solver.substep_impedances(self._loop_dofs(), dt)
 
     def loop_velocity(self) -> np.ndarray:
         return self._arr(self.solver.v)[self.loop_nodes].copy()
@@ -432,8 +425,11 @@ class DeformableParticle:
     def interface_response(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`fsi.solid.Solid.response` to unit loads on the loop dofs (loop order,
         x and y per node)."""
-        dofs = (2 * self.loop_nodes[:, None] + np.arange(2)[None, :]).ravel()
-        return self.solver.response(dofs, tau)
+        return self.solver.response(self._loop_dofs(), tau)
+
+    def _loop_dofs(self) -> np.ndarray:
+        """The solid dofs of the loop nodes, loop order, x and y per node."""
+        return (2 * self.loop_nodes[:, None] + np.arange(2)[None, :]).ravel()
 
     def set_rigid_velocity(self, q: np.ndarray) -> None:
         """Velocity field of the rigid motion q = (U, V, Omega) about the centroid."""

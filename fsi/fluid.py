@@ -39,6 +39,19 @@ def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
     return ufl.sym(ufl.grad(u))
 
 
+def edge_pattern(n: int) -> np.ndarray:
+    """(n, n) bool: the points of a closed quadratic loop (vertex, midside, vertex, ...)
+    that share an edge, where the Stokes matrix couples their dofs: a vertex with its
+    two midside and two vertex neighbours, a midside point with its edge's vertices."""
+    pattern = np.eye(n, dtype=bool)
+    i = np.arange(n)
+    for step in (1, 2):
+        keep = i % 2 == 0 if step == 2 else np.ones(n, bool)
+        pattern[i[keep], (i[keep] + step) % n] = True
+        pattern[i[keep], (i[keep] - step) % n] = True
+    return pattern
+
+
 @dataclass
 class InterfaceDofs:
     """Local W dofs of one particle's interface, per velocity component.
@@ -420,13 +433,14 @@ class StokesSolver:
         other particles stay Dirichlet; the pressure is not pinned (its level is set
         by the forces on the free interfaces). Once per mesh.
 
-        ``robin`` (per free particle, loop order (n, 2)): impedances z [N s/m^2 per
-        node] added to the interface rows, (K x)_i + z_i v_i = -f_i + z_i v*_i, with the
-        reference velocity v* given per solve (:meth:`solve_free`): a Robin condition
-        whose z cancels when v = v*."""
+        ``robin`` (per free particle, (2n, 2n) on its loop's dofs, x and y per loop
+        point): an impedance Z [N s/m^2] added to the interface rows,
+        (K x)_i + (Z v)_i = -f_i + (Z v*)_i, with the reference velocity v* given per
+        solve (:meth:`solve_free`): a Robin condition whose Z cancels when v = v*. Z is
+        kept where the matrix has room, between the points of each interface edge
+        (:func:`edge_pattern`), symmetrised."""
         t0 = time.perf_counter()
         self.free = list(free)
-        self._robin = robin
         fixed = [self._wall_bc]
         if not free:
             fixed += self._pin
@@ -440,14 +454,22 @@ class StokesSolver:
         assert self.K is not None
         K_free = self.K.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
+        self._robin = None
         if robin is not None:
-            for k, z in zip(self.free, robin, strict=True):
+            self._robin = []
+            for k, Z in zip(self.free, robin, strict=True):
                 itf = self.interfaces[k]
+                Zs = np.where(np.kron(edge_pattern(itf.n_points), np.ones((2, 2), bool)),
+                              0.5 * (Z + Z.T), 0.0)
+                self._robin.append(Zs)
+                gdof = self._global_loop_dofs(itf).ravel()
                 for c in range(2):
                     own = itf.owned[c]
-                    grow = imap.local_to_global(itf.dofs[c][own]).astype(PETSc.IntType)
-                    for r, val in zip(grow, z[itf.point[c][own], c], strict=True):
-                        K_free.setValue(int(r), int(r), float(val), addv=True)
+                    for row, i in zip(gdof[2 * itf.point[c][own] + c], itf.point[c][own],
+                                      strict=True):
+                        cols = np.flatnonzero(Zs[2 * i + c])
+                        K_free.setValues([int(row)], gdof[cols].astype(PETSc.IntType),  # type: ignore[arg-type]  # arrays are sequences
+                                         Zs[2 * i + c, cols], addv=True)
             K_free.assemble()
         self.K_free = K_free
         if len(self._options) == 1:
@@ -455,6 +477,16 @@ class StokesSolver:
         self.ksp_free = mumps_lu(self.comm, K_free, self.prefix + "free_",
                                  "Stokes, free interfaces")
         self.timings.add("factorization", time.perf_counter() - t0)
+
+    def _global_loop_dofs(self, itf: InterfaceDofs) -> np.ndarray:
+        """(n, 2) global W dof of each loop point and component (from every rank)."""
+        g = np.full((itf.n_points, 2), -1, dtype=np.int64)
+        imap = self.W.dofmap.index_map
+        for c in range(2):
+            g[itf.point[c], c] = imap.local_to_global(itf.dofs[c].astype(np.int32))
+        g = self.comm.allreduce(g, op=MPI.MAX)
+        assert g.min() >= 0, "a loop point without a fluid dof"
+        return g
 
     def solve_free(
         self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]],
@@ -476,12 +508,12 @@ class StokesSolver:
             if self._robin is None:
                 return
             assert reference is not None, "a Robin factorisation needs reference velocities"
-            for k, z, v in zip(self.free, self._robin, reference[j], strict=True):
+            for k, Z, v in zip(self.free, self._robin, reference[j], strict=True):
                 itf = self.interfaces[k]
+                zv = (Z @ v.ravel()).reshape(-1, 2)
                 for c in range(2):
                     own = itf.owned[c]
-                    pts = itf.point[c][own]
-                    col[itf.dofs[c][own]] += z[pts, c] * v[pts, c]
+                    col[itf.dofs[c][own]] += zv[itf.point[c][own], c]
         assert self.ksp_free is not None
         xarr = self._solve_columns(self.ksp_free, len(problems), fill,
                                    "Stokes solve (free interfaces)")

@@ -189,9 +189,11 @@ class Deformable(Particle, Protocol):
 
     def at_rest(self) -> bool: ...
 
-    def loop_mass(self) -> np.ndarray:
-        """The mass the solid carries at each loop node (2n, 2) [kg/m]: its lumped
-        (row-sum) mass there (the motion split's Robin impedance)."""
+    def loop_impedance(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reactions on the loop per unit loop velocity over a step dt, the interior
+        free (each 4n x 4n [N s/m^2], order of ``loop_velocity().ravel()``): the Bathe
+        substeps' Dirichlet-to-Neumann maps Z_hh, Z_1h, Z_11, dr_h = Z_hh dv_h,
+        dr_1 = Z_1h dv_h + Z_11 dv_1 (the motion split's Robin impedance)."""
         ...
 
     def set_rigid_velocity(self, q: np.ndarray) -> None:

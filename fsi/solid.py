@@ -707,15 +707,7 @@ class Solid:
         A = K.duplicate(copy=True)
         A.scale(tau**2)
         A.axpy(1.0, self.M)
-        ksp = mumps_lu(self.mesh.comm, A, self.prefix + "mass_", "solid response")
-        n, m = A.getSize()[0], len(dofs)
-        E = PETSc.Mat().createDense((n, m), comm=self.mesh.comm)  # type: ignore[arg-type]  # an mpi4py comm
-        E.setUp()
-        E.getDenseArray()[dofs, np.arange(m)] = 1.0
-        E.assemble()
-        Z = E.duplicate()
-        ksp.matSolve(E, Z)
-        check(ksp, "solid response solve")
+        Z = self._solve_units(A, dofs, "solid response")
         z = Z.getDenseArray().copy()
         out = []
         for op in (self.M, K):
@@ -723,9 +715,77 @@ class Solid:
             w = z.T @ W.getDenseArray()
             W.destroy()
             out.append(0.5 * (w + w.T))
-        for obj in (ksp, K, A, E, Z):
+        for obj in (K, A, Z):
             obj.destroy()
         return out[0], out[1]
+
+    def substep_impedances(self, dofs: np.ndarray, dt: float
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The Bathe step's Dirichlet-to-Neumann maps on ``dofs`` (the rest of the solid
+        free), linearised at the current state: the substep reactions' answer to the
+        substep velocities there, dr_h = Z_hh dv_h, dr_1 = Z_1h dv_h + Z_11 dv_1 (Eq. 3.15;
+        the rigid-fit damping's rank-3 part left out). With J_i = A_i M + B_i C + K the
+        substeps' Jacobians, S_i their Schur complements on ``dofs``, P_i = J_i^-1 E:
+        Z_hh = (dt/4) S_h, Z_11 = (dt/3) S_1 (du_1 = dt/3 (dv_1 + dv_h) there), and
+        Z_1h = Z_11 + S_1 (J_1^-1 D T_h)_dofs, T_h = (dt/4) P_h S_h the half-step field of
+        a unit dv_h, D = -28/dt^2 M - 4/dt C the second substep's residual's derivative
+        in u_h through its known fields. Dense; the solid's constants and work fields are
+        restored."""
+        kept = (self.A0.value.copy(), self.B0.value.copy(), self.inertia_on.value.copy(),
+                self.uk.x.array.copy(), self.v_known.x.array.copy())
+        self.inertia_on.value = np.asarray(1.0)
+        self.uk.x.array[:] = self.u.x.array
+
+        def jacobian(A0: float, B0: float) -> PETSc.Mat:
+            # the form's velocity B0 u + v_known is v_n at u = u_n
+            self.A0.value, self.B0.value = np.asarray(A0), np.asarray(B0)
+            self.v_known.x.array[:] = self.v.x.array - B0 * self.u.x.array
+            J = dolfinx.fem.petsc.assemble_matrix(self.J_form)  # a free solid: no clamp
+            J.assemble()
+            return J
+
+        Jh, J1 = jacobian(16.0 / dt**2, 4.0 / dt), jacobian(9.0 / dt**2, 3.0 / dt)
+        D = jacobian(-28.0 / dt**2, -4.0 / dt)
+        J0 = jacobian(0.0, 0.0)
+        D.axpy(-1.0, J0)
+        self.A0.value, self.B0.value, self.inertia_on.value = kept[:3]
+        self.uk.x.array[:], self.v_known.x.array[:] = kept[3], kept[4]
+        Ph = self._solve_units(Jh, dofs, "solid impedance")
+        Sh = np.linalg.inv(Ph.getDenseArray()[dofs])
+        Th = Ph.copy()
+        Th.getDenseArray()[:] = 0.25 * dt * (Ph.getDenseArray() @ Sh)
+        DT = D.matMult(Th)
+        ksp = mumps_lu(self.mesh.comm, J1, self.prefix + "mass_", "solid impedance")
+        P1, Q = DT.duplicate(), DT.duplicate()
+        E = self._units(J1.getSize()[0], dofs)
+        ksp.matSolve(E, P1)
+        ksp.matSolve(DT, Q)
+        check(ksp, "solid impedance solve")
+        S1 = np.linalg.inv(P1.getDenseArray()[dofs])
+        Z11 = dt / 3.0 * S1
+        Z1h = Z11 + S1 @ Q.getDenseArray()[dofs]
+        for obj in (ksp, Jh, J1, D, J0, Ph, Th, DT, P1, Q, E):
+            obj.destroy()
+        return 0.25 * dt * Sh, Z1h, Z11
+
+    def _units(self, n: int, dofs: np.ndarray) -> PETSc.Mat:
+        """E (dense, n x len(dofs)): the unit columns of ``dofs``."""
+        E = PETSc.Mat().createDense((n, len(dofs)), comm=self.mesh.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        E.setUp()
+        E.getDenseArray()[dofs, np.arange(len(dofs))] = 1.0
+        E.assemble()
+        return E
+
+    def _solve_units(self, A: PETSc.Mat, dofs: np.ndarray, what: str) -> PETSc.Mat:
+        """A^-1 E (dense, n x len(dofs)), E the unit columns of ``dofs``."""
+        ksp = mumps_lu(self.mesh.comm, A, self.prefix + "mass_", what)
+        E = self._units(A.getSize()[0], dofs)
+        Z = E.duplicate()
+        ksp.matSolve(E, Z)
+        check(ksp, what + " solve")
+        for obj in (ksp, E):
+            obj.destroy()
+        return Z
 
     def natural_frequencies(self, scale_length: float) -> list[float]:
         """The lowest elastic natural frequencies [rad/s] of the free solid at its

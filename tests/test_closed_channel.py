@@ -67,7 +67,8 @@ def test_soft_compressible_particle_in_a_closed_channel_warns(
     """The soft nu = 0.3 ellipse, explicit scheme, four steps of 0.5 s: the pinned
     pressure drives its area oscillation unstable (relative flux 4.3e-4, 2.8e-3, 1.9e-2,
     0.10 measured; it folds at t = 2.5 s; the same case with an outlet grows later,
-    1.4 times a step from t = 8.5 s, the explicit step itself being unstable); the run warns of the flux once, at t = 1 s."""
+    1.4 times a step from t = 8.5 s, the explicit step itself being unstable); the run
+    warns of the flux once, at t = 1 s."""
     rel, printed = run(tmp_path, capsys, SOFT)
     print(printed)
     assert rel[0] == 0.0  # at rest

@@ -122,7 +122,7 @@ def first_motion_steps(sim: Simulation, steps: int = 10) -> np.ndarray:
 def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     """The paper's fibre (E = 3.7 Pa, re = 18) at density 1300 and zeta = 0: the load
     split would amplify every interface mode by ~4 mu / (E dt) = 735; the motion split
-    converges in a few iterations per step (measured 6, 5, 4, 4, 4, 4, 4, 4, 4, 4).
+    converges in a few iterations per step (measured 6, 5, 5, 5, 5, 4, 4, 4, 4, 4).
 
     And it moves as a force- and torque-free body should: after 10 steps the fluid's
     force at the solid's interface velocity, on a mesh rebuilt at the t + dt
@@ -138,7 +138,7 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     try:
         its = first_motion_steps(sim)
         print("iterations", its)
-        assert its.mean() <= 10
+        assert its.mean() <= 5.0
         p = sim.particles[0]
         held = wrench(sim.last_coupling.background[0], sim.loops_now[0], p.center)
         scale = np.abs(held[:2]).max()
@@ -159,12 +159,16 @@ def test_curvature_only_for_svk(tmp_path: Path):
         load_case(tmp_path, text)
 
 
-@pytest.mark.parametrize("density, most", [(1.3e6, 7.5), (1.3e7, 10.0)])
+@pytest.mark.parametrize("density, most", [(1.3e6, 6.0), (1.3e7, 7.0)])
 def test_heavy_fibre_iterations(tmp_path: Path, density: float, most: float):
-    """The paper fibre at 1000 and 10,000 times its density: the motion split's Robin
-    fluid (z = 4 m_i/dt) takes the heavy solid's inertia into the fluid's solve; mean
-    coupling iterations over the first 10 steps 7.1 and 8.5 (with the plain Neumann
-    fluid 8.1 and 14.8; issue 11 asks for <= 6 at 1.3e6, not reached)."""
+    """The paper fibre at 1000 and 10,000 times its density: the motion split's
+    Robin fluid (the solid's substep Dirichlet-to-Neumann map, its second substep's
+    dependence on the first taken Gauss-Seidel) takes the heavy solid's inertia into the
+    fluid's solve; mean coupling iterations over the first 10 steps measured 5.6 and 6.5
+    (issue 11 asks for <= 6 at 1.3e6; at density 1300: 4.6,
+    test_soft_fibre_couples_with_the_motion_split). Before: the lumped loop mass
+    4 m_i/dt as the impedance, 7.1 and 8.5 (4.3 at 1300); the plain Neumann fluid 8.1
+    and 14.8 (4.1)."""
     case = load_case(tmp_path, PAPER, [f"particles.0.density={density}"])
     sim = Simulation(case, MPI.COMM_WORLD)
     try:

@@ -1,0 +1,77 @@
+"""The motion split's Robin impedance (:meth:`fsi.solid.Solid.substep_impedances`): the
+Bathe step's Dirichlet-to-Neumann maps on the loop against central differences of the
+solid's own reactions to a prescribed loop motion, and the fluid's edge pattern."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import geometries
+from fsi.deformable import DeformableParticle
+from fsi.fluid import edge_pattern
+from fsi.materials import make_law
+from fsi.particle import InterfaceMotion
+
+
+def test_edge_pattern():
+    """A vertex couples to its two midside and two vertex neighbours, a midside point to
+    its edge's two vertices (the points of a quadratic interface edge)."""
+    P = edge_pattern(8)
+    assert P.sum(axis=1).tolist() == [5, 3, 5, 3, 5, 3, 5, 3]
+    assert P[0, [7, 1, 6, 2]].all() and P[1, [0, 2]].all() and not P[1, 3]
+    assert (P == P.T).all()
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.02])
+def test_impedances_are_the_reactions_derivatives(beta: float):
+    """A soft (E = 10 Pa, nu = 0.3) svk ellipse, density 1300, translating, turning at
+    0.05 rad/s and deforming, dt = 0.01 s, with and without stiffness-proportional
+    damping: the reactions' change under a random change of the half- and full-step loop
+    velocities is Z_hh dv_h, Z_1h dv_h and Z_11 dv_1 to 1e-3 (measured 1.7e-4 to 5.4e-4:
+    the maps are linearised at t_n, the solid's Jacobians are those of t + dt/2 and
+    t + dt; ten times the motion gives ten times the error). Z_11 in place of Z_1h (no
+    D, the half step's effect on the second substep's known fields) is off by 0.34 and
+    5.5; the half-step reaction does not depend on dv_1."""
+    p = DeformableParticle(geometries.make("ellipse", 0.009, 3.0), make_law("svk", 10.0, 0.3),
+                           1300.0, 0.0008, np.zeros(2), 0.3, prefix=f"test_robin_{beta}_")
+    try:
+        p.solver.set_damping(0.0, beta)
+        rng = np.random.default_rng(1)
+        p.set_rigid_velocity(np.array([1e-4, -2e-4, 0.05]))
+        p.solver.v.x.array[:] += 1e-5 * rng.standard_normal(p.solver.v.x.array.size)
+        dt = 0.01
+        p.step(dt)  # a deformed, moving state
+        Zhh, Z1h, Z11 = p.loop_impedance(dt)
+        v0 = p.loop_velocity()
+        snap = p.snapshot()
+
+        def reactions(dh: np.ndarray, d1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            p.restore(snap)
+            res = p.step(dt, motion=InterfaceMotion(v0 + dh.reshape(-1, 2),
+                                                    v0 + d1.reshape(-1, 2)))
+            assert res.reactions is not None
+            return res.reactions[0].ravel(), res.reactions[1].ravel()
+
+        d = rng.standard_normal(v0.size)
+        h = 1e-6
+        zero = np.zeros_like(d)
+        hp, fp = reactions(h * d, zero)
+        hm, fm = reactions(-h * d, zero)
+        dh_h, dh_1 = (hp - hm) / (2 * h), (fp - fm) / (2 * h)
+        hp, fp = reactions(zero, h * d)
+        hm, fm = reactions(zero, -h * d)
+        d1_h, d1_1 = (hp - hm) / (2 * h), (fp - fm) / (2 * h)
+
+        def rel(a: np.ndarray, b: np.ndarray) -> float:
+            return float(np.abs(a - b).max() / np.abs(b).max())
+
+        errs = (rel(Zhh @ d, dh_h), rel(Z1h @ d, dh_1), rel(Z11 @ d, d1_1))
+        print("beta", beta, "relative errors Z_hh, Z_1h, Z_11:", errs,
+              "Z_11 in place of Z_1h:", rel(Z11 @ d, dh_1),
+              "half reaction's change with dv_1:", np.abs(d1_h).max() / np.abs(dh_h).max())
+        assert max(errs) < 1e-3
+        assert rel(Z11 @ d, dh_1) > 0.1
+        assert np.abs(d1_h).max() < 1e-9 * np.abs(dh_h).max()  # the half step: v_h only
+    finally:
+        p.close()
