@@ -5,7 +5,8 @@ Three schemes, one interface (:class:`CouplingScheme`): ``advance(step) ->``
 "transfer" and "solid" boxes):
 
 - :class:`Explicit` (paper §3.3): each solid takes the fluid's force at t_n, held over
-  the step; stable only for dt below ~3 m/R.
+  the step; stable only below the step :mod:`fsi.stability` estimates (3 m/R for a
+  stiff particle, far less for a soft one).
 - :class:`LoadSplit` (strong): the fixed point on the interface velocities at
   t + dt/2 and t + dt; the solid takes the fluid's load at the iterate's velocities,
   with its own rigid-mode resistance implicit (stiff or heavy particles).
@@ -449,9 +450,12 @@ class MotionSplit(StrongScheme):
     particle's inertia, which the fluid (Neumann) does not see, is handed back each
     iteration with the gain ~4 m/(R dt) on its rigid and long bending modes; with the
     lumped mass of the loop nodes alone (4 m_i/dt: 9 % of the paper fibre's mass) the
-    linearised iteration's spectral radius is 0.55, with the edge-kept map 0.035. The
-    iterate is the interface velocity on the t_n mesh; the solid takes it through
-    :meth:`Transfer.from_mesh`."""
+    linearised iteration's spectral radius is 0.55, with the edge-kept map 0.036. The
+    second substep's reaction also depends on the half-step velocity (Z_1h): the fluid
+    solves the half step first and hands the second substep r_1 + Z_1h (v_h - v_h*)
+    (block Gauss-Seidel; without it the half step's error comes back in the full step's
+    at O(1)). The iterate is the interface velocity on the t_n mesh; the solid takes it
+    through :meth:`Transfer.from_mesh`."""
 
     name = "motion"
 

@@ -484,7 +484,7 @@ class StokesSolver:
         imap = self.W.dofmap.index_map
         for c in range(2):
             g[itf.point[c], c] = imap.local_to_global(itf.dofs[c].astype(np.int32))
-        g = self.comm.allreduce(g, op=MPI.MAX)
+        self.comm.Allreduce(MPI.IN_PLACE, g, op=MPI.MAX)
         assert g.min() >= 0, "a loop point without a fluid dof"
         return g
 
