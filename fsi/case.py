@@ -116,8 +116,28 @@ class Particle:
 
 @dataclass
 class Time:
-    dt: float = option(0.025, help="time step", unit="s", gt=0.0, le="end")
+    dt: float = option(0.025, help="time step (adaptive: the first step)", unit="s",
+                       gt=0.0, le="end")
     end: float = option(10.0, help="final time", unit="s", gt=0.0)
+    adaptive: bool = option(
+        False, help="choose each step's dt by an estimate of its local error",
+        doc="The estimate is the change of each particle's configuration over the step "
+            "against its Taylor predictor q + v dt + a dt^2/2 (Bathe's configuration "
+            "error is of the same order, dt^3): the largest of |centre| / particle "
+            "length and |angle| [rad] (the rigid fit's for an svk particle). A step above "
+            "time.tolerance is taken again from t_n, shorter (the step's mesh and "
+            "factorisation are kept); a step whose solver or coupling fails too. Steps "
+            "land on time.end and on the field output times, every x time.dt. The step "
+            "taken is the `dt` column of timeseries.csv; docs/performance.md has the "
+            "tolerance against the Jeffery orbit's error")
+    tolerance: float = option(
+        1e-4, help="adaptive: local error per step (relative, see time.adaptive)", gt=0.0,
+        lt=1.0)
+    dt_min: float = option(
+        0.0, help="adaptive: smallest step; 0: time.dt / 1000", unit="s", ge=0.0)
+    dt_max: float = option(
+        0.0, help="adaptive: largest step; 0: no limit but time.end (and a step at most "
+                  "twice the last)", unit="s", ge=0.0)
     stop_after_turn: float = option(
         0.0, help="> 0: end the run (normally, status 0) once particle 0 has turned this far",
         unit="degrees", ge=0.0,

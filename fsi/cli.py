@@ -224,7 +224,9 @@ def run_main(args: argparse.Namespace) -> int:
                        resume=resume, max_wall=args.max_wall)
     t = summary.timings
     total = sum(t.values())
-    say(comm, f"{summary.steps} steps to t = {summary.time:g} s in {summary.wall:.1f} s wall; "
+    retaken = f" ({summary.retaken} retaken shorter)" if summary.retaken else ""
+    say(comm, f"{summary.steps} steps{retaken} to t = {summary.time:g} s in "
+              f"{summary.wall:.1f} s wall; "
               + ", ".join(f"{k} {100 * v / total:.0f}%" for k, v in t.items()))
     if comm.rank == 0:
         report = jeffery_report(out)

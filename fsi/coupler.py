@@ -73,6 +73,7 @@ class StepRecord:
     # net outward flux int v . n ds of the particle's fluid Dirichlet data [m^2/s]: the
     # rate its area changes (loop_flux)
     interface_flux: list[float] = field(default_factory=list)
+    dt: float = 0.0  # the step that ended at this time [s] (0: the first row)
 
 
 @dataclass
@@ -127,6 +128,14 @@ class ClosedChannelFlux:
                     "(law = 'neo_hookean', poisson_ratio near 0.5). timeseries.csv's "
                     "interface_flux has each step's flux. (Said once.)")
         return None
+
+
+class _StepFailed(Exception):
+    """A step failed and every particle is back at t_n; ``cause`` is why."""
+
+    def __init__(self, cause: Exception) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
 
 
 class FluidLoads(NamedTuple):
@@ -199,6 +208,11 @@ class Simulation:
         self.loops_now: list[np.ndarray] = []
         self.end = case.time.end  # the run's end time (Simulation.run may change it)
         self.dt_prev: float | None = None  # the last step taken [s]
+        self.dt_next = case.time.dt  # adaptive: the next step the controller asks for [s]
+        self.rejected: list[tuple[float, str]] = []  # adaptive: (t_n, why) per retaken step
+        self.local_errors: list[float] = []  # adaptive: each accepted step's estimate
+        self._kept_dt_prev: float | None = None
+        self._kept: tuple = ([], {}, [])
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
@@ -416,19 +430,155 @@ class Simulation:
             dissipation=self.fluid.dissipation(),
             interface_flux=[loop_flux(self.loops_now[k], self._dirichlet(k))
                             for k in range(len(self.particles))],
+            dt=self.dt_prev or 0.0,
         )
 
     def _dt(self) -> float:
-        """time.dt, but the last step lands on time.end exactly (shorter if dt does not
+        """time.dt (adaptive: the controller's next step, landing on the field output
+        times), but the last step lands on time.end exactly (shorter if dt does not
         divide it)."""
-        dt = self.case.time.dt
+        dt = self.dt_next if self.case.time.adaptive else self.case.time.dt
+        interval = self.output_interval()
+        if interval > 0.0:
+            to = (np.floor(self.t / interval + 1e-9) + 1.0) * interval - self.t
+            if dt > to > 1e-9 * dt:
+                dt = to
         left = self.end - self.t
         return left if dt > left > 1e-9 * dt else dt
 
+    def output_interval(self) -> float:
+        """Adaptive steps with field output: the field output times' spacing,
+        output.every x time.dt (what fixed steps of time.dt would give); else 0."""
+        out, tm = self.case.output, self.case.time
+        return out.every * tm.dt if tm.adaptive and out.fields and out.every > 0 else 0.0
+
+    def fields_due(self) -> bool:
+        """Whether the state at t_n is one the fields are written at (every
+        output.every steps; adaptive: at the output times)."""
+        every = self.case.output.every
+        if not self.case.output.fields or every <= 0:
+            return False
+        interval = self.output_interval()
+        if interval == 0.0:
+            return self.step_index % every == 0
+        k = round(self.t / interval)
+        return abs(self.t - k * interval) <= 1e-9 * interval
+
     def advance(self, loads: FluidLoads) -> None:
         """t_n -> t_n+1: the rigid bodies (implicit), then the deformable particles by
-        the coupling scheme; a failed step leaves the deformable particles at t_n."""
-        dt = self._dt()
+        the coupling scheme; a failed step leaves every particle at t_n. Adaptive
+        (time.adaptive): a step whose local error estimate (:meth:`local_error`) is
+        above time.tolerance, or whose solver or coupling fails, is taken again from
+        t_n on the same mesh, shorter; the accepted one sets the next step (an
+        I-controller for a second-order method, 0.9 (tol/err)^(1/3), within 0.2-2)."""
+        tm = self.case.time
+        if not tm.adaptive:
+            try:
+                self._advance(loads, self._dt())
+            except _StepFailed as failed:
+                raise self._stopped(failed.cause) from failed.cause
+            return
+        dt_min = tm.dt_min or tm.dt / 1000.0
+        retaken = False
+        while True:
+            dt = self._dt()
+            before = self._configuration()
+            logged = len(self.coupling_log)
+            scheme = self.scheme.checkpoint() if self.scheme is not None else {}
+            try:
+                self._advance(loads, dt)
+            except _StepFailed as failed:
+                if dt <= dt_min * (1.0 + 1e-9) or isinstance(
+                        failed.cause, SimulationStopped | StepAborted | SolverAborted):
+                    raise self._stopped(failed.cause) from failed.cause
+                self.dt_next = max(0.25 * dt, dt_min)
+                retaken = True
+                self._retried(scheme, logged, f"failed ({failed.cause})")
+                continue
+            err = self.local_error(before, dt)
+            ratio = tm.tolerance / max(err, 1e-300)
+            if err <= tm.tolerance or dt <= dt_min * (1.0 + 1e-9):
+                landed = dt < self.dt_next * (1.0 - 1e-9)  # shortened to land on a time
+                # the estimate's dt^3 for growth; none right after a retaken step
+                grow = 1.0 if retaken else 2.0
+                new = dt * min(grow, max(0.2, 0.8 * ratio ** (1.0 / 3.0)))
+                if landed:
+                    new = max(new, self.dt_next)
+                self.dt_next = min(max(new, dt_min), tm.dt_max or np.inf)
+                self.local_errors.append(err)
+                return
+            self._undo(dt)
+            # shrink as if the estimate went as dt (the mesh-to-mesh noise in the
+            # velocities and a velocity jump at a release do), not dt^3: one retake, not
+            # a string of them
+            self.dt_next = max(dt * min(0.9, max(0.1, 0.9 * ratio)), dt_min)
+            retaken = True
+            self._retried(scheme, logged, f"error estimate {err:.3g} > {tm.tolerance:g}")
+
+    def _retried(self, scheme: dict[str, Any], logged: int, why: str) -> None:
+        """A rejected adaptive step: the scheme's state and log back as at t_n."""
+        if self.scheme is not None:
+            self.scheme.restore_checkpoint(scheme)
+        del self.coupling_log[logged:]
+        self.rejected.append((self.t, why))
+
+    def _configuration(self) -> list[tuple[np.ndarray, float, np.ndarray, float]]:
+        """Each particle's (centre, angle, velocity, length) at t_n; and
+        the state to go back to (:meth:`_undo`)."""
+        self._kept = ([p.checkpoint() for p in self.rigid],
+                      self.integrator.checkpoint() if self.integrator is not None else {},
+                      [p.snapshot() for p in self.flexible])
+        return [(p.center.copy(), float(p.angle), np.array(p.v, dtype=float),
+                 float(p.shape.length))
+                for p in self.particles]
+
+    def _undo(self, dt: float) -> None:
+        """Back to t_n after a step taken and then rejected."""
+        bodies, history, snaps = self._kept
+        for p, snap in zip(self.flexible, snaps, strict=True):
+            p.restore(snap)
+        for b, state in zip(self.rigid, bodies, strict=True):
+            b.restore_checkpoint(state)
+        if self.integrator is not None:
+            self.integrator.restore_checkpoint(history)
+        self.t -= dt
+        self.dt_prev = self._kept_dt_prev
+        self.step_index -= 1
+
+    def local_error(self, before: list, dt: float) -> float:
+        """The step's local error estimate, as a time shift of the trajectory over the
+        flow's time scale 1/gamma (gamma the velocity scale over the channel's half
+        height): the largest, over the particles, of gamma |e_q| / |v_mid|, e_q =
+        q_1 - q_0 - dt/2 (v_0 + v_1) the configuration's change against the trapezoidal
+        rule on the velocities at both ends, for the centre and the angle, |v_mid| the
+        mean of the two velocities (at least 0.01 gamma, times the length for the
+        centre). For the Bathe step, q_1 - q_0 = dt/3 (v_0 + v_h + v_1), so e_q is
+        dt/6 |2 v_h - v_0 - v_1|, about dt^3/24 times the third derivative of q: the
+        size of the step's own second-order error, from its velocities alone (the
+        accelerations carry more of the remeshing's noise). Over the velocity it is the
+        time by which the step puts the particle late or early: what an orbit's period
+        sums, which an angle error alone would weigh too little where the particle is
+        slow.
+
+        Not over the step's own motion (dt v): consecutive meshes' velocities differ by
+        their discretisation error, which enters e_q as dt/6 times that difference; over
+        dt v it would not fall with dt, and the step would shrink without end."""
+        gamma = self._velocity_scale() / (0.5 * self.case.channel.height)
+        err = 0.0
+        for p, (c, th, v, length) in zip(self.particles, before, strict=True):
+            v1 = np.asarray(p.v, dtype=float)
+            mid = 0.5 * (v + v1)
+            dc = p.center - c - dt * mid[:2]
+            dth = float(p.angle) - th - dt * mid[2]
+            speed = max(float(np.abs(mid[:2]).max()), 0.01 * gamma * length)
+            rate = max(abs(float(mid[2])), 0.01 * gamma)
+            err = max(err, gamma * float(np.abs(dc).max()) / speed, gamma * abs(dth) / rate)
+        return err
+
+    def _advance(self, loads: FluidLoads, dt: float) -> None:
+        """One step of dt from t_n (:meth:`advance`); a failure restores every particle
+        and raises :class:`_StepFailed`."""
+        self._kept_dt_prev = self.dt_prev
         ratio = dt / self.dt_prev if self.dt_prev else 1.0
         t0 = time.perf_counter()
         bodies = [p.checkpoint() for p in self.rigid]
@@ -456,7 +606,7 @@ class Simulation:
                     b.restore_checkpoint(state)
                 if self.integrator is not None:
                     self.integrator.restore_checkpoint(history)
-                raise self._stopped(err) from err
+                raise _StepFailed(err) from err
             self.last_coupling = result
             if result.iterations > 0:
                 self.coupling_log.append((result.iterations, result.residual))
@@ -527,6 +677,7 @@ class Simulation:
         return {
             "t": self.t, "step_index": self.step_index, "window_center": self.window_center,
             "dt_prev": self.dt_prev,
+            "dt_next": self.dt_next,
             "dt_stable": self.dt_stable,
             "inertia_time": self.inertia_time,
             "particles": [p.checkpoint() for p in self.particles],
@@ -543,6 +694,7 @@ class Simulation:
         self.t, self.step_index = float(state["t"]), int(state["step_index"])
         self.window_center = float(state["window_center"])
         self.dt_prev = None if state.get("dt_prev") is None else float(state["dt_prev"])
+        self.dt_next = float(state.get("dt_next", self.case.time.dt))
         self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
         # a checkpoint of before the interface-mode estimate: dt_stable was 3 m/R
         self.inertia_time = float(state.get("inertia_time", (

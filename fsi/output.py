@@ -39,7 +39,25 @@ COLUMNS = [
     "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
     "end_to_end_x", "end_to_end_y", "end_to_end_ratio",
     "elastic_energy", "kinetic_energy", "fluid_work", "dissipation", "interface_flux",
+    "dt",
 ]
+
+
+def _upgrade_columns(ts: Path) -> None:
+    """A time series of an older fsi whose columns are the first of :data:`COLUMNS`:
+    the newer columns appended (nan in its rows), so resumed rows line up."""
+    lines = ts.read_text().splitlines()
+    if not lines:
+        return
+    header = lines[0].split(",")
+    if header == COLUMNS:
+        return
+    if header != COLUMNS[:len(header)]:
+        raise ValueError(f"{ts}: its columns {header} are not fsi's {COLUMNS}: "
+                         "run again without --resume (or into another directory)")
+    pad = ",nan" * (len(COLUMNS) - len(header))
+    ts.write_text("\r\n".join([",".join(COLUMNS), *(line + pad for line in lines[1:] if line)])
+                  + "\r\n")
 
 
 def versions() -> dict[str, str]:
@@ -107,7 +125,7 @@ class ResultWriter:
         if self.root:
             try:
                 write()
-            except OSError as err:
+            except (OSError, ValueError) as err:  # ValueError: results fsi cannot continue
                 error = str(err)
         error = self.comm.bcast(error, root=0)
         if error is not None:
@@ -128,6 +146,7 @@ class ResultWriter:
         if resume_at is None:
             ts.write_text(",".join(COLUMNS) + "\r\n")
         else:
+            _upgrade_columns(ts)  # (this runs on rank 0: _on_root's)
             # rows at the checkpoint's time and after go: compared as printed
             # (%.10g), since the time summed step by step is not the printed one
             before = float(f"{resume_at:.10g}")
@@ -155,7 +174,7 @@ class ResultWriter:
                 f"{np.linalg.norm(rec.end_to_end[k]) / self.lengths[k]:.10g}",
                 f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
                 f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
-                f"{rec.interface_flux[k]:.10g}",
+                f"{rec.interface_flux[k]:.10g}", f"{rec.dt:.10g}",
             ])
         self._on_root(lambda: _append_whole(self.dir / "timeseries.csv", buf.getvalue()))
 

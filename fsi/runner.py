@@ -34,6 +34,7 @@ class RunSummary:
     stopped: str | None
     dt_stable: float | None
     timings: dict[str, float]
+    retaken: int = 0  # adaptive: steps taken again shorter (error estimate or failure)
 
 
 class RunComplete(Exception):
@@ -240,7 +241,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
         writer.row(rec)
         last_row["t"] = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
-        if case.output.fields and every > 0 and (s.step_index % every == 0 or last):
+        if case.output.fields and every > 0 and (s.fields_due() or last):
             _room_for_fields(outdir, fields_bytes["last"], rec.time, comm)
             size0 = _size(outdir / "fields")
             u, p = s.fluid.velocity_pressure()
@@ -306,7 +307,7 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
                 print(f"fsi: figures failed: {err}", file=sys.stderr)
         comm.barrier()
     return RunSummary(sim.step_index, sim.t, time.perf_counter() - start, stopped,
-                      sim.dt_stable, dict(sim.timings.values))
+                      sim.dt_stable, dict(sim.timings.values), len(sim.rejected))
 
 
 def _size(d: Path) -> int:

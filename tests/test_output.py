@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import geometries
 from fsi.case import load
@@ -121,3 +122,23 @@ def test_stop_after_turn(tmp_path: Path, capsys):
     print("turned", turned, "one step before", before, "at t =", ts["time"][-1])
     assert abs(turned) >= 20.0 > abs(before)
     assert ts["time"][-1] < 200.0
+
+
+def test_older_time_series_gains_the_new_columns(tmp_path: Path):
+    """Resuming results of an older fsi (no `dt` column): the header gains the new
+    columns and the old rows nan in them, so resumed rows line up; a time series that
+    is not fsi's is refused."""
+    from fsi.output import _upgrade_columns
+
+    ts = tmp_path / "timeseries.csv"
+    old = COLUMNS[:-1]
+    ts.write_text(",".join(old) + "\r\n" + ",".join(["1"] * len(old)) + "\r\n")
+    _upgrade_columns(ts)
+    lines = ts.read_text().splitlines()
+    assert lines[0].split(",") == COLUMNS
+    assert lines[1].split(",") == ["1"] * len(old) + ["nan"]
+    _upgrade_columns(ts)  # already current: unchanged
+    assert ts.read_text().splitlines() == lines
+    ts.write_text("time,x,y\r\n0,1,2\r\n")
+    with pytest.raises(ValueError, match="not fsi's"):
+        _upgrade_columns(ts)
