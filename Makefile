@@ -34,6 +34,8 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
 	$(PY) benchmarks/factorization.py
+	$(PY) benchmarks/adaptive_jeffery.py
+	$(PY) benchmarks/motion_split_contraction.py
 
 clean-venv:
 	rm -rf $(VENV)
