@@ -450,7 +450,7 @@ class MotionSplit(StrongScheme):
     particle's inertia, which the fluid (Neumann) does not see, is handed back each
     iteration with the gain ~4 m/(R dt) on its rigid and long bending modes; with the
     lumped mass of the loop nodes alone (4 m_i/dt: 9 % of the paper fibre's mass) the
-    linearised iteration's spectral radius is 0.55, with the edge-kept map 0.036. The
+    linearised iteration's spectral radius is 0.53, with the edge-kept map 0.033. The
     second substep's reaction also depends on the half-step velocity (Z_1h): the fluid
     solves the half step first and hands the second substep r_1 + Z_1h (v_h - v_h*)
     (block Gauss-Seidel; without it the half step's error comes back in the full step's
