@@ -356,6 +356,10 @@ def _check_contact(case: Case) -> None:
 def _check_case(case: Case) -> None:
     """Checks that involve several sections: particle size and initial placement."""
     src = case.source
+    tm = case.time
+    if tm.dt_max and tm.dt_min > tm.dt_max:
+        raise fail(src, "time.dt_min", tm.dt_min,
+                   f"must be <= time.dt_max = {tm.dt_max:g} s")
     h = 0.5 * case.channel.height
     half = 0.5 * case.channel.length
     gap = case.mesh.size_near

@@ -437,7 +437,8 @@ class Simulation:
         """time.dt (adaptive: the controller's next step, landing on the field output
         times), but the last step lands on time.end exactly (shorter if dt does not
         divide it)."""
-        dt = self.dt_next if self.case.time.adaptive else self.case.time.dt
+        tm = self.case.time
+        dt = min(self.dt_next, tm.dt_max or np.inf) if tm.adaptive else tm.dt
         interval = self.output_interval()
         if interval > 0.0:
             to = (np.floor(self.t / interval + 1e-9) + 1.0) * interval - self.t
@@ -469,8 +470,11 @@ class Simulation:
         the coupling scheme; a failed step leaves every particle at t_n. Adaptive
         (time.adaptive): a step whose local error estimate (:meth:`local_error`) is
         above time.tolerance, or whose solver or coupling fails, is taken again from
-        t_n on the same mesh, shorter; the accepted one sets the next step (an
-        I-controller for a second-order method, 0.9 (tol/err)^(1/3), within 0.2-2)."""
+        t_n on the same mesh, shorter (by 0.9 tol/err, within 0.1-0.9: the estimate
+        goes as dt where the meshes' noise or a release dominates it); the accepted one
+        sets the next step, 0.8 (tol/err)^(1/3) times it (the estimate's dt^3), within
+        0.2-2, not growing right after a retake. A step at time.dt_min is accepted
+        whatever its estimate."""
         tm = self.case.time
         if not tm.adaptive:
             try:
