@@ -68,15 +68,17 @@ class Window:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def measure(model: str, steps: int) -> dict[str, Any]:
-    """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled)."""
+def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
+    """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled);
+    ``scale`` multiplies the fluid mesh sizes (1: ~21.7k fluid dofs)."""
     density = "1.3e8" if model in ("svk", "strong") else "1300.0"
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "case.toml"
         text = CASE.replace("MODEL", "rigid" if model == "rigid" else "svk")
         f.write_text(text.replace("DENSITY", density))
         scheme = [f"coupling.scheme={'strong' if model == 'strong' else 'explicit'}"]
-        case = case_mod.load(f, scheme)
+        sizes = [f"mesh.size_near={0.00012 * scale!r}", f"mesh.size_far={0.0009 * scale!r}"]
+        case = case_mod.load(f, scheme + (sizes if scale != 1.0 else []))
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
         rhs = [0]
