@@ -72,8 +72,10 @@ def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
     """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled);
     ``scale`` multiplies the fluid mesh sizes (1: ~21.7k fluid dofs)."""
     density = "1.3e8" if model in ("svk", "strong") else "1300.0"
-    with tempfile.TemporaryDirectory() as tmp:
-        f = Path(tmp) / "case.toml"
+    comm = MPI.COMM_WORLD
+    with tempfile.TemporaryDirectory() as own:
+        tmp = comm.bcast(own, root=0)  # one directory for every rank (mpirun -n 2)
+        f = Path(tmp) / f"case_{comm.rank}.toml"
         text = CASE.replace("MODEL", "rigid" if model == "rigid" else "svk")
         f.write_text(text.replace("DENSITY", density))
         scheme = [f"coupling.scheme={'strong' if model == 'strong' else 'explicit'}"]
@@ -125,6 +127,7 @@ def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
         dofs = sim.fluid.W.dofmap.index_map.size_global
         writer.close()
         sim.close()
+        comm.barrier()  # rank 0's directory goes when it leaves the block
     t: dict[str, Any] = {k: v / steps for k, v in window.timings.items()}
     t["_wall"] = window.wall / steps
     t["_dofs"] = dofs

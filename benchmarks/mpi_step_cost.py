@@ -1,0 +1,33 @@
+"""One step's phases at ~192k fluid dofs (step_cost.py's rigid ellipse, mesh sizes x 0.33),
+on however many ranks it is started with: run it serial and under mpirun -n 2 and
+compare.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mpi_step_cost.py
+    OMP_NUM_THREADS=1 .venv/bin/mpirun -n 2 .venv/bin/python benchmarks/mpi_step_cost.py
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from mpi4py import MPI
+
+from step_cost import measure  # type: ignore[import-not-found]
+
+PHASES = ("meshing", "mesh conversion", "assembly", "factorization", "solves", "transfer")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=3)
+    ap.add_argument("--scale", type=float, default=0.33)
+    args = ap.parse_args()
+    t = measure("rigid", args.steps, args.scale)
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"ranks {MPI.COMM_WORLD.size}, {t['_dofs']} fluid dofs: step "
+              f"{1e3 * t['_wall']:.0f} ms; "
+              + ", ".join(f"{k} {1e3 * t.get(k, 0.0):.0f} ms" for k in PHASES), flush=True)
+
+
+if __name__ == "__main__":
+    main()
