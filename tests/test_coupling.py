@@ -8,6 +8,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
+import pytest
 
 from fsi import case as case_mod
 from fsi import flows, plots
@@ -98,6 +99,7 @@ def test_force_and_torque_handed_to_solid_are_the_fluids(tmp_path: Path):
         sim.close()
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_svk_explicit_agrees_with_rigid(tmp_path: Path):
     """Heavy ellipse (density 1.3e7, where dt = 0.5 s < 3 m/R ~ 1.4 s is stable) in the
     bounded channel: the half-turn times of the svk and rigid models agree within 1 %."""

@@ -94,6 +94,7 @@ def balance(ts: dict[str, np.ndarray]) -> tuple[float, float]:
     return work / released - 1.0, diss / released - 1.0
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_bent_fibre_energy_balance(tmp_path: Path):
     """A fibre released bent in quiescent fluid (zeta = 0, density 1300): the elastic
     plus kinetic energy it loses equals the viscous dissipation in the fluid; within 1 %

@@ -65,6 +65,7 @@ def rss_mb() -> float:
     return 0.0
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_no_memory_growth_over_many_remeshes():
     """400 remesh + assemble + factorise + solve cycles: resident memory stays flat."""
     st = StokesSolver(MPI.COMM_WORLD, flows.make("double_couette", 17.0, 0.02, 1.5e-3, 0.0))

@@ -40,6 +40,7 @@ def angle_at_end(tmp_path: Path, model: str, dt: float, end: float) -> float:
     return float(ts["angle"][-1])
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_strong_svk_turns_with_the_rigid_model(tmp_path: Path):
     """Bounded Couette, dt = 0.5 s, the same interface vertices: the stiff svk ellipse's
     angle at t = 50 s (past the fast turn through the vertical) is the rigid model's
