@@ -745,9 +745,10 @@ class Solid:
             return J
 
         Jh, J1 = jacobian(16.0 / dt**2, 4.0 / dt), jacobian(9.0 / dt**2, 3.0 / dt)
-        D = jacobian(-28.0 / dt**2, -4.0 / dt)
-        J0 = jacobian(0.0, 0.0)
-        D.axpy(-1.0, J0)
+        # J is affine in (A0, B0), so D = -28/dt^2 M - 4/dt C = 4 (J_1 - J_h)
+        D = J1.duplicate(copy=True)
+        D.axpy(-1.0, Jh)
+        D.scale(4.0)
         self.A0.value, self.B0.value, self.inertia_on.value = kept[:3]
         self.uk.x.array[:], self.v_known.x.array[:] = kept[3], kept[4]
         Ph = self._solve_units(Jh, dofs, "solid impedance")
@@ -764,7 +765,7 @@ class Solid:
         S1 = np.linalg.inv(P1.getDenseArray()[dofs])
         Z11 = dt / 3.0 * S1
         Z1h = Z11 + S1 @ Q.getDenseArray()[dofs]
-        for obj in (ksp, Jh, J1, D, J0, Ph, Th, DT, P1, Q, E):
+        for obj in (ksp, Jh, J1, D, Ph, Th, DT, P1, Q, E):
             obj.destroy()
         return 0.25 * dt * Sh, Z1h, Z11
 
