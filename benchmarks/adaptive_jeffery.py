@@ -10,30 +10,16 @@ to dt -> 0 at second order), so the time error is the difference to that.
 
 from __future__ import annotations
 
-import tempfile
-import time
-from pathlib import Path
-
-from mpi4py import MPI
+from jeffery_time_to_answer import DEMO, QUIET, half_turn  # type: ignore[import-not-found]
 
 from fsi import case as case_mod
 from fsi import theory
-from fsi.runner import run_case
-from fsi.timeseries import half_turn_time, read_timeseries
 
-CASE = Path(__file__).resolve().parents[1] / "demos" / "jeffery" / "coarse.toml"
-QUIET = ["output.fields=false", "output.figures=false"]
+CASE = DEMO / "coarse.toml"
 
 
 def run(label: str, sets: list[str], exact: float) -> float:
-    case = case_mod.load(CASE, [*QUIET, *sets])
-    with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
-        summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
-        wall = time.perf_counter() - t0
-        ts = read_timeseries(Path(out) / "timeseries.csv")
-    got = half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"])
-    err = 100 * (got / exact - 1)
+    err, wall, summary, ts = half_turn(CASE, sets, exact)
     dts = ts["dt"][1:]
     print(f"| {label} | {summary.steps} | {summary.retaken} | {dts.min():.3g}-{dts.max():.3g} "
           f"| {wall:.1f} | {err:+.3f} % |", flush=True)

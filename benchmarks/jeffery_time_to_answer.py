@@ -18,17 +18,23 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+import numpy as np
+
 from fsi import case as case_mod
 from fsi import theory
 from fsi.coupler import Simulation
-from fsi.runner import run_case
+from fsi.runner import RunSummary, run_case
 from fsi.timeseries import half_turn_time, read_timeseries
 
 DEMO = Path(__file__).resolve().parents[1] / "demos" / "jeffery"
 QUIET = ["output.fields=false", "output.figures=false"]
 
 
-def half_turn(case_file: Path, sets: list[str], exact: float) -> tuple[float, float, int]:
+def half_turn(case_file: Path, sets: list[str], exact: float
+              ) -> tuple[float, float, RunSummary, dict[str, np.ndarray]]:
+    """Run ``case_file`` with the overrides (no fields, no figures): the half turn's
+    error against ``exact`` [%] (the Hermite crossing), wall time [s], the run's summary
+    and its time series."""
     case = case_mod.load(case_file, [*QUIET, *sets])
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
@@ -36,7 +42,7 @@ def half_turn(case_file: Path, sets: list[str], exact: float) -> tuple[float, fl
         wall = time.perf_counter() - t0
         ts = read_timeseries(Path(out) / "timeseries.csv")
     got = half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"])
-    return 100 * (got / exact - 1), wall, summary.steps
+    return 100 * (got / exact - 1), wall, summary, ts
 
 
 def paper_step_cost(steps: int) -> float:
@@ -69,9 +75,9 @@ def main() -> None:
             ("coarse.toml, dt = 1 s", DEMO / "coarse.toml", ["time.dt=1.0"]),
             ("case.toml's mesh, dt = 0.5 s", DEMO / "case.toml", ["time.dt=0.5"]),
             ("case.toml's mesh, dt = 0.25 s", DEMO / "case.toml", ["time.dt=0.25"])):
-        err, wall, steps = half_turn(f, sets, exact)
-        print(f"| {label} | {steps} | {wall:.1f} | {err:+.3f} % | {paper_wall / wall:.0f} |",
-              flush=True)
+        err, wall, summary, _ = half_turn(f, sets, exact)
+        print(f"| {label} | {summary.steps} | {wall:.1f} | {err:+.3f} % | "
+              f"{paper_wall / wall:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -212,7 +212,7 @@ class Simulation:
         self.rejected: list[tuple[float, str]] = []  # adaptive: (t_n, why) per retaken step
         self.local_errors: list[float] = []  # adaptive: each accepted step's estimate
         self._kept_dt_prev: float | None = None
-        self._kept: tuple = ([], {}, [])
+        self._kept: tuple = ([], {}, [])  # the state at t_n _advance started from
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
@@ -527,17 +527,21 @@ class Simulation:
         self.rejected.append((self.t, why))
 
     def _configuration(self) -> list[tuple[np.ndarray, float, np.ndarray, float]]:
-        """Each particle's (centre, angle, velocity, length) at t_n; and
-        the state to go back to (:meth:`_undo`)."""
-        self._kept = ([p.checkpoint() for p in self.rigid],
-                      self.integrator.checkpoint() if self.integrator is not None else {},
-                      [p.snapshot() for p in self.flexible])
+        """Each particle's (centre, angle, velocity, length) at t_n."""
         return [(p.center.copy(), float(p.angle), np.array(p.v, dtype=float),
                  float(p.shape.length))
                 for p in self.particles]
 
     def _undo(self, dt: float) -> None:
         """Back to t_n after a step taken and then rejected."""
+        self._restore_start()
+        self.t -= dt
+        self.dt_prev = self._kept_dt_prev
+        self.step_index -= 1
+
+    def _restore_start(self) -> None:
+        """Every particle and the rigid integrator's history as :meth:`_advance` found
+        them at t_n."""
         bodies, history, snaps = self._kept
         for p, snap in zip(self.flexible, snaps, strict=True):
             p.restore(snap)
@@ -545,9 +549,6 @@ class Simulation:
             b.restore_checkpoint(state)
         if self.integrator is not None:
             self.integrator.restore_checkpoint(history)
-        self.t -= dt
-        self.dt_prev = self._kept_dt_prev
-        self.step_index -= 1
 
     def local_error(self, before: list, dt: float) -> float:
         """The step's local error estimate, as a time shift of the trajectory over the
@@ -585,8 +586,9 @@ class Simulation:
         self._kept_dt_prev = self.dt_prev
         ratio = dt / self.dt_prev if self.dt_prev else 1.0
         t0 = time.perf_counter()
-        bodies = [p.checkpoint() for p in self.rigid]
-        history = self.integrator.checkpoint() if self.integrator is not None else {}
+        self._kept = ([p.checkpoint() for p in self.rigid],
+                      self.integrator.checkpoint() if self.integrator is not None else {},
+                      [p.snapshot() for p in self.flexible])
         # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
         # wrench sees the deformables at t_n too: action equals reaction)
         contact_loads = self._contact_loads()
@@ -595,7 +597,6 @@ class Simulation:
             self.integrator.step(loads.F0, loads.A, dt, self.t, ratio,
                                  self._contact_wrench())
         if self.scheme is not None:
-            start = [p.snapshot() for p in self.flexible]
             step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
                              [self._moving(k) for k in range(len(self.particles))],
                              self.inertia_time, ratio, contact=contact_loads)
@@ -603,13 +604,7 @@ class Simulation:
                 result = self.scheme.advance(step)
             except (SolverError, CouplingDiverged, SimulationStopped, StepAborted,
                     np.linalg.LinAlgError) as err:
-                # a failed step leaves every particle as it was at t_n
-                for p, snap in zip(self.flexible, start, strict=True):
-                    p.restore(snap)
-                for b, state in zip(self.rigid, bodies, strict=True):
-                    b.restore_checkpoint(state)
-                if self.integrator is not None:
-                    self.integrator.restore_checkpoint(history)
+                self._restore_start()  # a failed step leaves every particle at t_n
                 raise _StepFailed(err) from err
             self.last_coupling = result
             if result.iterations > 0:
