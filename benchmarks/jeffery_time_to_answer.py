@@ -3,9 +3,12 @@ given accuracy, against the paper's settings (dt = 0.025 s, demos/jeffery/case.t
 mesh) in the same code, in one run.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/jeffery_time_to_answer.py [--paper-steps N]
+        [--bounded-dt DT]
 
 The paper's settings are timed over N steps (default 40) after a warm-up step and scaled
 to the half turn's number of steps (the issue allows it: every step costs the same).
+Then the held-out cases: an ellipse of aspect ratio 2 from 30 degrees (against Jeffery)
+and the bounded channel (against a dt = 0.025 s reference, ~4000 steps).
 """
 
 from __future__ import annotations
@@ -58,9 +61,37 @@ def paper_step_cost(steps: int) -> float:
         sim.close()
 
 
+def bounded(dt_ref: float) -> None:
+    """The held-out bounded channel (demos/jeffery/bounded.toml, no Jeffery there): its
+    half turn at the case's dt against a dt_ref run on the same automatic mesh, and a
+    run with the mesh sizes halved (the mesh's share)."""
+    f = DEMO / "bounded.toml"
+
+    def turn(sets: list[str]) -> tuple[float, float, int]:
+        _, wall, summary, ts = half_turn(f, sets, 1.0)
+        return half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"]), wall, \
+            summary.steps
+
+    ref, wall_ref, steps_ref = turn([f"time.dt={dt_ref!r}"])
+    m = case_mod.load(f, QUIET).mesh
+    print(f"\nbounded 2h = 0.02 m: reference dt = {dt_ref:g} s on the same mesh, "
+          f"{steps_ref} steps, {wall_ref:.0f} s: half turn {ref:.5f} s")
+    print("| case | steps | wall [s] | half turn [s] | against the reference |")
+    print("|---|---|---|---|---|")
+    for label, sets in (
+            ("bounded.toml, dt = 0.5 s", []),
+            ("bounded.toml, dt = 0.5 s, mesh sizes / 2",
+             [f"mesh.size_near={m.size_near / 2!r}", f"mesh.size_far={m.size_far / 2!r}"])):
+        got, wall, steps = turn(sets)
+        print(f"| {label} | {steps} | {wall:.1f} | {got:.5f} | {100 * (got / ref - 1):+.3f} % |",
+              flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--paper-steps", type=int, default=40)
+    ap.add_argument("--bounded-dt", type=float, default=0.025,
+                    help="the bounded reference's time step (0: skip the bounded rows)")
     args = ap.parse_args()
     exact = theory.jeffery_half_period(3.0, 0.15)
     per_step = paper_step_cost(args.paper_steps)
@@ -70,14 +101,20 @@ def main() -> None:
           f"{paper_wall:.0f} s to the half turn (timed over {args.paper_steps} steps)")
     print("| case | steps | wall [s] | half-turn error | x faster than the paper's settings |")
     print("|---|---|---|---|---|")
-    for label, f, sets in (
-            ("coarse.toml, dt = 0.5 s", DEMO / "coarse.toml", []),
-            ("coarse.toml, dt = 1 s", DEMO / "coarse.toml", ["time.dt=1.0"]),
-            ("case.toml's mesh, dt = 0.5 s", DEMO / "case.toml", ["time.dt=0.5"]),
-            ("case.toml's mesh, dt = 0.25 s", DEMO / "case.toml", ["time.dt=0.25"])):
-        err, wall, summary, _ = half_turn(f, sets, exact)
+    for label, f, sets, r in (
+            ("unbounded.toml (1.44 m, automatic mesh), dt = 0.5 s", DEMO / "unbounded.toml",
+             [], 3.0),
+            ("held_out_r2.toml (aspect ratio 2 from 30 deg), dt = 0.5 s",
+             DEMO / "held_out_r2.toml", [], 2.0),
+            ("coarse.toml, dt = 0.5 s", DEMO / "coarse.toml", [], 3.0),
+            ("coarse.toml, dt = 1 s", DEMO / "coarse.toml", ["time.dt=1.0"], 3.0),
+            ("case.toml's mesh, dt = 0.5 s", DEMO / "case.toml", ["time.dt=0.5"], 3.0),
+            ("case.toml's mesh, dt = 0.25 s", DEMO / "case.toml", ["time.dt=0.25"], 3.0)):
+        err, wall, summary, _ = half_turn(f, sets, theory.jeffery_half_period(r, 0.15))
         print(f"| {label} | {summary.steps} | {wall:.1f} | {err:+.3f} % | "
               f"{paper_wall / wall:.0f} |", flush=True)
+    if args.bounded_dt > 0:
+        bounded(args.bounded_dt)
 
 
 if __name__ == "__main__":

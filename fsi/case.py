@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 
 import geometries
-from fsi import flows, layout, schema
+from fsi import flows, layout, mesh_sizes, schema
 from fsi.schema import CaseError, Scalar, fail, option, section
 
 __all__ = [
     "Case", "CaseError", "Channel", "Contact", "Coupling", "Flow", "Mesh", "Output",
-    "Particle",
-    "Solver", "Time", "apply_override", "from_dict", "load", "parse_override", "to_toml",
+    "Particle", "Solver", "Time", "apply_override", "from_dict", "load", "parse_override",
+    "resolve_mesh", "to_toml",
 ]
 
 
@@ -197,12 +197,24 @@ class Coupling:
 @dataclass
 class Mesh:
     size_near: float = option(
-        3e-4, help="fluid element size on the particle boundaries", unit="m", gt=0.0,
-        doc="Rigid particles get perimeter/size_near interface edges")
-    size_far: float = option(3e-3, help="fluid element size far from the particles",
-                             unit="m", gt=0.0, ge="size_near")
+        0.0, help="fluid element size on the particle boundaries (0: automatic)", unit="m",
+        ge=0.0,
+        doc="Rigid particles get perimeter/size_near interface edges. 0 gives min over the "
+            "particles of (perimeter / 64, short axis / 4)")
+    size_far: float = option(
+        0.0, help="fluid element size far from the particles (0: automatic)", unit="m",
+        ge=0.0, also=">= `size_near`",
+        doc="0 gives min(channel height, window length) / 8, at least size_near")
     refine_distance: float = option(
-        0.01, help="distance over which the size grows from near to far", unit="m", ge=0.0)
+        0.0, help="distance over which the size grows from near to far (0: from growth)",
+        unit="m", ge=0.0,
+        doc="0 gives (size_far - size_near) / growth: the size grows linearly with the "
+            "distance from the particles, graded to the walls of a wide channel")
+    growth: float = option(
+        0.25, help="size growth per unit distance where refine_distance is 0", gt=0.0,
+        le=10.0,
+        doc="An element a quarter of its distance to the particles at 0.25. Measured for "
+            "the Jeffery ellipse in docs/performance.md (\"Mesh defaults\")")
     solid_size: float = option(
         0.0, help="svk element size (0: min(size_near, short axis / 4))", unit="m", ge=0.0,
         doc="0 gives a slender particle four elements through its thickness; the fluid "
@@ -338,9 +350,24 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
             raise fail(src, f"{label}.velocity", part.velocity,
                        "only a rigid particle can start moving (model = \"rigid\")")
         case.particles.append(part)
+    resolve_mesh(case)
     _check_case(case)
     _check_contact(case)
     return case
+
+
+def resolve_mesh(case: Case) -> None:
+    """Set the mesh sizes left at 0 from the geometry (:mod:`fsi.mesh_sizes`), in
+    place; size_far must be >= size_near."""
+    m = case.mesh
+    shapes = [p.shape_object() for p in case.particles]
+    m.size_near, m.size_far, m.refine_distance = mesh_sizes.automatic(
+        m.size_near, m.size_far, m.refine_distance, m.growth,
+        [s.perimeter() for s in shapes], [p.length / p.aspect_ratio for p in case.particles],
+        case.channel.height, case.channel.length)
+    if m.size_far < m.size_near:
+        raise fail(case.source, "mesh.size_far", m.size_far,
+                   f"must be >= mesh.size_near = {m.size_near:g} m")
 
 
 def _check_contact(case: Case) -> None:

@@ -27,7 +27,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fsi import contact, flows, layout, models, stability
-from fsi.case import Case
+from fsi.case import Case, resolve_mesh
 from fsi.coupling import (
     CouplingDiverged,
     CouplingResult,
@@ -166,6 +166,10 @@ class Simulation:
 
     def __init__(self, case: Case, comm: MPI.Intracomm = MPI.COMM_WORLD,
                  particles: list[Particle] | None = None, guard: Guard | None = None) -> None:
+        m = case.mesh
+        if not (m.size_near and m.size_far and m.refine_distance):  # built in Python
+            case = replace(case, mesh=replace(m))
+            resolve_mesh(case)
         self.case = case
         self.comm = comm
         self.guard = guard if guard is not None else Guard(comm, case.time.max_wall_per_step)

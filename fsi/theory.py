@@ -40,3 +40,11 @@ def _continued(chi: np.ndarray, r: float) -> np.ndarray:
 def circle_rate(shear_rate: float) -> float:
     """Angular velocity of a circle in simple shear u = (gamma y, 0): -gamma / 2."""
     return -0.5 * shear_rate
+
+
+def jeffery_angular_velocity(angle: np.ndarray | float, aspect_ratio: float,
+                             shear_rate: float) -> np.ndarray:
+    """d theta / dt of an ellipse at long-axis angle ``angle`` [rad] in u = (shear_rate
+    y, 0): -shear_rate (r^2 sin^2 + cos^2) / (r^2 + 1) (paper Eq. 1.1 differentiated)."""
+    r, th = aspect_ratio, np.asarray(angle, dtype=float)
+    return -shear_rate * (r**2 * np.sin(th) ** 2 + np.cos(th) ** 2) / (r**2 + 1.0)

@@ -55,6 +55,7 @@ end = 100.0
 [mesh]
 size_near = 0.0004
 size_far = 0.002
+refine_distance = 0.01
 solid_size = 0.0008
 """ + QUIET_OUTPUT
 

@@ -123,6 +123,7 @@ COUETTE = textwrap.dedent(f"""
     [mesh]
     size_near = {H}
     size_far = 0.002
+    refine_distance = 0.01
     [contact]
     model = "{{model}}"
     [output]

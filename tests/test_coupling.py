@@ -136,6 +136,7 @@ end = 10.0
 [mesh]
 size_near = 0.0003
 size_far = 0.002
+refine_distance = 0.01
 """ + QUIET_OUTPUT
 
 

@@ -39,6 +39,7 @@ CASE = textwrap.dedent("""
     [mesh]
     size_near = 0.0005
     size_far = 0.002
+    refine_distance = 0.01
     [output]
     every = 2
 """)

@@ -59,6 +59,7 @@ CASE = textwrap.dedent("""
     [mesh]
     size_near = 0.0004
     size_far = 0.002
+    refine_distance = 0.01
     solid_size = 0.0008
     [output]
     every = 4

@@ -87,6 +87,7 @@ CASE = textwrap.dedent("""
     [mesh]
     size_near = 0.00025
     size_far = 0.002
+    refine_distance = 0.01
     [output]
     every = 0
     figures = false

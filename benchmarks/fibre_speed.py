@@ -1,0 +1,74 @@
+"""The soft fibre (demos/flexible_fibre/bending.toml) to t = 20 s with this code and with
+an earlier commit (default fa15336, the code issue 10 measured against), one after the
+other in one run; the same .venv, the earlier code from a temporary git worktree.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/fibre_speed.py [--commit C] [--end 20]
+
+Prints each run's wall time, steps, mean coupling iterations and the fibre's end-to-end
+vector at the end, then the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ROOT / "demos" / "flexible_fibre" / "bending.toml"
+
+
+def run(code: Path, end: float, out: Path) -> float:
+    """Wall seconds of ``fsi run`` of the case to ``end`` with the fsi package in ``code``."""
+    env = dict(os.environ, PYTHONPATH=str(code), OMP_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "fsi.cli", "run", str(CASE), "-o", str(out), "--quiet",
+           "--set", f"time.end={end!r}", "--set", "output.fields=false",
+           "--set", "output.figures=false"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=env, cwd=code, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def summary(out: Path) -> str:
+    from fsi.timeseries import read_timeseries
+
+    ts = read_timeseries(out / "timeseries.csv")
+    e2e = [ts[c][-1] for c in ts if c.startswith("end_to_end")]
+    text = f"t = {ts['time'][-1]:g} s, {len(ts['time']) - 1} rows"
+    coupling = out / "coupling.csv"
+    if coupling.exists():
+        it = np.genfromtxt(coupling, delimiter=",", names=True)["iterations"]
+        text += f", {np.mean(it):.2f} coupling iterations a step ({len(it)} steps)"
+    return text + ", end-to-end " + ", ".join(f"{v:.6e}" for v in e2e)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--commit", default="fa15336")
+    ap.add_argument("--end", type=float, default=20.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "old"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old),
+                        args.commit], check=True, capture_output=True)
+        try:
+            walls = {}
+            for label, code in ((f"commit {args.commit}", old), ("this code", ROOT)):
+                out = Path(tmp) / label.replace(" ", "_")
+                walls[label] = run(code, args.end, out)
+                print(f"{label}: {walls[label]:.1f} s wall; {summary(out)}", flush=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(old)], check=False, capture_output=True)
+    a, b = walls.values()
+    print(f"wall time: commit {args.commit} / this code = {a / b:.2f}")
+
+
+if __name__ == "__main__":
+    main()
