@@ -36,6 +36,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/factorization.py
 	$(PY) benchmarks/adaptive_jeffery.py
 	$(PY) benchmarks/motion_split_contraction.py
+	$(PY) benchmarks/cost_vs_dofs.py --steps 5
+	$(PY) benchmarks/mesh_defaults.py
+	$(PY) benchmarks/jeffery_time_to_answer.py
+	$(PY) benchmarks/mpi_step_cost.py
+	$(VENV)/bin/mpirun -n 2 $(PY) benchmarks/mpi_step_cost.py
+	$(PY) benchmarks/fibre_speed.py
 
 clean-venv:
 	rm -rf $(VENV)

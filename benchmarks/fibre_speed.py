@@ -1,6 +1,7 @@
 """The soft fibre (demos/flexible_fibre/bending.toml) to t = 20 s with this code and with
 an earlier commit (default fa15336, the code issue 10 measured against), one after the
-other in one run; the same .venv, the earlier code from a temporary git worktree.
+other in one run; the same .venv, the earlier code and its own bending.toml from a
+temporary git worktree (the case file's settings are part of what is compared).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/fibre_speed.py [--commit C] [--end 20]
 
@@ -21,13 +22,14 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CASE = ROOT / "demos" / "flexible_fibre" / "bending.toml"
+CASE = Path("demos") / "flexible_fibre" / "bending.toml"
 
 
 def run(code: Path, end: float, out: Path) -> float:
-    """Wall seconds of ``fsi run`` of the case to ``end`` with the fsi package in ``code``."""
+    """Wall seconds of ``fsi run`` of ``code``'s case file to ``end`` with the fsi package
+    in ``code``."""
     env = dict(os.environ, PYTHONPATH=str(code), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "fsi.cli", "run", str(CASE), "-o", str(out), "--quiet",
+    cmd = [sys.executable, "-m", "fsi.cli", "run", str(code / CASE), "-o", str(out), "--quiet",
            "--set", f"time.end={end!r}", "--set", "output.fields=false",
            "--set", "output.figures=false"]
     t0 = time.perf_counter()

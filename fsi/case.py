@@ -187,11 +187,24 @@ class Coupling:
     reuse: int = option(
         -1, help="strong: past steps whose secant information IQN-ILS keeps (-1: by split)",
         ge=-1,
-        doc="Dropped when the residual grows. -1: 2 for the load split, 0 for the motion "
-            "split, whose Robin fluid already contracts the error about 30-fold an "
-            "iteration for the paper's fibre, and to which past steps' secants (another "
-            "mesh, another impedance) cost iterations: mean 5.6 / 6.0 / 6.7 over its "
-            "first 10 steps at density 1.3e6 with 0 / 1 / 2")
+        doc="Dropped when the residual grows. -1: 2 for the load split; for the motion "
+            "split 0, or 4 when impedance_every > 1. Past steps' secants help when they "
+            "are those of one iteration map: with the impedance kept over 20 steps, "
+            "bending.toml at dt = 0.1 s to t = 5 s takes 9.1 / 7.7 / 7.1 / 6.3 / 5.8 "
+            "iterations a step with 0 / 1 / 2 / 4 / 8; with the impedance recomputed every "
+            "step 0 is best, 5.6 / 6.0 / 6.7 for 0 / 1 / 2 (the paper fibre at density "
+            "1.3e6)")
+    impedance_every: int = option(
+        1, help="motion split: steps between recomputations of the solid's interface maps",
+        ge=1,
+        doc="The fluid's Robin impedance (the solid's Dirichlet-to-Neumann maps on its "
+            "loop) is recomputed every this many steps and whenever dt changes, and turned "
+            "with the particle's rigid fit in between. It cancels at the converged "
+            "interface, so it changes the iterations, not the answer (to the coupling "
+            "tolerance). Computing it costs about 0.28 s a step for the paper's fibre "
+            "geometry, more than the rest of the step: 20 suits bending.toml (E = 370 Pa, "
+            "the same iterations); the paper fibre (E = 3.7 Pa) deforms too fast for it "
+            "(first 10 steps at density 1.3e6: 5.6 iterations with 1, 7.3 with 20)")
 
 
 @dataclass

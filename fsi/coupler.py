@@ -228,11 +228,14 @@ class Simulation:
         if cp.scheme == "explicit":
             return Explicit(self.fluid, self.flexible, self.flexible_idx)
         name = self._split()
-        split = {"load": LoadSplit, "motion": MotionSplit}[name]
-        reuse = cp.reuse if cp.reuse >= 0 else {"load": 2, "motion": 0}[name]
-        return split(self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
-                     cp.max_iterations, reuse, self._velocity_scale(), self._iteration,
-                     self.guard.expired)
+        reuse = cp.reuse if cp.reuse >= 0 else (
+            2 if name == "load" else 4 if cp.impedance_every > 1 else 0)
+        args = (self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
+                cp.max_iterations, reuse, self._velocity_scale(), self._iteration,
+                self.guard.expired)
+        if name == "motion":
+            return MotionSplit(*args, refresh=cp.impedance_every)
+        return LoadSplit(*args)
 
     def _solid_should_stop(self) -> bool:
         """The solid's Newton, replicated per rank, may stop only in a serial run."""

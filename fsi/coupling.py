@@ -459,10 +459,45 @@ class MotionSplit(StrongScheme):
 
     name = "motion"
 
+    def __init__(self, *args: Any, refresh: int = 1, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # the maps are computed every `refresh` steps (and when dt changes) and turned
+        # with each solid's rigid fit between (coupling.impedance_every)
+        self.refresh = refresh
+        self._maps: list[list[np.ndarray]] | None = None  # per solid (Z_hh, Z_1h, Z_11)
+        self._maps_dt = 0.0
+        self._maps_angle: list[float] = []
+        self._age = 0  # steps the kept maps have served
+
     def before(self, step: StepInput, modes: _Modes) -> None:
-        imp = [p.loop_impedance(step.dt) for p in self.solids]
+        if self._maps is None or self._age >= self.refresh or step.dt != self._maps_dt:
+            self._maps = [list(p.loop_impedance(step.dt)) for p in self.solids]
+            self._maps_dt, self._age = step.dt, 0
+            self._maps_angle = [float(p.angle) for p in self.solids]
+        self._age += 1
+        imp = [[_turned(z, p.angle - a) for z in maps] for p, a, maps in
+               zip(self.solids, self._maps_angle, self._maps, strict=True)]
         self.fluid.factor_free(self.idx, [z[0] for z in imp])
         self._cross = [z[1] for z in imp]
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The strong scheme's, and the kept Dirichlet-to-Neumann maps."""
+        out = super().checkpoint()
+        out["maps"] = None if self._maps is None else {
+            "maps": [m for maps in self._maps for m in maps], "dt": self._maps_dt,
+            "angle": list(self._maps_angle), "age": self._age}
+        return out
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        super().restore_checkpoint(state)
+        kept = state.get("maps")
+        if kept is None:
+            self._maps = None
+            return
+        flat = [np.array(m) for m in kept["maps"]]
+        self._maps = [flat[i : i + 3] for i in range(0, len(flat), 3)]
+        self._maps_dt, self._age = float(kept["dt"]), int(kept["age"])
+        self._maps_angle = [float(a) for a in kept["angle"]]
 
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
@@ -507,6 +542,19 @@ class MotionSplit(StrongScheme):
         out.velocity = [s[1] for s in self._solid[2]]
         out.fluid_velocity = list(hx[1])
         return out
+
+
+def _turned(Z: np.ndarray, angle: float) -> np.ndarray:
+    """A loop map (2n x 2n, x and y per node) of a body turned by ``angle``: R Z R^T with
+    R the rotation on every node (a free solid's map is objective: turning the body
+    turns it)."""
+    if angle == 0.0:
+        return Z
+    c, s = np.cos(angle), np.sin(angle)
+    n = Z.shape[0] // 2
+    Zr = Z.reshape(n, 2, n, 2)
+    R = np.array([[c, -s], [s, c]])
+    return np.einsum("ia,manb,jb->minj", R, Zr, R).reshape(Z.shape)
 
 
 def _rigid_fit(d: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:

@@ -235,6 +235,9 @@ class Solid:
         self._call = _Call(None, None)
         self._g_bc = dolfinx.fem.Function(V)
         self._active_bcs = self.bcs
+        # (dofs, values) of the active Dirichlet data when it is the prescribed motion
+        # alone: the residual skips its lifting where the iterate already holds them
+        self._bc_check: tuple[np.ndarray, np.ndarray] | None = None
         self._g_ext = dolfinx.fem.Function(V)  # _extend(): boundary values
         self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
         self._ksp_ext: PETSc.KSP | None = None
@@ -380,8 +383,13 @@ class Solid:
         if self._fit_damped():
             u = self.uk.x.array
             b.array[:] += self._fit_force(u, self.B0.value * u + self.v_known.x.array)
-        dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self._active_bcs], x0=[x],
-                                        alpha=-1.0)
+        chk = self._bc_check
+        if chk is None or not np.array_equal(x.array_r[chk[0]], chk[1]):
+            # b -= J (g - x) on the Dirichlet dofs' columns; zero where x holds g, as
+            # every Newton iterate of a prescribed-motion substep does (its start is
+            # _impose()'s, and the updates vanish in the identity rows)
+            dolfinx.fem.petsc.apply_lifting(b, [self.J_form], [self._active_bcs], x0=[x],
+                                            alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         dolfinx.fem.petsc.set_bc(b, self._active_bcs, x, -1.0)
 
@@ -549,6 +557,7 @@ class Solid:
         finally:
             self._call = _Call(None, None)
             self._active_bcs = self.bcs
+            self._bc_check = None
         reactions = (self._reactions[0], self._reactions[1]) if prescribed else None
         return SolidStep(self.v_half, reactions, self.newton_iterations - iterations,
                          self.newton_retries - retries)
@@ -642,8 +651,11 @@ class Solid:
             if self._active_bcs is self.bcs:
                 self._active_bcs = self.bcs + [dolfinx.fem.dirichletbc(
                     self._g_bc, nodes.astype(np.int32))]
+            d = (2 * nodes[:, None] + np.arange(2)).ravel()
+            self._bc_check = None if self.bcs else (d, self._g_bc.x.array[d].copy())
         else:
             self._active_bcs = self.bcs
+            self._bc_check = None
         if call.loads is None:
             self.f_ext.x.array[:] = 0.0
         else:

@@ -75,3 +75,33 @@ def test_impedances_are_the_reactions_derivatives(beta: float):
         assert np.abs(d1_h).max() < 1e-9 * np.abs(dh_h).max()  # the half step: v_h only
     finally:
         p.close()
+
+
+def test_kept_maps_turn_with_the_body():
+    """coupling.impedance_every > 1 keeps the maps and turns them with the particle
+    (fsi.coupling._turned): a free hyperelastic body's map is objective, so the map of
+    the deformed ellipse turned rigidly by 0.3 rad is R Z R^T of the unturned one, to
+    round-off; unturned it is off by O(1)."""
+    from fsi.coupling import _turned
+    from fsi.rigid import rotation
+
+    p = DeformableParticle(geometries.make("ellipse", 0.009, 3.0), make_law("svk", 10.0, 0.3),
+                           1300.0, 0.0008, np.zeros(2), 0.3, prefix="test_robin_turn_")
+    try:
+        rng = np.random.default_rng(2)
+        p.set_rigid_velocity(np.array([1e-4, -2e-4, 0.05]))
+        p.solver.v.x.array[:] += 1e-5 * rng.standard_normal(p.solver.v.x.array.size)
+        dt = 0.01
+        p.step(dt)  # deformed
+        Z0 = p.loop_impedance(dt)
+        x = p.positions()
+        c = x.mean(axis=0)
+        turned = (x - c) @ rotation(0.3).T + c
+        p.solver.u.x.array[:] = (turned - p.X).ravel()
+        Z1 = p.loop_impedance(dt)
+        for a, b in zip(Z0, Z1, strict=True):
+            scale = np.abs(b).max()
+            assert np.abs(_turned(a, 0.3) - b).max() < 1e-8 * scale
+            assert np.abs(a - b).max() > 0.1 * scale
+    finally:
+        p.close()

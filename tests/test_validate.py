@@ -68,3 +68,22 @@ def test_strong_svk_rigid_limit_unbounded(tmp_path: Path, dt: float):
     print(f"dt {dt}: svk strong {t_svk:.4f} s, rigid {t_rigid:.4f} s "
           f"({100 * (t_svk / t_rigid - 1):+.3f} %), Jeffery {exact:.4f} s")
     assert abs(t_svk / t_rigid - 1) < 0.002
+
+
+@pytest.mark.validate
+def test_held_out_ellipses_with_the_automatic_mesh(tmp_path: Path):
+    """The cases not used to choose fsi/mesh_sizes.py, at dt = 0.5 s: aspect ratio 2 from
+    30 degrees in the 1.44 m channel against Jeffery, and the bounded 2h = 0.02 m channel
+    against dt = 0.025 s on the same mesh (docs/performance.md: +0.037 %, +0.049 %)."""
+    from fsi.timeseries import half_turn_time
+
+    def turn(name: str, sets: list[str]) -> float:
+        _, info = half_turn(tmp_path / f"{name}-{len(sets)}", DEMO / name, sets)
+        ts = info["ts"]
+        return half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"])
+
+    r2 = turn("held_out_r2.toml", []) / theory.jeffery_half_period(2.0, 0.15) - 1
+    bounded = turn("bounded.toml", []) / turn("bounded.toml", ["time.dt=0.025"]) - 1
+    print(f"aspect ratio 2: {100 * r2:+.3f} %; bounded: {100 * bounded:+.3f} %")
+    assert abs(r2) < 0.002
+    assert abs(bounded) < 0.002
