@@ -93,7 +93,7 @@ def test_jeffery_demo(tmp_path: Path):
 def test_flexible_fibre_demo(tmp_path: Path):
     """bending.toml's first 4 s, coarse (dt = 0.1 s, far mesh 3 mm, ~17 s): the E = 370 Pa
     fibre is compressed by the flow to end-to-end / length 0.9292 and its end-to-end
-    vector turns by 2.89 deg (at the case's own dt = 0.05 s and mesh: 0.9294, 2.92 deg).
+    vector turns by 2.89 deg (at dt = 0.05 s and the case's own mesh: 0.9294, 2.92 deg).
     A rigid fibre would stay at 0.9999, the paper's E = 3.7 Pa fibre is crushed."""
     text = run_demo("flexible_fibre/fibre.py", tmp_path)
     out = tmp_path / "results" / "fibre-bending-coarse-mode"

@@ -75,9 +75,24 @@ def test_sizes_scale_with_the_geometry():
     assert d1 < 11_500
 
 
+def test_wide_channel_mesh_error():
+    """unbounded.toml's automatic mesh (1.44 m channel): the mesh's share of the half
+    turn, 4 angles (8 angles: +0.085 %, docs/performance.md), well inside the 0.2 % that
+    the time-stepped run (test_unbounded_demo_half_turn_within_0_2_percent, validate)
+    must meet with the step's +0.056 %."""
+    from fsi import case as case_mod
+    from fsi.mobility import half_turn_error
+
+    err, dofs, _ = half_turn_error(case_mod.load(UNBOUNDED, QUIET), n=4)
+    print(f"mesh's half-turn error {err:+.4f} %, {dofs} dofs")
+    assert 0.0 < err < 0.12
+    assert dofs < 12_000
+
+
+@pytest.mark.validate
 def test_unbounded_demo_half_turn_within_0_2_percent(tmp_path: Path):
     """demos/jeffery/unbounded.toml (automatic mesh, dt = 0.5 s) against Jeffery: the
-    check of issue 10 (docs/performance.md: +0.141 %, 144 steps)."""
+    check of issue 10 (docs/performance.md: +0.141 %, 144 steps; 16 s)."""
     from fsi import case as case_mod
     from fsi import theory
     from fsi.timeseries import half_turn_time
