@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from fsi.schema import CaseError, Scalar, fail, option, section
 __all__ = [
     "Case", "CaseError", "Channel", "Contact", "Coupling", "Flow", "Mesh", "Output",
     "Particle", "Solver", "Time", "apply_override", "from_dict", "load", "parse_override",
-    "resolve_mesh", "to_toml",
+    "resolve_mesh", "to_toml", "with_mesh_sizes",
 ]
 
 
@@ -222,7 +222,8 @@ class Mesh:
         0.0, help="distance over which the size grows from near to far (0: from growth)",
         unit="m", ge=0.0,
         doc="0 gives (size_far - size_near) / growth: the size grows linearly with the "
-            "distance from the particles, graded to the walls of a wide channel")
+            "distance from the particles, graded to the walls of a wide channel (before "
+            "the automatic sizes, 0 meant a jump from size_near to size_far)")
     growth: float = option(
         0.25, help="size growth per unit distance where refine_distance is 0", gt=0.0,
         le=10.0,
@@ -369,18 +370,31 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
     return case
 
 
+def with_mesh_sizes(case: Case) -> Case:
+    """``case``, or a copy with the mesh sizes left at 0 set (:func:`resolve_mesh`): for
+    a Case built in Python rather than loaded."""
+    m = case.mesh
+    if m.size_near and m.size_far and m.refine_distance:
+        return case
+    out = replace(case, mesh=replace(m))
+    resolve_mesh(out)
+    return out
+
+
 def resolve_mesh(case: Case) -> None:
     """Set the mesh sizes left at 0 from the geometry (:mod:`fsi.mesh_sizes`), in
     place; size_far must be >= size_near."""
     m = case.mesh
+    near_given = m.size_near > 0.0
     shapes = [p.shape_object() for p in case.particles]
     m.size_near, m.size_far, m.refine_distance = mesh_sizes.automatic(
         m.size_near, m.size_far, m.refine_distance, m.growth,
         [s.perimeter() for s in shapes], [p.length / p.aspect_ratio for p in case.particles],
         case.channel.height, case.channel.length)
     if m.size_far < m.size_near:
+        given = "given" if near_given else "automatic: min(perimeter / 64, short axis / 4)"
         raise fail(case.source, "mesh.size_far", m.size_far,
-                   f"must be >= mesh.size_near = {m.size_near:g} m")
+                   f"must be >= mesh.size_near = {m.size_near:g} m ({given})")
 
 
 def _check_contact(case: Case) -> None:

@@ -27,7 +27,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fsi import contact, flows, layout, models, stability
-from fsi.case import Case, resolve_mesh
+from fsi.case import Case, with_mesh_sizes
 from fsi.coupling import (
     CouplingDiverged,
     CouplingResult,
@@ -166,10 +166,7 @@ class Simulation:
 
     def __init__(self, case: Case, comm: MPI.Intracomm = MPI.COMM_WORLD,
                  particles: list[Particle] | None = None, guard: Guard | None = None) -> None:
-        m = case.mesh
-        if not (m.size_near and m.size_far and m.refine_distance):  # built in Python
-            case = replace(case, mesh=replace(m))
-            resolve_mesh(case)
+        case = with_mesh_sizes(case)  # a Case built in Python may leave them at 0
         self.case = case
         self.comm = comm
         self.guard = guard if guard is not None else Guard(comm, case.time.max_wall_per_step)

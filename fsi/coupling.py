@@ -464,14 +464,16 @@ class MotionSplit(StrongScheme):
         # the maps are computed every `refresh` steps (and when dt changes) and turned
         # with each solid's rigid fit between (coupling.impedance_every)
         self.refresh = refresh
-        self._maps: list[list[np.ndarray]] | None = None  # per solid (Z_hh, Z_1h, Z_11)
+        self._maps: list[list[np.ndarray]] | None = None  # per solid (Z_hh, Z_1h)
         self._maps_dt = 0.0
         self._maps_angle: list[float] = []
         self._age = 0  # steps the kept maps have served
 
     def before(self, step: StepInput, modes: _Modes) -> None:
         if self._maps is None or self._age >= self.refresh or step.dt != self._maps_dt:
-            self._maps = [list(p.loop_impedance(step.dt)) for p in self.solids]
+            # (Z_hh, Z_1h): the half step's map factorised with the fluid, the second
+            # substep's dependence on the half step (Z_11 is not needed)
+            self._maps = [list(p.loop_impedance(step.dt)[:2]) for p in self.solids]
             self._maps_dt, self._age = step.dt, 0
             self._maps_angle = [float(p.angle) for p in self.solids]
         self._age += 1
@@ -483,7 +485,8 @@ class MotionSplit(StrongScheme):
     def checkpoint(self) -> dict[str, Any]:
         """The strong scheme's, and the kept Dirichlet-to-Neumann maps."""
         out = super().checkpoint()
-        out["maps"] = None if self._maps is None else {
+        # kept only if the next step may use them (refresh 1: it computes its own)
+        out["maps"] = None if self._maps is None or self.refresh == 1 else {
             "maps": [m for maps in self._maps for m in maps], "dt": self._maps_dt,
             "angle": list(self._maps_angle), "age": self._age}
         return out
@@ -495,7 +498,7 @@ class MotionSplit(StrongScheme):
             self._maps = None
             return
         flat = [np.array(m) for m in kept["maps"]]
-        self._maps = [flat[i : i + 3] for i in range(0, len(flat), 3)]
+        self._maps = [flat[i : i + 2] for i in range(0, len(flat), 2)]
         self._maps_dt, self._age = float(kept["dt"]), int(kept["age"])
         self._maps_angle = [float(a) for a in kept["angle"]]
 

@@ -39,6 +39,9 @@ def half_turn_error(case: Case, n: int = 8, comm: MPI.Intracomm = MPI.COMM_WORLD
     p = case.particles[0]
     if len(case.particles) != 1 or p.model != "rigid" or p.shape != "ellipse":
         raise ValueError("half_turn_error: one rigid ellipse")
+    if case.flow.kind != "double_couette":
+        raise ValueError("half_turn_error: Jeffery's orbit needs simple shear "
+                         "(flow.kind = \"double_couette\")")
     angles = (np.arange(n) + 0.5) * (0.5 * np.pi / n)
     sim = Simulation(case, comm)
     omega = np.empty(n)

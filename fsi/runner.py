@@ -19,7 +19,7 @@ from mpi4py import MPI
 import numpy as np
 
 from fsi import checkpoint
-from fsi.case import Case
+from fsi.case import Case, with_mesh_sizes
 from fsi.coupler import Simulation, SimulationStopped, StepRecord, with_solver_defaults
 from fsi.guard import Guard
 from fsi.output import ResultWriter, versions
@@ -124,7 +124,9 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
     next safe point with a checkpoint (main thread only)."""
     outdir = Path(outdir)
     show = case.output.progress if progress is None else progress
-    case = with_solver_defaults(case)
+    # the case as run (written to outdir, checked on resume): solver defaults and mesh
+    # sizes filled in
+    case = with_mesh_sizes(with_solver_defaults(case))
     state = _resumable(case, outdir) if resume else None
     guard = Guard(comm, case.time.max_wall_per_step, max_wall)
     sim = Simulation(case, comm, guard=guard)

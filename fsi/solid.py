@@ -238,6 +238,7 @@ class Solid:
         # (dofs, values) of the active Dirichlet data when it is the prescribed motion
         # alone: the residual skips its lifting where the iterate already holds them
         self._bc_check: tuple[np.ndarray, np.ndarray] | None = None
+        self.skip_lifting = True  # False: always lift (tests compare the two)
         self._g_ext = dolfinx.fem.Function(V)  # _extend(): boundary values
         self._K_ext = dolfinx.fem.petsc.create_matrix(self.K_form)
         self._ksp_ext: PETSc.KSP | None = None
@@ -384,7 +385,8 @@ class Solid:
             u = self.uk.x.array
             b.array[:] += self._fit_force(u, self.B0.value * u + self.v_known.x.array)
         chk = self._bc_check
-        if chk is None or not np.array_equal(x.array_r[chk[0]], chk[1]):
+        if not self.skip_lifting or chk is None or not np.array_equal(x.array_r[chk[0]],
+                                                                       chk[1]):
             # b -= J (g - x) on the Dirichlet dofs' columns; zero where x holds g, as
             # every Newton iterate of a prescribed-motion substep does (its start is
             # _impose()'s, and the updates vanish in the identity rows)

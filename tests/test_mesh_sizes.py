@@ -106,3 +106,31 @@ def test_unbounded_demo_half_turn_within_0_2_percent(tmp_path: Path):
     print(f"half turn {got:.4f} s, {100 * err:+.3f} %, {summary.steps} steps")
     assert abs(err) < 0.002
     assert summary.steps == math.ceil(72.0 / 0.5)
+
+
+def test_case_built_in_python_runs_and_resumes_with_resolved_sizes(tmp_path: Path):
+    """A Case made in Python with the mesh sizes at 0: the run's case.toml records the
+    sizes it used (those from_dict gives the same geometry), and `--resume` from that
+    directory accepts its own checkpoint."""
+    from dataclasses import replace
+
+    from mpi4py import MPI
+
+    from fsi import case as case_mod
+    from fsi.runner import run_case
+
+    loaded = case_mod.load(UNBOUNDED, [*QUIET, "time.end=1.0", "time.dt=0.5",
+                                       *channel(0.36)])
+    built = replace(loaded, mesh=case_mod.Mesh())
+    assert built.mesh.size_near == 0.0
+    out = tmp_path / "r"
+    assert run_case(built, out, MPI.COMM_WORLD, progress=False).stopped is None
+    import tomllib
+
+    written = tomllib.loads((out / "case.toml").read_text())["mesh"]  # as written
+    m = loaded.mesh
+    assert (written["size_near"], written["size_far"], written["refine_distance"]) == \
+        (m.size_near, m.size_far, m.refine_distance)
+    longer = replace(built, time=replace(built.time, end=1.5))
+    summary = run_case(longer, out, MPI.COMM_WORLD, progress=False, resume=True)
+    assert summary.stopped is None and summary.steps == 3  # 2 before, 1 resumed

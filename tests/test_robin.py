@@ -105,3 +105,46 @@ def test_kept_maps_turn_with_the_body():
             assert np.abs(a - b).max() > 0.1 * scale
     finally:
         p.close()
+
+
+def test_prescribed_motion_residual_skips_a_zero_lifting(monkeypatch: pytest.MonkeyPatch):
+    """A prescribed-motion Bathe step (the motion split's solid) with the residual's
+    lifting skipped where the iterate holds the loop's values, against the same step on
+    a twin solid that always lifts (fresh twins: the kept Jacobians make a second step
+    from a restored snapshot differ by ~1e-12): the same reactions and positions to every
+    digit; the skipping solid lifts only in the two extensions of the boundary move."""
+    import dolfinx.fem.petsc
+
+    calls = {"n": 0}
+    lift = dolfinx.fem.petsc.apply_lifting
+
+    def counted(*args: object, **kwargs: object) -> None:
+        calls["n"] += 1
+        lift(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(dolfinx.fem.petsc, "apply_lifting", counted)
+    out = {}
+    for skip in (True, False):
+        p = DeformableParticle(geometries.make("ellipse", 0.009, 3.0),
+                               make_law("svk", 10.0, 0.3), 1300.0, 0.0008, np.zeros(2), 0.3,
+                               prefix=f"test_robin_lift_{skip}_")
+        try:
+            p.solver.skip_lifting = skip
+            rng = np.random.default_rng(3)
+            p.set_rigid_velocity(np.array([1e-4, -2e-4, 0.05]))
+            dt = 0.01
+            p.step(dt)
+            v0 = p.loop_velocity()
+            motion = InterfaceMotion(v0 + 1e-5 * rng.standard_normal(v0.shape),
+                                     v0 + 2e-5 * rng.standard_normal(v0.shape))
+            calls["n"] = 0
+            res = p.step(dt, motion=motion)
+            assert res.reactions is not None
+            out[skip] = (calls["n"], np.concatenate([r.ravel() for r in res.reactions]),
+                         p.positions().copy())
+        finally:
+            p.close()
+    (n_skip, r_skip, x_skip), (n_lift, r_lift, x_lift) = out[True], out[False]
+    print("liftings", n_skip, n_lift)
+    assert n_skip == 2 and n_lift > 4
+    assert np.array_equal(r_skip, r_lift) and np.array_equal(x_skip, x_lift)
