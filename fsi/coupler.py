@@ -642,9 +642,16 @@ class Simulation:
         if isinstance(err, CouplingDiverged):
             return SimulationStopped(f"t = {self.t:g} s: {err}")
         if self.strong:
+            hint = ""
+            if self.split == "load":
+                mu, dt = self.case.flow.viscosity, self.case.time.dt
+                ratio = max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
+                if ratio > 0.1:  # bending.toml at dt = 0.2 s: 0.92, the load split fails
+                    hint = (f", or coupling.split = \"motion\" (the load split is in use; "
+                            f"4 mu / (E dt) = {ratio:.2g}: a soft particle)")
             return SimulationStopped(
                 f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
-                "is straining too far in one step: lower time.dt")
+                f"is straining too far in one step: lower time.dt{hint}")
         return SimulationStopped(
             f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme's "
             f"estimated stable step is {self.dt_stable:.3g} s: use coupling.scheme = "

@@ -159,6 +159,22 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
     assert abs(angle - ts["angle"][-1]) < 1e-6
 
 
+def test_failed_load_split_step_suggests_the_motion_split(tmp_path: Path):
+    """bending.toml (E = 370 Pa) at dt = 0.2 s with split "auto": 4 mu / (E dt) = 0.92,
+    just under auto's threshold, so the load split is used and its first Newton solve
+    fails; the stop says to lower dt or use the motion split (with which the case runs:
+    docs/performance.md)."""
+    from fsi.runner import run_case
+
+    case = case_mod.load(DEMOS / "flexible_fibre" / "bending.toml",
+                         ["coupling.split=auto", "time.dt=0.2", "time.end=0.4",
+                          "output.fields=false", "output.figures=false"])
+    summary = run_case(case, tmp_path / "out", MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is not None
+    assert "lower time.dt, or coupling.split = \"motion\"" in summary.stopped
+    assert "4 mu / (E dt) = 0.92" in summary.stopped
+
+
 def test_ctrl_c_keeps_the_results_and_draws_the_figures(tmp_path: Path, monkeypatch):
     """Ctrl-C (KeyboardInterrupt) in the third step of a serial run: a clean stop, the
     rows so far and the figures."""
