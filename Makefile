@@ -41,6 +41,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/jeffery_time_to_answer.py
 	$(PY) benchmarks/mpi_step_cost.py
 	$(VENV)/bin/mpirun -n 2 $(PY) benchmarks/mpi_step_cost.py
+	$(PY) benchmarks/gmsh_rate.py
 	$(PY) benchmarks/fibre_speed.py
 
 clean-venv:
