@@ -33,18 +33,23 @@ DEMO = Path(__file__).resolve().parents[1] / "demos" / "jeffery"
 QUIET = ["output.fields=false", "output.figures=false"]
 
 
-def half_turn(case_file: Path, sets: list[str], exact: float
-              ) -> tuple[float, float, RunSummary, dict[str, np.ndarray]]:
-    """Run ``case_file`` with the overrides (no fields, no figures): the half turn's
-    error against ``exact`` [%] (the Hermite crossing), wall time [s], the run's summary
-    and its time series."""
+def timed_half_turn(case_file: Path, sets: list[str]
+                    ) -> tuple[float, float, RunSummary, dict[str, np.ndarray]]:
+    """Run ``case_file`` with the overrides (no fields, no figures): the half-turn time
+    [s] (the Hermite crossing), wall time [s], the run's summary and its time series."""
     case = case_mod.load(case_file, [*QUIET, *sets])
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
         wall = time.perf_counter() - t0
         ts = read_timeseries(Path(out) / "timeseries.csv")
-    got = half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"])
+    return half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"]), wall, summary, ts
+
+
+def half_turn(case_file: Path, sets: list[str], exact: float
+              ) -> tuple[float, float, RunSummary, dict[str, np.ndarray]]:
+    """:func:`timed_half_turn` with the half turn's error against ``exact`` [%]."""
+    got, wall, summary, ts = timed_half_turn(case_file, sets)
     return 100 * (got / exact - 1), wall, summary, ts
 
 
@@ -68,9 +73,8 @@ def bounded(dt_ref: float) -> None:
     f = DEMO / "bounded.toml"
 
     def turn(sets: list[str]) -> tuple[float, float, int]:
-        _, wall, summary, ts = half_turn(f, sets, 1.0)
-        return half_turn_time(ts["time"], ts["angle"], ts["angular_velocity"]), wall, \
-            summary.steps
+        got, wall, summary, _ = timed_half_turn(f, sets)
+        return got, wall, summary.steps
 
     ref, wall_ref, steps_ref = turn([f"time.dt={dt_ref!r}"])
     m = case_mod.load(f, QUIET).mesh

@@ -121,10 +121,12 @@ class Time:
     end: float = option(10.0, help="final time", unit="s", gt=0.0)
     adaptive: bool = option(
         False, help="choose each step's dt by an estimate of its local error",
-        doc="The estimate is the change of each particle's configuration over the step "
-            "against its Taylor predictor q + v dt + a dt^2/2 (Bathe's configuration "
-            "error is of the same order, dt^3): the largest of |centre| / particle "
-            "length and |angle| [rad] (the rigid fit's for an svk particle). A step above "
+        doc="The estimate is each particle's change of configuration over the step "
+            "against the trapezoidal rule on its velocities at both ends (for the Bathe "
+            "step dt/6 |2 v_h - v_0 - v_1|, of the order of its own dt^3 error), as a "
+            "time shift: over the particle's mean velocity, times the flow's rate "
+            "(velocity scale / half height); the largest over the centre and the angle "
+            "(the rigid fit's for an svk particle). A step above "
             "time.tolerance is taken again from t_n, shorter (the step's mesh and "
             "factorisation are kept); a step whose solver or coupling fails too. Steps "
             "land on time.end and on the field output times, every x time.dt. The step "

@@ -644,8 +644,7 @@ class Simulation:
         if self.strong:
             hint = ""
             if self.split == "load":
-                mu, dt = self.case.flow.viscosity, self.case.time.dt
-                ratio = max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
+                ratio = self._softness()
                 if ratio > 0.1:  # bending.toml at dt = 0.2 s: 0.92, the load split fails
                     hint = (f", or coupling.split = \"motion\" (the load split is in use; "
                             f"4 mu / (E dt) = {ratio:.2g}: a soft particle)")
@@ -671,9 +670,13 @@ class Simulation:
         cp = self.case.coupling
         if cp.split != "auto":
             return cp.split
+        return "motion" if self._softness() > 1.0 else "load"
+
+    def _softness(self) -> float:
+        """max over the deformable particles of 4 mu / (E dt): the load split's gain on
+        an interface mode (:meth:`_split`)."""
         mu, dt = self.case.flow.viscosity, self.case.time.dt
-        ratio = max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
-        return "motion" if ratio > 1.0 else "load"
+        return max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""
