@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from jeffery_time_to_answer import DEMO, QUIET, half_turn  # type: ignore[import-not-found]
 
-from fsi import case as case_mod
-from fsi import theory
+from fsi.config import case as case_mod
+from fsi.physics import theory
 
 CASE = DEMO / "coarse.toml"
 

@@ -10,7 +10,7 @@ Runs CASE (coupling.scheme = "explicit") at each factor times its printed stable
 for --steps steps and prints the step-to-step oscillation |v_n+1 - 2 v_n + v_n-1| of
 particle 0's loop velocities, max over the loop and over each twentieth of the run:
 it decays where the scheme is stable and grows where it is not. Each factor also says
-what the run's check of its own dt (fsi.stability.stable_at) says of it.
+what the run's check of its own dt (fsi.coupling.stability.stable_at) says of it.
 
 --linear: instead, the spectral radius of the linearised scheme's amplification
 matrix at each factor (the solid's mass M and tangent stiffness K at the first mesh,
@@ -30,9 +30,9 @@ from mpi4py import MPI
 import dolfinx.fem.petsc
 import numpy as np
 
-from fsi import case as case_mod
-from fsi import stability
-from fsi.coupler import Simulation, SimulationStopped, with_solver_defaults
+from fsi.config import case as case_mod
+from fsi.coupling import stability
+from fsi.simulation.simulation import Simulation, SimulationStopped, with_solver_defaults
 
 
 def simulation(path: str, overrides: list[str], dt: float, steps: int) -> Simulation:
@@ -83,7 +83,7 @@ def radius(M: np.ndarray, K: np.ndarray, Rs: np.ndarray, dt: float) -> float:
 
 
 def verdict(sim: Simulation, R: np.ndarray, dt: float) -> str:
-    """What the run's check of its own dt says (:func:`fsi.stability.stable_at`)."""
+    """What the run's check of its own dt says (:func:`fsi.coupling.stability.stable_at`)."""
     ok = stability.stable_at(R, lambda tau: [p.interface_response(tau) for p in sim.flexible],
                              dt)
     return "its own modes: " + ("stable" if ok else "unstable")

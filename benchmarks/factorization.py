@@ -23,8 +23,8 @@ from mpi4py import MPI
 import numpy as np
 from petsc4py import PETSc
 
-from fsi import case as case_mod
-from fsi.coupler import Simulation
+from fsi.config import case as case_mod
+from fsi.simulation.simulation import Simulation
 
 ORDERINGS = {0: "AMD", 2: "AMF", 3: "SCOTCH", 4: "PORD", 5: "METIS", 6: "QAMD", 7: "auto"}
 

@@ -29,7 +29,7 @@ def run(code: Path, end: float, out: Path) -> float:
     """Wall seconds of ``fsi run`` of ``code``'s case file to ``end`` with the fsi package
     in ``code``."""
     env = dict(os.environ, PYTHONPATH=str(code), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "fsi.cli", "run", str(code / CASE), "-o", str(out), "--quiet",
+    cmd = [sys.executable, "-m", "fsi.app.cli", "run", str(code / CASE), "-o", str(out), "--quiet",
            "--set", f"time.end={end!r}", "--set", "output.fields=false",
            "--set", "output.figures=false"]
     t0 = time.perf_counter()
@@ -38,7 +38,7 @@ def run(code: Path, end: float, out: Path) -> float:
 
 
 def summary(out: Path) -> str:
-    from fsi.timeseries import read_timeseries
+    from fsi.io.timeseries import read_timeseries
 
     ts = read_timeseries(out / "timeseries.csv")
     e2e = [ts[c][-1] for c in ts if c.startswith("end_to_end")]

@@ -13,14 +13,14 @@ import time
 import gmsh
 
 import geometries
-from fsi.remesh import FLUID_OPTIONS, gmsh_options
+from fsi.mesh.remesh import FLUID_OPTIONS, gmsh_options
 
 NEAR, FAR, DISTANCE, H, L = 0.00012, 0.0012, 0.005, 0.01, 0.02
 
 
 def model(field: bool) -> None:
     """The channel minus the ellipse, sizes NEAR at the ellipse and FAR at the corners;
-    ``field``: fsi.remesh's Distance + Threshold background field."""
+    ``field``: fsi.mesh.remesh's Distance + Threshold background field."""
     verts, _ = geometries.make("ellipse", 0.009, 3.0).sample(64)
     gmsh.model.add("rate")
     geo = gmsh.model.geo

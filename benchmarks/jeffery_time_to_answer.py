@@ -23,11 +23,11 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi import case as case_mod
-from fsi import theory
-from fsi.coupler import Simulation
-from fsi.runner import RunSummary, run_case
-from fsi.timeseries import half_turn_time, read_timeseries
+from fsi.app.runner import RunSummary, run_case
+from fsi.config import case as case_mod
+from fsi.io.timeseries import half_turn_time, read_timeseries
+from fsi.physics import theory
+from fsi.simulation.simulation import Simulation
 
 DEMO = Path(__file__).resolve().parents[1] / "demos" / "jeffery"
 QUIET = ["output.fields=false", "output.figures=false"]

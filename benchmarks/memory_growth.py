@@ -17,8 +17,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from fsi import case as case_mod
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
 
 ROOT = Path(__file__).parents[1]
 
@@ -41,7 +41,7 @@ def main() -> None:
         "mesh.size_far=0.03"])
     samples: list[tuple[int, float]] = []
 
-    import fsi.runner as runner_mod
+    import fsi.app.runner as runner_mod
 
     original = runner_mod.Simulation.advance
 

@@ -1,5 +1,5 @@
-"""The automatic mesh (fsi/mesh_sizes.py) against the Jeffery half turn, without time
-stepping: the mesh's share of the error (fsi.mobility.half_turn_error), its fluid dofs
+"""The automatic mesh (fsi/config/mesh_sizes.py) against the Jeffery half turn, without time
+stepping: the mesh's share of the error (fsi.analysis.mobility.half_turn_error), its fluid dofs
 and seconds per mesh (mesh + factorisation + 4 solves), in one run.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mesh_defaults.py
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fsi import case as case_mod
-from fsi.mobility import half_turn_error
+from fsi.analysis.mobility import half_turn_error
+from fsi.config import case as case_mod
 
 CASE = Path(__file__).resolve().parents[1] / "demos" / "jeffery" / "unbounded.toml"
 QUIET = ["output.fields=false", "output.figures=false"]

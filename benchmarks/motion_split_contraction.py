@@ -6,7 +6,7 @@ step's iteration map along its first error, with and without the Gauss-Seidel te
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/motion_split_contraction.py [density]
 
 The linear model: the fluid's resistance R on the loop dofs (one Stokes solve per loop
-dof, :func:`fsi.stability.resistance`) and the solid's substep Dirichlet-to-Neumann
+dof, :func:`fsi.coupling.stability.resistance`) and the solid's substep Dirichlet-to-Neumann
 map S (the dense Schur complement of its substep Jacobian on the loop); a Robin
 impedance Z gives the error map (R + Z)^-1 (Z - S) per substep.
 """
@@ -25,9 +25,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_fibre import PAPER, load_case  # noqa: E402
 
-from fsi import coupling, stability  # noqa: E402
-from fsi.coupler import Simulation  # noqa: E402
-from fsi.fluid import edge_pattern  # noqa: E402
+from fsi.coupling import schemes as coupling  # noqa: E402
+from fsi.coupling import stability
+from fsi.fluid.stokes import edge_pattern  # noqa: E402
+from fsi.simulation.simulation import Simulation  # noqa: E402
 
 
 def linear_analysis(sim: Simulation, dt: float) -> None:

@@ -1,6 +1,6 @@
 """Per-step cost breakdown at ~20k fluid dofs; last line: step / (factorization + one solve).
 
-The steps are fsi.coupler.Simulation.run's, measured through its on_step callback.
+The steps are fsi.simulation.simulation.Simulation.run's, measured through its on_step callback.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/step_cost.py [--steps N]
         [--model rigid|svk|strong|all]
@@ -23,9 +23,9 @@ from typing import Any
 
 from mpi4py import MPI
 
-from fsi import case as case_mod
-from fsi.coupler import Simulation, StepRecord
-from fsi.output import ResultWriter
+from fsi.config import case as case_mod
+from fsi.io.output import ResultWriter
+from fsi.simulation.simulation import Simulation, StepRecord
 
 CASE = textwrap.dedent("""
     [flow]

@@ -20,8 +20,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 
-from fsi.output import read_timeseries  # noqa: E402
-from fsi.runner import run_case  # noqa: E402
+from fsi.app.runner import run_case  # noqa: E402
+from fsi.io.output import read_timeseries  # noqa: E402
 
 from conftest import BOUNDED_COUETTE, load_case  # noqa: E402
 

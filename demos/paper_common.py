@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from fsi.study import half_turn_time, load_study, read_timeseries, run_study
+from fsi.app.study import half_turn_time, load_study, read_timeseries, run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 IMAGES = ROOT / "docs" / "images" / "paper"

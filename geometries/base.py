@@ -100,7 +100,7 @@ class Shape:
 
     def placed(self, center: np.ndarray, angle: float, n: int = 256) -> np.ndarray:
         """Outline polygon (n, 2) moved to ``center`` and turned by ``angle`` [rad]."""
-        from fsi.rigid import rotation  # here: fsi.rigid imports geometries
+        from fsi.particles.rigid import rotation  # here: fsi.particles.rigid imports geometries
 
         v, _ = self.sample(n)
         return v @ rotation(angle).T + np.asarray(center)

@@ -15,8 +15,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 if TYPE_CHECKING:
-    from fsi.case import Case
-    from fsi.runner import RunSummary
+    from fsi.app.runner import RunSummary
+    from fsi.config.case import Case
 
 DEMOS = Path(__file__).parents[1] / "demos"
 
@@ -62,7 +62,7 @@ solid_size = 0.0008
 
 def load_case(tmp_path: Path, text: str, overrides: list[str] | None = None) -> Case:
     """``text`` written to tmp_path/case.toml, loaded with the ``--set`` overrides."""
-    from fsi import case as case_mod
+    from fsi.config import case as case_mod
 
     f = tmp_path / "case.toml"
     f.write_text(text)
@@ -72,8 +72,8 @@ def load_case(tmp_path: Path, text: str, overrides: list[str] | None = None) -> 
 def run_to_end(case: Case, out: Path) -> tuple[RunSummary, dict[str, np.ndarray]]:
     """Run ``case`` (serial, quiet) into ``out``; it must not stop early. The summary and
     the time series."""
-    from fsi.output import read_timeseries
-    from fsi.runner import run_case
+    from fsi.app.runner import run_case
+    from fsi.io.output import read_timeseries
 
     summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
     assert summary.stopped is None, summary.stopped
@@ -84,7 +84,7 @@ def run_cli(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str],
             *options: str) -> tuple[int, Path, str]:
     """``fsi run case.toml -o tmp_path/r --quiet [options]`` on ``text``: the exit status,
     the results directory and what it printed."""
-    from fsi.cli import main
+    from fsi.app.cli import main
 
     f = tmp_path / "case.toml"
     f.write_text(text)

@@ -11,10 +11,10 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi.coupler import Simulation
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io.output import read_timeseries
+from fsi.simulation.simulation import Simulation
 
 DEMO = Path(__file__).parents[1] / "demos" / "jeffery" / "coarse.toml"
 ADAPTIVE = ["time.adaptive=true", "output.figures=false"]

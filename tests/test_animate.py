@@ -12,9 +12,10 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from fsi import animate, cli
-from fsi import case as case_mod
-from fsi.runner import run_case
+from fsi.app import cli
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import animate
 
 CASE = textwrap.dedent("""
     [flow]
@@ -125,7 +126,7 @@ def test_errors_exit_2(results: Path, tmp_path: Path, capsys):
 
 
 def test_a_study_gives_one_animation_per_case(tmp_path: Path):
-    from fsi.study import run_study
+    from fsi.app.study import run_study
 
     (tmp_path / "case.toml").write_text(CASE)
     (tmp_path / "study.toml").write_text(

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from fsi.cli import main
+from fsi.app.cli import main
 
 BASE = """
 [flow]

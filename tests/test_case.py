@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from fsi import case as case_mod
-from fsi.cli import main
+from fsi.app.cli import main
+from fsi.config import case as case_mod
 
 GOOD = textwrap.dedent("""
     [flow]

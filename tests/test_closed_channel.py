@@ -1,7 +1,7 @@
 """A closed channel (double Couette: every wall Dirichlet, the pressure pinned at the
 corner (x1, -h)) cannot take a net flux from a particle's interface: a compressible
 soft particle's area change is absorbed at that corner. The run measures the flux
-(timeseries.csv's interface_flux) and warns once (fsi.coupler.ClosedChannelFlux)."""
+(timeseries.csv's interface_flux) and warns once (fsi.simulation.simulation.ClosedChannelFlux)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.coupler import Simulation
-from fsi.fluid import loop_flux, loop_length
-from fsi.output import read_timeseries
+from fsi.fluid.stokes import loop_flux, loop_length
+from fsi.io.output import read_timeseries
+from fsi.simulation.simulation import Simulation
 
 from conftest import BOUNDED_COUETTE, load_case, run_cli
 

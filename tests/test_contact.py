@@ -14,10 +14,11 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import contact, polygon
-from fsi.case import CaseError
-from fsi.coupler import Simulation, SimulationStopped
-from fsi.deformable import n_boundary
+from fsi.config.case import CaseError
+from fsi.geometry import polygon
+from fsi.particles import contact
+from fsi.particles.deformable import n_boundary
+from fsi.simulation.simulation import Simulation, SimulationStopped
 
 from conftest import DEMOS, load_case
 

@@ -10,15 +10,16 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import flows, plots
-from fsi.coupler import Simulation
-from fsi.coupling import wrench
-from fsi.fluid import StokesSolver
-from fsi.particle import InterfaceLoads
-from fsi.remesh import MeshSizes, Remesher
-from fsi.rigid import rotation
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.coupling.schemes import wrench
+from fsi.fluid.stokes import StokesSolver
+from fsi.io import plots
+from fsi.mesh.remesh import MeshSizes, Remesher
+from fsi.particles.protocols import InterfaceLoads
+from fsi.particles.rigid import rotation
+from fsi.physics import flows
+from fsi.simulation.simulation import Simulation
 
 from conftest import BOUNDED_COUETTE, COUETTE_CHANNEL, DEMOS, QUIET_OUTPUT, load_case, run_to_end
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.deformable import DeformableParticle
-from fsi.materials import make_law
-from fsi.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads, _Call
+from fsi.particles.deformable import DeformableParticle
+from fsi.solid.materials import make_law
+from fsi.solid.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads, _Call
 
 SHAPE = geometries.make("ellipse", 0.009, 3.0)
 

@@ -15,10 +15,10 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import plots
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import plots
+from fsi.io.output import read_timeseries
 
 from conftest import DEMOS
 
@@ -50,7 +50,7 @@ def test_demo_script_compiles(path: Path):
 
 @pytest.mark.parametrize("path", STUDIES, ids=[f"{p.parent.name}/{p.name}" for p in STUDIES])
 def test_demo_study_expands(path: Path):
-    from fsi.study import expand, load_study
+    from fsi.app.study import expand, load_study
 
     assert len(expand(load_study(path))) >= 2
 
@@ -58,7 +58,7 @@ def test_demo_study_expands(path: Path):
 def run_demo(script: str, cwd: Path) -> str:
     """``demos/<script>``, a jupytext notebook, executed as a notebook (nbclient, the
     venv's ipykernel) in coarse mode, its results under ``cwd/results``; the text of
-    its outputs. It must not print VTK's X server warning (fsi.plots.quiet_vtk)."""
+    its outputs. It must not print VTK's X server warning (fsi.io.plots.quiet_vtk)."""
     from notebooks import execute_notebook, text
 
     nb = execute_notebook(DEMOS / script, output_dir=cwd / "results")
@@ -82,7 +82,7 @@ def test_jeffery_demo(tmp_path: Path):
     # its fields as a movie: a playable MP4 with one frame per output step
     import imageio_ffmpeg
 
-    from fsi.animate import animate_dir
+    from fsi.io.animate import animate_dir
 
     movie = animate_dir(out, str(tmp_path / "jeffery.mp4"))[0]
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(movie))

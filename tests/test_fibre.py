@@ -10,9 +10,9 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi.coupler import Simulation
-from fsi.coupling import wrench
+from fsi.config import case as case_mod
+from fsi.coupling.schemes import wrench
+from fsi.simulation.simulation import Simulation
 
 from conftest import load_case, run_to_end
 

@@ -10,9 +10,9 @@ import pytest
 import ufl
 
 import geometries
-from fsi import flows
-from fsi.fluid import StokesSolver, total_force_torque
-from fsi.remesh import MeshSizes, Remesher
+from fsi.fluid.stokes import StokesSolver, total_force_torque
+from fsi.mesh.remesh import MeshSizes, Remesher
+from fsi.physics import flows
 
 from conftest import BOUNDED_COUETTE, load_case
 
@@ -216,7 +216,7 @@ def test_forces_scale_with_viscosity_and_flow_speed(tmp_path, kind):
     entering squared (the wrench 18 x), and with a Poiseuille pressure gradient without
     mu in the outlet pressure (in the nodal forces: a uniform pressure level leaves the
     net wrench alone, not a soft particle)."""
-    from fsi.coupler import Simulation
+    from fsi.simulation.simulation import Simulation
 
     out = {}
     for mu, speed in ((17.0, 0.0015), (34.0, 0.0045)):

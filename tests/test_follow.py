@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fsi.output import read_timeseries
+from fsi.io.output import read_timeseries
 
 from conftest import load_case, run_cli, run_to_end
 

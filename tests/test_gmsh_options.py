@@ -8,7 +8,7 @@ import gmsh
 import numpy as np
 import pytest
 
-from fsi.remesh import FLUID_OPTIONS, MeshSizes, Remesher, gmsh_options
+from fsi.mesh.remesh import FLUID_OPTIONS, MeshSizes, Remesher, gmsh_options
 
 
 def test_gmsh_options_restores_numbers_and_strings():
@@ -52,9 +52,9 @@ def test_fluid_mesher_leaves_the_session_options_as_it_found_them():
 
 def test_solid_mesher_leaves_the_session_options_as_it_found_them():
     """The svk particle's quad mesher sets its options (recombination, algorithm 8) for
-    its own mesh only (fsi.deformable.SOLID_OPTIONS)."""
+    its own mesh only (fsi.particles.deformable.SOLID_OPTIONS)."""
     import geometries
-    from fsi.deformable import SOLID_OPTIONS, reference_mesh
+    from fsi.particles.deformable import SOLID_OPTIONS, reference_mesh
 
     gmsh.initialize(interruptible=False)
     try:

@@ -12,9 +12,9 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi.guard import Guard
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.io.output import read_timeseries
+from fsi.runtime.guard import Guard
 
 from conftest import BOUNDED_COUETTE, load_case
 
@@ -95,7 +95,7 @@ def test_disk_full_keeps_whole_rows(tmp_path: Path):
     env = dict(os.environ, OMP_NUM_THREADS="1",
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     rigid = ["--set", "particles.0.model=rigid"]
-    first = subprocess.run([sys.executable, "-m", "fsi.cli", "run", str(f), "-o",
+    first = subprocess.run([sys.executable, "-m", "fsi.app.cli", "run", str(f), "-o",
                             str(tmp_path / "size"), "--quiet", "--set", "time.end=0.5",
                             *rigid], env=env, timeout=600)
     assert first.returncode == 0
@@ -105,7 +105,7 @@ def test_disk_full_keeps_whole_rows(tmp_path: Path):
     # the limit is set after MPI's start-up (which needs shared-memory files)
     script = ("import resource, sys; from mpi4py import MPI; "
               f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit})); "
-              "from fsi.cli import main; sys.exit(main(sys.argv[1:]))")
+              "from fsi.app.cli import main; sys.exit(main(sys.argv[1:]))")
     res = subprocess.run(
         [sys.executable, "-c", script, "run", str(f), "-o", str(out), "--quiet",
          "--set", "time.end=100", *rigid],
@@ -118,7 +118,7 @@ def test_disk_full_keeps_whole_rows(tmp_path: Path):
     ts = read_timeseries(out / "timeseries.csv")
     assert 0 < len(ts["time"]) < 201
     assert np.all(np.isfinite(ts["x"]))
-    plot = subprocess.run([sys.executable, "-m", "fsi.cli", "plot", str(out)],
+    plot = subprocess.run([sys.executable, "-m", "fsi.app.cli", "plot", str(out)],
                           capture_output=True, text=True, env=env, timeout=600)
     assert plot.returncode == 0, plot.stdout + plot.stderr
 
@@ -128,7 +128,7 @@ def test_nearly_full_disk_stops_before_the_fields(tmp_path: Path, monkeypatch):
     one): the run stops with the message, its rows and checkpoint kept."""
     import shutil
 
-    import fsi.runner
+    import fsi.app.runner
 
     real = shutil.disk_usage
     calls = {"n": 0}
@@ -138,7 +138,7 @@ def test_nearly_full_disk_stops_before_the_fields(tmp_path: Path, monkeypatch):
         total, used, free = real(path)
         return type(real(path))(total, used, free if calls["n"] < 2 else 10_000_000)
 
-    monkeypatch.setattr(fsi.runner.shutil, "disk_usage", nearly_full)
+    monkeypatch.setattr(fsi.app.runner.shutil, "disk_usage", nearly_full)
     case = load_case(tmp_path, BOUNDED_COUETTE, [*SVK, "output.every=1", "output.fields=true"])
     s = run_case(case, tmp_path / "r", MPI.COMM_WORLD, progress=False)
     assert s.stopped is not None and "10 MB free" in s.stopped, s.stopped

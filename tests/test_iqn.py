@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fsi.iqn import IQNILS
+from fsi.coupling.iqn import IQNILS
 
 N = 8
 

@@ -9,10 +9,11 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import plots, theory
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import plots
+from fsi.io.output import read_timeseries
+from fsi.physics import theory
 
 DEMO = Path(__file__).parents[1] / "demos" / "jeffery" / "coarse.toml"
 

@@ -1,10 +1,10 @@
-"""fsi.layout: the one geometry check (case file and running coupler)."""
+"""fsi.geometry.layout: the one geometry check (case file and running coupler)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from fsi.layout import LayoutProblem, problems
+from fsi.geometry.layout import LayoutProblem, problems
 
 
 def box(cx: float, cy: float, a: float = 1.0, b: float = 0.5) -> np.ndarray:

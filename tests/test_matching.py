@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fsi.matching import match_points
+from fsi.geometry.matching import match_points
 
 
 def test_permuted_points_with_round_off_match_exactly():

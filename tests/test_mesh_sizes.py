@@ -1,4 +1,4 @@
-"""The automatic fluid mesh sizes (fsi/mesh_sizes.py): the rules, their scaling with the
+"""The automatic fluid mesh sizes (fsi/config/mesh_sizes.py): the rules, their scaling with the
 geometry, and the Jeffery half turn they give (docs/performance.md, "Mesh defaults")."""
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def channel(size: float, scale: float = 1.0) -> list[str]:
 
 
 def test_rules_and_given_keys_kept():
-    from fsi.mesh_sizes import automatic
+    from fsi.config.mesh_sizes import automatic
 
     # ellipse 9 mm x 3 mm (perimeter 20.05 mm) in a 0.36 m channel
     P, b = 0.020046, 0.003
@@ -40,7 +40,7 @@ def test_rules_and_given_keys_kept():
 
 
 def test_case_without_mesh_table_gets_them_and_bad_ones_are_refused(tmp_path: Path):
-    from fsi import case as case_mod
+    from fsi.config import case as case_mod
 
     case = case_mod.load(UNBOUNDED)
     m = case.mesh
@@ -59,8 +59,8 @@ def test_sizes_scale_with_the_geometry():
     the half turn's error (to round-off and gmsh's arithmetic), and the paper's 0.36 m
     channel without [mesh] (about 5 s a step with the former fixed defaults) at the
     coarse demo's size within 0.5 %."""
-    from fsi import case as case_mod
-    from fsi.mobility import half_turn_error
+    from fsi.analysis.mobility import half_turn_error
+    from fsi.config import case as case_mod
 
     got = {}
     for scale in (0.1, 1.0, 10.0):
@@ -80,8 +80,8 @@ def test_wide_channel_mesh_error():
     turn, 4 angles (8 angles: +0.085 %, docs/performance.md), well inside the 0.2 % that
     the time-stepped run (test_unbounded_demo_half_turn_within_0_2_percent, validate)
     must meet with the step's +0.056 %."""
-    from fsi import case as case_mod
-    from fsi.mobility import half_turn_error
+    from fsi.analysis.mobility import half_turn_error
+    from fsi.config import case as case_mod
 
     err, dofs, _ = half_turn_error(case_mod.load(UNBOUNDED, QUIET), n=4)
     print(f"mesh's half-turn error {err:+.4f} %, {dofs} dofs")
@@ -93,9 +93,9 @@ def test_wide_channel_mesh_error():
 def test_unbounded_demo_half_turn_within_0_2_percent(tmp_path: Path):
     """demos/jeffery/unbounded.toml (automatic mesh, dt = 0.5 s) against Jeffery: the
     check of issue 10 (docs/performance.md: +0.141 %, 144 steps; 16 s)."""
-    from fsi import case as case_mod
-    from fsi import theory
-    from fsi.timeseries import half_turn_time
+    from fsi.config import case as case_mod
+    from fsi.io.timeseries import half_turn_time
+    from fsi.physics import theory
 
     from conftest import run_to_end
 
@@ -116,8 +116,8 @@ def test_case_built_in_python_runs_and_resumes_with_resolved_sizes(tmp_path: Pat
 
     from mpi4py import MPI
 
-    from fsi import case as case_mod
-    from fsi.runner import run_case
+    from fsi.app.runner import run_case
+    from fsi.config import case as case_mod
 
     loaded = case_mod.load(UNBOUNDED, [*QUIET, "time.end=1.0", "time.dt=0.5",
                                        *channel(0.36)])

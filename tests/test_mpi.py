@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsi.output import read_timeseries
+from fsi.io.output import read_timeseries
 
 BIN = Path(sys.executable).parent
 MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
@@ -121,9 +121,9 @@ def test_other_mumps_ordering_matches(tmp_path: Path):
 GMSH_FAILS = textwrap.dedent("""
     import sys
     from mpi4py import MPI
-    import fsi.remesh as remesh
-    from fsi import case as case_mod
-    from fsi.coupler import Simulation, SimulationStopped
+    import fsi.mesh.remesh as remesh
+    from fsi.config import case as case_mod
+    from fsi.simulation.simulation import Simulation, SimulationStopped
 
     def broken(self, *args):
         raise RuntimeError("simulated gmsh failure")

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.case import load
-from fsi.cli import main
-from fsi.coupler import with_solver_defaults
-from fsi.output import COLUMNS, read_header, read_timeseries
+from fsi.app.cli import main
+from fsi.config.case import load
+from fsi.io.output import COLUMNS, read_header, read_timeseries
+from fsi.simulation.simulation import with_solver_defaults
 
 from conftest import run_cli
 
@@ -129,7 +129,7 @@ def test_older_time_series_gains_the_new_columns(tmp_path: Path):
     """Resuming results of an older fsi (no `dt` column): the header gains the new
     columns and the old rows nan in them, so resumed rows line up; a time series that
     is not fsi's is refused."""
-    from fsi.output import _upgrade_columns
+    from fsi.io.output import _upgrade_columns
 
     ts = tmp_path / "timeseries.csv"
     old = COLUMNS[:-1]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from notebooks import execute_notebook, images, text
 
-from fsi.study import expand, load_study, read_summary, read_timeseries
+from fsi.app.study import expand, load_study, read_summary, read_timeseries
 
 DEMOS = Path(__file__).parents[1] / "demos"
 PAPER = ("boundary_effect", "shape", "aspect_ratio", "density", "lateral_migration",
@@ -27,7 +27,7 @@ def test_there_is_a_study_per_section():
 
 @pytest.mark.parametrize("path", STUDIES, ids=[f"{p.parent.name}/{p.name}" for p in STUDIES])
 def test_paper_study_expands(path: Path):
-    """Every case of every paper study builds and validates (fsi.study.expand)."""
+    """Every case of every paper study builds and validates (fsi.app.study.expand)."""
     cases = expand(load_study(path))
     assert len(cases) >= 2
     assert len({c.name for c in cases}) == len(cases)

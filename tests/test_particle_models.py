@@ -15,10 +15,10 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi.coupler import Simulation
-from fsi.deformable import n_boundary
-from fsi.particle import Particle
+from fsi.config import case as case_mod
+from fsi.particles.deformable import n_boundary
+from fsi.particles.protocols import Particle
+from fsi.simulation.simulation import Simulation
 
 DEMO = Path(__file__).parents[1] / "demos" / "custom_particle"
 A = 1e-3  # circle radius [m]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from fsi.progress import Progress, StepWatch
+from fsi.io.progress import Progress, StepWatch
 
 
 class Clock:
@@ -17,7 +17,7 @@ class Clock:
 
 def test_log_gets_a_line_per_tenth_and_per_minute(monkeypatch):
     clock = Clock()
-    monkeypatch.setattr("fsi.progress.time.perf_counter", clock)
+    monkeypatch.setattr("fsi.io.progress.time.perf_counter", clock)
     out = io.StringIO()  # not a terminal
     bar = Progress(100.0, stream=out, log_interval=60.0)
     lines = []

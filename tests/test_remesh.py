@@ -10,9 +10,9 @@ import pytest
 import ufl
 
 import geometries
-from fsi import flows
-from fsi.fluid import StokesSolver
-from fsi.remesh import MeshSizes, Remesher, straighten
+from fsi.fluid.stokes import StokesSolver
+from fsi.mesh.remesh import MeshSizes, Remesher, straighten
+from fsi.physics import flows
 
 
 def ellipse_loop(n: int, angle: float = 0.3) -> tuple[np.ndarray, float]:
@@ -88,7 +88,7 @@ def test_curved_elements_are_checked_for_inversion():
     of every element must keep its sign (measured min det J / straight det J 0.77 for
     40 edges on the 9 mm ellipse); a midpoint pushed across its element stops the
     meshing with a message instead of handing an inverted mesh to the solver."""
-    from fsi.remesh import MeshingError, min_jacobian_ratio
+    from fsi.mesh.remesh import MeshingError, min_jacobian_ratio
 
     loop, _ = ellipse_loop(40)
     with Remesher(MPI.COMM_WORLD, MeshSizes(6e-4, 3e-3, 0.01)) as rm:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsi import checkpoint
+from fsi.simulation import checkpoint
 
 BIN = Path(sys.executable).parent
 MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
@@ -85,7 +85,7 @@ def case_file(tmp_path: Path, name: str) -> Path:
 
 
 def fsi(*args: str, ranks: int = 1, timeout: float = 600) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "fsi.cli", *args]
+    cmd = [sys.executable, "-m", "fsi.app.cli", *args]
     if ranks > 1:
         assert MPIRUN is not None
         cmd = [MPIRUN, "-n", str(ranks), *cmd]
@@ -113,7 +113,7 @@ def rows(d: Path) -> int:
 
 
 def start(*args: str, ranks: int = 1) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "fsi.cli", *args]
+    cmd = [sys.executable, "-m", "fsi.app.cli", *args]
     if ranks > 1:
         assert MPIRUN is not None
         cmd = [MPIRUN, "-n", str(ranks), *cmd]
@@ -272,7 +272,7 @@ def test_resume_drops_rows_by_their_printed_time(tmp_path: Path):
     assert at - float(f"{at:.10g}") > 1e-9 * 1e-3  # the drift the test is about
     from mpi4py import MPI
 
-    from fsi.output import ResultWriter
+    from fsi.io.output import ResultWriter
 
     from conftest import BOUNDED_COUETTE, load_case
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import geometries
-from fsi.rigid import RigidIntegrator, RigidParticle
+from fsi.particles.rigid import RigidIntegrator, RigidParticle
 
 GAMMA = 0.5  # shear rate of the synthetic flow [1/s]
 TAU = 0.5  # relaxation time m / zeta of the synthetic drag [s]
@@ -143,7 +143,7 @@ def test_a_resistance_extrapolated_past_dissipation_is_not_used():
 def test_prescribed_dofs_enter_the_free_equations():
     """_solve with some velocities prescribed: the free rows of K v = b hold with the
     prescribed values moved to the right-hand side (a coupled, non-diagonal K)."""
-    from fsi.rigid import _solve
+    from fsi.particles.rigid import _solve
 
     rng = np.random.default_rng(3)
     K = rng.normal(size=(6, 6)) + 6 * np.eye(6)

@@ -1,4 +1,4 @@
-"""The motion split's Robin impedance (:meth:`fsi.solid.Solid.substep_impedances`): the
+"""The motion split's Robin impedance (:meth:`fsi.solid.solid.Solid.substep_impedances`): the
 Bathe step's Dirichlet-to-Neumann maps on the loop against central differences of the
 solid's own reactions to a prescribed loop motion, and the fluid's edge pattern."""
 
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.deformable import DeformableParticle
-from fsi.fluid import edge_pattern
-from fsi.materials import make_law
-from fsi.particle import InterfaceMotion
+from fsi.fluid.stokes import edge_pattern
+from fsi.particles.deformable import DeformableParticle
+from fsi.particles.protocols import InterfaceMotion
+from fsi.solid.materials import make_law
 
 
 def test_edge_pattern():
@@ -79,11 +79,11 @@ def test_impedances_are_the_reactions_derivatives(beta: float):
 
 def test_kept_maps_turn_with_the_body():
     """coupling.impedance_every > 1 keeps the maps and turns them with the particle
-    (fsi.coupling._turned): a free hyperelastic body's map is objective, so the map of
+    (fsi.coupling.schemes._turned): a free hyperelastic body's map is objective, so the map of
     the deformed ellipse turned rigidly by 0.3 rad is R Z R^T of the unturned one, to
     round-off; unturned it is off by O(1)."""
-    from fsi.coupling import _turned
-    from fsi.rigid import rotation
+    from fsi.coupling.schemes import _turned
+    from fsi.particles.rigid import rotation
 
     p = DeformableParticle(geometries.make("ellipse", 0.009, 3.0), make_law("svk", 10.0, 0.3),
                            1300.0, 0.0008, np.zeros(2), 0.3, prefix="test_robin_turn_")

@@ -9,15 +9,15 @@ from pathlib import Path
 
 import pytest
 
-from fsi import case as case_mod
-from fsi import schema
-from fsi.case import Case, Particle, Solver
+from fsi.config import case as case_mod
+from fsi.config import schema
+from fsi.config.case import Case, Particle, Solver
 
 DOC = Path(__file__).parents[1] / "docs" / "case-format.md"
 
 
 def test_doc_is_generated_from_the_schema():
-    """docs/case-format.md is what `python -m fsi.schema` prints."""
+    """docs/case-format.md is what `python -m fsi.config` prints."""
     assert DOC.read_text() == schema.markdown(Case), (
         f"{DOC} is out of date: run `{schema.REGENERATE}` (from the repository root) "
         "and commit it")
@@ -76,7 +76,7 @@ def _case() -> Case:
 
 def test_case_toml_of_a_run_loads_back_equal(tmp_path: Path):
     """The case.toml a run writes (versions as a comment block) is a case again."""
-    from fsi.output import case_toml, read_header
+    from fsi.io.output import case_toml, read_header
 
     c = _case()
     f = tmp_path / "case.toml"

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import ufl
 
-from fsi.materials import make_law
-from fsi.solid import PrescribedMotion, Solid
+from fsi.solid.materials import make_law
+from fsi.solid.solid import PrescribedMotion, Solid
 
 import turek_hron as th
 
@@ -212,7 +212,7 @@ def test_lowest_elastic_frequency_free_free_beam():
     rectangle (nu = 0) has its first bending frequency near Euler-Bernoulli's free-free
     value 4.730^2 sqrt(E I / (rho A L^4)) (shear makes the plate a little softer)."""
     import geometries
-    from fsi.deformable import DeformableParticle
+    from fsi.particles.deformable import DeformableParticle
 
     shape = geometries.make("rectangle", 0.1, 10.0)
     p = DeformableParticle(shape, make_law("svk", 1e6, 0.0), 1000.0, 0.0025, np.zeros(2), 0.0,

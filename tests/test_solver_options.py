@@ -10,9 +10,9 @@ from mpi4py import MPI
 import numpy as np
 from petsc4py import PETSc
 
-from fsi.cli import main
-from fsi.coupler import Simulation, with_solver_defaults
-from fsi.output import read_timeseries
+from fsi.app.cli import main
+from fsi.io.output import read_timeseries
+from fsi.simulation.simulation import Simulation, with_solver_defaults
 
 from conftest import BOUNDED_COUETTE, load_case
 

@@ -1,4 +1,4 @@
-"""The explicit scheme's stable step (fsi.stability): the held-force Bathe step's
+"""The explicit scheme's stable step (fsi.coupling.stability): the held-force Bathe step's
 stability region, and a soft particle run at 0.9 and 1.1 times the printed step (the
 stiff one: tests/test_coupling.py::test_explicit_limit_is_the_printed_3m_over_R)."""
 
@@ -10,9 +10,9 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi import case as case_mod
-from fsi import stability
-from fsi.coupler import Simulation
+from fsi.config import case as case_mod
+from fsi.coupling import stability
+from fsi.simulation.simulation import Simulation
 
 from conftest import DEMOS
 

@@ -11,9 +11,9 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import polygon
-from fsi.coupler import Simulation, SimulationStopped
+from fsi.config import case as case_mod
+from fsi.geometry import polygon
+from fsi.simulation.simulation import Simulation, SimulationStopped
 
 from conftest import DEMOS, load_case
 
@@ -127,9 +127,9 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
     writes the solid as it was at the stop: the last row's state, not an iterate."""
     import pyvista
 
-    from fsi.output import read_timeseries
-    from fsi.plots import _pvd_times
-    from fsi.runner import run_case
+    from fsi.app.runner import run_case
+    from fsi.io.output import read_timeseries
+    from fsi.io.plots import _pvd_times
 
     demo = DEMOS / "coupling_stability" / "case.toml"
     case = case_mod.load(demo, ["coupling.scheme=explicit", "output.every=100",
@@ -143,7 +143,7 @@ def test_failed_step_stops_with_results_and_the_solid_at_the_stop(tmp_path: Path
     assert _pvd_times(pvd) == [0.0, 0.03]  # step 0 (an output step) and the stop
     assert pvd.read_text().count("<DataSet") == 2
     # the figures show the stop too: a last panel with the solid alone
-    from fsi.plots import snapshot_sequence
+    from fsi.io.plots import snapshot_sequence
 
     png = snapshot_sequence(out)
     assert png is not None and png.is_file()
@@ -164,7 +164,7 @@ def test_failed_load_split_step_suggests_the_motion_split(tmp_path: Path):
     just under auto's threshold, so the load split is used and its first Newton solve
     fails; the stop says to lower dt or use the motion split (with which the case runs:
     docs/performance.md)."""
-    from fsi.runner import run_case
+    from fsi.app.runner import run_case
 
     case = case_mod.load(DEMOS / "flexible_fibre" / "bending.toml",
                          ["coupling.split=auto", "time.dt=0.2", "time.end=0.4",
@@ -178,8 +178,8 @@ def test_failed_load_split_step_suggests_the_motion_split(tmp_path: Path):
 def test_ctrl_c_keeps_the_results_and_draws_the_figures(tmp_path: Path, monkeypatch):
     """Ctrl-C (KeyboardInterrupt) in the third step of a serial run: a clean stop, the
     rows so far and the figures."""
-    from fsi.output import read_timeseries
-    from fsi.runner import run_case
+    from fsi.app.runner import run_case
+    from fsi.io.output import read_timeseries
 
     demo = DEMOS / "jeffery" / "coarse.toml"
     case = case_mod.load(demo, ["output.figures=true", "time.end=10"])

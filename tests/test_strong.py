@@ -9,12 +9,12 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import plots
-from fsi.coupler import Simulation
-from fsi.coupling import mode_problems, wrench
-from fsi.fluid import loop_flux, loop_length
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.coupling.schemes import mode_problems, wrench
+from fsi.fluid.stokes import loop_flux, loop_length
+from fsi.io import plots
+from fsi.simulation.simulation import Simulation
 
 from conftest import BOUNDED_COUETTE, load_case, run_cli, run_to_end
 

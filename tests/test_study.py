@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsi import cli, study, theory
-from fsi.study import case_names, combinations, expand, load_study
+from fsi.app import cli, study
+from fsi.app.study import case_names, combinations, expand, load_study
+from fsi.physics import theory
 
 ROOT = Path(__file__).parents[1]
 
@@ -257,7 +258,7 @@ def test_kill_9_then_resume(tmp_path: Path):
     """)
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "fsi.cli", "study", str(f), "-o", str(out), "--jobs", "1"]
+    cmd = [sys.executable, "-m", "fsi.app.cli", "study", str(f), "-o", str(out), "--jobs", "1"]
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
@@ -367,7 +368,7 @@ def test_svk_case_coupling_iterations_and_figures(tmp_path: Path):
     coupling.csv, the end-to-end figure; its animation draws the solid from the fields."""
     import imageio_ffmpeg
 
-    from fsi import animate
+    from fsi.io import animate
 
     f = write_study(tmp_path, """
         base = "base.toml"

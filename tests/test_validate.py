@@ -9,10 +9,11 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from fsi import case as case_mod
-from fsi import plots, theory
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import plots
+from fsi.io.output import read_timeseries
+from fsi.physics import theory
 
 DEMO = Path(__file__).parents[1] / "demos" / "jeffery"
 
@@ -72,10 +73,10 @@ def test_strong_svk_rigid_limit_unbounded(tmp_path: Path, dt: float):
 
 @pytest.mark.validate
 def test_held_out_ellipses_with_the_automatic_mesh(tmp_path: Path):
-    """The cases not used to choose fsi/mesh_sizes.py, at dt = 0.5 s: aspect ratio 2 from
+    """The cases not used to choose fsi/config/mesh_sizes.py, at dt = 0.5 s: aspect ratio 2 from
     30 degrees in the 1.44 m channel against Jeffery, and the bounded 2h = 0.02 m channel
     against dt = 0.025 s on the same mesh (docs/performance.md: +0.037 %, +0.049 %)."""
-    from fsi.timeseries import half_turn_time
+    from fsi.io.timeseries import half_turn_time
 
     def turn(name: str, sets: list[str]) -> float:
         _, info = half_turn(tmp_path / f"{name}-{len(sets)}", DEMO / name, sets)

@@ -41,7 +41,7 @@ here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd(
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
-from fsi import theory  # noqa: E402
+from fsi.physics import theory  # noqa: E402
 
 pv.set_jupyter_backend("static")
 pv.OFF_SCREEN = True

@@ -1,6 +1,6 @@
 """A new particle model in one file: a rigid particle turning at a prescribed rate.
 
-A :class:`fsi.particle.RigidBody` whose angular velocity is imposed (a micro-rotor
+A :class:`fsi.particles.protocols.RigidBody` whose angular velocity is imposed (a micro-rotor
 driven by a magnetic field, say) while its position stays free: the coupler solves
 the force balance for (U, V) with Omega given, and the torque it takes is the
 hydrodynamic torque in the time series. Used from Python::
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.rigid import RigidParticle
+from fsi.particles.rigid import RigidParticle
 
 
 @dataclass(eq=False)

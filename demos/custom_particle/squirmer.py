@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsi.rigid import RigidParticle
+from fsi.particles.rigid import RigidParticle
 
 
 @dataclass(eq=False)

@@ -36,10 +36,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from fsi import case as case_mod
-from fsi import plots
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import plots
+from fsi.io.output import read_timeseries
 
 # run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
 here = Path(__file__).parent if "__file__" in globals() else Path.cwd()

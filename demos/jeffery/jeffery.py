@@ -32,10 +32,10 @@ from mpi4py import MPI
 
 import pyvista as pv
 
-from fsi import case as case_mod
-from fsi import plots
-from fsi.output import read_timeseries
-from fsi.runner import run_case
+from fsi.app.runner import run_case
+from fsi.config import case as case_mod
+from fsi.io import plots
+from fsi.io.output import read_timeseries
 
 # run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
 here = Path(__file__).parent if "__file__" in globals() else Path.cwd()

@@ -14,7 +14,7 @@
 # # A parameter study from a notebook
 #
 # A circle and an aspect-2 ellipse (rigid, 6 mm) in double Couette flow,
-# `study.toml` over `case.toml`, run with `fsi.study.run_study`: the cases run side by
+# `study.toml` over `case.toml`, run with `fsi.app.study.run_study`: the cases run side by
 # side, each in its own process, and a rerun skips the cases already done. The same
 # from the shell: `fsi study demos/study_example/study.toml -o results/study_example`.
 #
@@ -29,8 +29,8 @@ from pathlib import Path
 import pyvista as pv
 from IPython.display import Image, Markdown, display
 
-from fsi import case as case_mod
-from fsi.study import run_study
+from fsi.app.study import run_study
+from fsi.config import case as case_mod
 
 pv.set_jupyter_backend("static")  # images kept in the notebook
 pv.OFF_SCREEN = True

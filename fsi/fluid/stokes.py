@@ -1,0 +1,574 @@
+"""Quasi-static Stokes flow, P2-P1 Taylor-Hood, MUMPS (paper §3.1, Eqs. 3.4-3.9).
+
+The bilinear form is compiled once (on an abstract P2 triangle domain) and bound
+to each new mesh with :func:`dolfinx.fem.create_form`. On each mesh the matrix is
+assembled once *without* boundary conditions (``K``), copied, and the Dirichlet
+rows and columns of the copy are eliminated (``K_bc``), which MUMPS factorises.
+Any set of Dirichlet data ``g`` is then one back-substitution:
+``K_bc x = -K g`` (with ``x = g`` on the Dirichlet dofs), and the consistent
+interface force is the momentum residual ``K x`` at the interface dofs.
+Because Stokes is linear, many right-hand sides share one factorisation.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from mpi4py import MPI
+
+import basix
+import basix.ufl
+import dolfinx
+import dolfinx.fem.petsc
+import numpy as np
+import ufl
+from dolfinx.fem import IntegralType
+from petsc4py import PETSc
+
+from fsi.geometry.matching import match_points
+from fsi.mesh import remesh
+from fsi.physics.flows import Flow
+from fsi.runtime.linalg import SolverError, check, mumps_lu
+from fsi.runtime.petsc_options import OptionsScope, OptionValue, merged
+from fsi.runtime.timings import Timings
+
+
+def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
+    return ufl.sym(ufl.grad(u))
+
+
+def edge_pattern(n: int) -> np.ndarray:
+    """(n, n) bool: the points of a closed quadratic loop (vertex, midside, vertex, ...)
+    that share an edge, where the Stokes matrix couples their dofs: a vertex with its
+    two midside and two vertex neighbours, a midside point with its edge's vertices."""
+    pattern = np.eye(n, dtype=bool)
+    i = np.arange(n)
+    for step in (1, 2):
+        keep = i % 2 == 0 if step == 2 else np.ones(n, bool)
+        pattern[i[keep], (i[keep] + step) % n] = True
+        pattern[i[keep], (i[keep] - step) % n] = True
+    return pattern
+
+
+@dataclass
+class InterfaceDofs:
+    """Local W dofs of one particle's interface, per velocity component.
+
+    ``dofs[c]`` are W-local dof indices, ``point[c]`` the index into the
+    particle's loop of the node each dof sits on, ``owned[c]`` marks owned dofs.
+    """
+
+    dofs: list[np.ndarray]
+    point: list[np.ndarray]
+    owned: list[np.ndarray]
+    n_points: int
+
+
+class StokesSolver:
+    """Stokes flow in the channel around the particles; one factorisation per mesh."""
+
+    def __init__(
+        self,
+        comm: MPI.Intracomm,
+        flow: Flow,
+        timings: Timings | None = None,
+        body_force: Callable[[np.ndarray], np.ndarray] | None = None,
+        prefix: str = "fsi_stokes_",
+        petsc_options: Mapping[str, OptionValue] | None = None,
+        free_petsc_options: Mapping[str, OptionValue] | None = None,
+    ) -> None:
+        """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions).
+        PETSc options for its factorisations go under ``prefix`` (and ``prefix``
+        + "free_" for the free-interface one), e.g. -fsi_stokes_mat_mumps_icntl_7."""
+        self.comm = comm
+        self.flow = flow
+        self.body_force = body_force
+        self.timings = timings if timings is not None else Timings()
+        self.prefix = prefix
+        defaults = self.default_petsc_options(flow.dirichlet_outlet)
+        self._options = [OptionsScope(prefix, merged(defaults, petsc_options))]
+        # the free-interface factorisation's, made when it is first needed
+        self._free_options = merged(defaults, free_petsc_options)
+        # gmsh meshes carry an equispaced P2 coordinate element
+        coord = basix.ufl.element(
+            "Lagrange", "triangle", 2, basix.LagrangeVariant.equispaced, shape=(2,)
+        )
+        self.domain = ufl.Mesh(coord)
+        P2 = basix.ufl.element("Lagrange", "triangle", 2, shape=(2,))
+        P1 = basix.ufl.element("Lagrange", "triangle", 1)
+        self.element = basix.ufl.mixed_element([P2, P1])
+        W = ufl.FunctionSpace(self.domain, self.element)
+        u, p = ufl.TrialFunctions(W)
+        v, q = ufl.TestFunctions(W)
+        self.mu = ufl.Constant(self.domain)
+        a = (
+            2 * self.mu * ufl.inner(sym_grad(u), sym_grad(v)) * ufl.dx
+            - p * ufl.div(v) * ufl.dx
+            - q * ufl.div(u) * ufl.dx
+        )
+        if not flow.dirichlet_outlet:
+            # Do-nothing outlet of the Laplace form, (mu grad u - p I) n = 0: keeps
+            # Poiseuille flow exact while the interface traction stays sigma n.
+            n = ufl.FacetNormal(self.domain)
+            ds = ufl.Measure("ds", domain=self.domain)
+            a -= self.mu * ufl.inner(ufl.dot(ufl.grad(u).T, n), v) * ds(remesh.OUTLET)
+            # outlet pressure p_out (the pressure datum): traction -p_out n there
+            self.p_out = ufl.Constant(self.domain)
+            self.compiled_out = dolfinx.fem.compile_form(
+                comm, -self.p_out * ufl.inner(n, v) * ds(remesh.OUTLET))
+        self.compiled = dolfinx.fem.compile_form(comm, a)
+        # viscous dissipation rate int 2 mu eps(u) : eps(u) of a solution
+        self.w_coeff = ufl.Coefficient(W)
+        uw = ufl.split(self.w_coeff)[0]
+        self.compiled_D = dolfinx.fem.compile_form(
+            comm, 2 * self.mu * ufl.inner(sym_grad(uw), sym_grad(uw)) * ufl.dx)
+        self.compiled_L = None
+        if body_force is not None:
+            self.f_element = basix.ufl.element("Lagrange", "triangle", 3, shape=(2,))
+            self.f_coeff = ufl.Coefficient(ufl.FunctionSpace(self.domain, self.f_element))
+            self.compiled_L = dolfinx.fem.compile_form(
+                comm, ufl.inner(self.f_coeff, v) * ufl.dx)
+        self.mesh: dolfinx.mesh.Mesh | None = None
+        self.ksp: PETSc.KSP | None = None
+        self.K: PETSc.Mat | None = None
+        self.K_bc: PETSc.Mat | None = None
+
+    @staticmethod
+    def default_petsc_options(symmetric: bool = True) -> dict[str, OptionValue]:
+        """A direct solve with MUMPS (for both factorisations, the Dirichlet one under
+        ``fsi_stokes_`` and the free-interface one under ``fsi_stokes_free_``), the
+        approximate minimum fill ordering (ICNTL(7) = 2). A ``symmetric`` system (all
+        boundaries Dirichlet: the do-nothing outlet's term is not symmetric) is
+        factorised as symmetric indefinite LDL^T, else LU. Measured side by side
+        (``benchmarks/factorization.py``, 11k and 27k dofs): LDL^T AMF 0.46 and 0.53 of
+        the time of LU with MUMPS's automatic (METIS) ordering, half its factor; LU
+        AMF 0.54 and 0.59; solutions equal to 1e-12."""
+        return {"ksp_type": "preonly", "pc_type": "cholesky" if symmetric else "lu",
+                "pc_factor_mat_solver_type": "mumps", "mat_mumps_icntl_7": 2}
+
+    def close(self) -> None:
+        """Free this mesh's objects and the solver's PETSc options."""
+        self.destroy()
+        for scope in self._options:
+            scope.close()
+
+    # ------------------------------------------------------------------ per mesh
+    def set_mesh(
+        self, mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray], window: tuple[float, float],
+        pressure_datum: float | None = None,
+    ) -> None:
+        """Bind the forms to a new mesh, assemble, eliminate BCs and factorise.
+
+        ``window`` = (x0, x1): inlet and outlet abscissae; walls at y = -h, +h.
+        ``pressure_datum`` (Poiseuille): the x where the undisturbed pressure is zero
+        (default: the outlet). A uniform pressure does not move a rigid particle but
+        squeezes a compressible soft one, so the coupler puts the datum at the
+        particles (gauge pressure relative to the undisturbed flow there).
+        Boundary dofs are found from their coordinates (read off the P2 geometry,
+        whose nodes are the velocity dofs), so no facet tags are needed.
+        """
+        t0 = time.perf_counter()
+        self.destroy()
+        self.mesh = mesh
+        x0, x1 = window
+        h = self.flow.h
+        tdim = mesh.topology.dim
+        W = dolfinx.fem.functionspace(mesh, self.element)
+        self.W = W
+        mu = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(self.flow.viscosity))
+        subdomains: dict = {}
+        if not self.flow.dirichlet_outlet:
+            mesh.topology.create_connectivity(tdim - 1, tdim)
+            outlet = dolfinx.mesh.locate_entities_boundary(
+                mesh, tdim - 1, lambda x: np.isclose(x[0], x1, rtol=0, atol=1e-9 * h))
+            ents = dolfinx.fem.compute_integration_domains(
+                IntegralType.exterior_facet, mesh.topology, outlet)
+            subdomains = {IntegralType.exterior_facet: [(remesh.OUTLET, ents)]}
+        form = dolfinx.fem.create_form(self.compiled, [W, W], mesh, subdomains, {}, {self.mu: mu})
+        self.b_out = None
+        if not self.flow.dirichlet_outlet and pressure_datum is not None:
+            # undisturbed p = G (x_datum - x), so the outlet pressure is minus the
+            # outlet-datum pressure at x_datum
+            p_out = -self.flow.pressure(np.array([[pressure_datum], [0.0]]), x1)[0]
+            pc = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(p_out))
+            L = dolfinx.fem.create_form(self.compiled_out, [W], mesh, subdomains, {},
+                                        {self.p_out: pc})
+            self.b_out = dolfinx.fem.petsc.assemble_vector(L)
+            self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
+        t1 = time.perf_counter()
+        K = dolfinx.fem.petsc.assemble_matrix(form)
+        K.assemble()
+        self.K = K
+        t2 = time.perf_counter()
+        imap = W.dofmap.index_map
+        self.n_owned = imap.size_local
+        n_local = self.n_owned + imap.num_ghosts
+        # coordinates of every local W dof of the velocity components
+        gx = mesh.geometry.x[:, :2]
+        gdm = mesh.geometry.dofmaps[0]
+        self.vel_dofs, self.vel_xy = [], []
+        for c in range(2):
+            cd = W.sub(0).sub(c).dofmap.list
+            xy = np.full((n_local, 2), np.nan)
+            xy[cd.ravel()] = gx[gdm.ravel()]
+            dofs = np.unique(cd.ravel())
+            self.vel_dofs.append(dofs)
+            self.vel_xy.append(xy[dofs])
+        tol = 1e-9 * h
+        wall_dofs, wall_vals = [], []
+        for c in range(2):
+            xy = self.vel_xy[c]
+            on = (np.abs(np.abs(xy[:, 1]) - h) < tol) | (np.abs(xy[:, 0] - x0) < tol)
+            if self.flow.dirichlet_outlet:
+                on |= np.abs(xy[:, 0] - x1) < tol
+            wall_dofs.append(self.vel_dofs[c][on])
+            wall_vals.append(self.flow.velocity(xy[on].T)[c])
+        pin: list[np.ndarray] = []
+        if self.flow.dirichlet_outlet:
+            # all-Dirichlet: fix the pressure at the corner (x1, -h)
+            pd = W.sub(1).dofmap.list
+            corner = np.nonzero((np.abs(gx[gdm[:, :3].ravel(), 0] - x1) < tol)
+                                & (np.abs(gx[gdm[:, :3].ravel(), 1] + h) < tol))[0]
+            pin.append(np.unique(pd.ravel()[corner]))
+        self.interfaces = [self._interface(k, loop) for k, loop in enumerate(loops)]
+        self._wall_bc = np.concatenate(wall_dofs).astype(np.int32)
+        self._pin = pin
+        self.ksp_free: PETSc.KSP | None = None
+        self._robin: list[np.ndarray] | None = None
+        bc_dofs = np.unique(
+            np.concatenate(
+                wall_dofs + pin + [d for itf in self.interfaces for d in itf.dofs]
+            ).astype(np.int32)
+        )
+        self.bc_owned = bc_dofs[bc_dofs < self.n_owned]
+        self.g_wall = dolfinx.fem.Function(W)
+        for c in range(2):
+            self.g_wall.x.array[wall_dofs[c]] = wall_vals[c]
+        rows = imap.local_to_global(self.bc_owned).astype(PETSc.IntType)
+        K_bc = K.duplicate(copy=True)
+        K_bc.zeroRowsColumns(rows, 1.0)
+        self.K_bc = K_bc
+        t3 = time.perf_counter()
+        self.ksp = mumps_lu(self.comm, K_bc, self.prefix, "Stokes")
+        t4 = time.perf_counter()
+        self.x = dolfinx.fem.Function(W)
+        self.D_form = dolfinx.fem.create_form(self.compiled_D, [], mesh, {},
+                                              {self.w_coeff: self.x}, {self.mu: mu})
+        self.g = dolfinx.fem.Function(W)
+        self.b = self.K.createVecLeft()
+        self.r = self.K.createVecLeft()
+        self.b_body = None
+        if self.compiled_L is not None:
+            f = dolfinx.fem.Function(dolfinx.fem.functionspace(mesh, self.f_element))
+            assert self.body_force is not None  # compiled_L is made only with one
+            f.interpolate(self.body_force)
+            L = dolfinx.fem.create_form(self.compiled_L, [W], mesh, {}, {self.f_coeff: f}, {})
+            self.b_body = dolfinx.fem.petsc.assemble_vector(L)
+            self.b_body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
+        self.timings.add("assembly", (t1 - t0) + (t2 - t1) + (t3 - t2))
+        self.timings.add("factorization", t4 - t3)
+
+    def _interface(self, k: int, loop: np.ndarray) -> InterfaceDofs:
+        """Particle k's interface dofs: the velocity dofs that sit on its loop points."""
+        dofs, point, owned = [], [], []
+        for c in range(2):
+            iq, ir = match_points(self.vel_xy[c], loop)
+            dofs_w = self.vel_dofs[c][iq]
+            dofs.append(dofs_w)
+            point.append(ir)
+            owned.append(dofs_w < self.n_owned)
+        n_found = self.comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
+        if n_found != len(loop):
+            raise SolverError(
+                f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
+        return InterfaceDofs(dofs, point, owned, len(loop))
+
+    # ------------------------------------------------------------------ solves
+    def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray,
+             forces: dict[int, np.ndarray] | None = None,
+             bc_owned: np.ndarray | None = None) -> None:
+        """Right-hand side -K g (g on the Dirichlet dofs) into ``out`` (owned entries).
+
+        ``forces`` {particle: (n, 2)}: particles whose interface is free (velocities
+        ignored), with the nodal force the fluid exerts on them, so the momentum rows
+        there read (K x)_i = -f_i; ``bc_owned``: the Dirichlet rows of the
+        factorisation solved with (default: all interfaces Dirichlet).
+        """
+        forces = forces or {}
+        g = self.g.x.array
+        if walls:
+            g[:] = self.g_wall.x.array
+        else:
+            g[:] = 0.0
+        for k, (itf, vel) in enumerate(zip(self.interfaces, velocities, strict=True)):
+            if vel is None or k in forces:
+                continue
+            for c in range(2):
+                g[itf.dofs[c]] = vel[itf.point[c], c]
+        assert self.K is not None
+        self.K.mult(self.g.x.petsc_vec, self.b)
+        self.b.scale(-1.0)
+        if self.b_body is not None:
+            self.b.axpy(1.0, self.b_body)
+        if walls and self.b_out is not None:
+            self.b.axpy(1.0, self.b_out)
+        arr = self.b.array
+        for k, f in forces.items():
+            itf = self.interfaces[k]
+            for c in range(2):
+                own = itf.owned[c]
+                arr[itf.dofs[c][own]] -= f[itf.point[c][own], c]
+        bc = self.bc_owned if bc_owned is None else bc_owned
+        arr[bc] = g[bc]
+        out[:] = arr
+
+    def _solve_columns(self, ksp: PETSc.KSP, m: int, fill: Callable[[int, np.ndarray], None],
+                       what: str) -> np.ndarray:
+        """One multi-right-hand-side solve on ``ksp``: ``fill(j, column)`` writes the
+        owned entries of right-hand side j; returns the solutions (owned, one column
+        each)."""
+        t0 = time.perf_counter()
+        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
+        B = PETSc.Mat().createDense(((n_loc, n_glob), (PETSc.DECIDE, m)),
+                                    comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        B.setUp()
+        barr = B.getDenseArray()
+        for j in range(m):
+            fill(j, barr[:, j])
+        B.assemble()
+        X = B.duplicate()
+        t1 = time.perf_counter()
+        if m == 1:
+            bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
+            ksp.solve(bv, xv)
+            B.restoreDenseColumnVec(0)
+            X.restoreDenseColumnVec(0)
+        else:
+            ksp.matSolve(B, X)
+        check(ksp, what)
+        t2 = time.perf_counter()
+        xarr = X.getDenseArray().copy()
+        B.destroy()
+        X.destroy()
+        self.timings.add("solves", t2 - t1)
+        self.timings.add("transfer", t1 - t0)
+        return xarr
+
+    def _gather(self, arr: np.ndarray, particles: list[int]) -> list[np.ndarray]:
+        """Values of an owned dof array at each listed particle's loop points (n, 2),
+        summed over ranks (every interface dof is owned by one rank)."""
+        out = []
+        for k in particles:
+            itf = self.interfaces[k]
+            v = np.zeros((itf.n_points, 2))
+            for c in range(2):
+                own = itf.owned[c]
+                np.add.at(v[:, c], itf.point[c][own], arr[itf.dofs[c][own]])
+            out.append(self.comm.allreduce(v, op=MPI.SUM))
+        return out
+
+    def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
+        """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
+
+        Returns the nodal forces the fluid exerts on each particle's loop points,
+        (n_points, 2), summed over ranks. ``self.x`` holds the solution.
+        ``walls=False`` sets the channel boundary data to zero (for resistance modes).
+        """
+        return self.solve_many([(velocities, walls)])[0]
+
+    def solve_many(
+        self, problems: list[tuple[list[np.ndarray | None], bool]], keep: bool = False
+    ) -> list[list[np.ndarray]]:
+        """Several solves on the one factorisation, as one multi-right-hand-side solve.
+
+        ``problems`` holds (velocities, walls) pairs as for :meth:`solve`; ``self.x``
+        ends up holding the last solution. With ``keep`` the solutions are kept
+        (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
+        """
+        assert self.ksp is not None
+        xarr = self._solve_columns(
+            self.ksp, len(problems), lambda j, col: self._rhs(*problems[j], col), "Stokes solve")
+        t0 = time.perf_counter()
+        if keep:
+            self.kept = xarr
+        xv = self.x.x.petsc_vec
+        out = []
+        for j in range(len(problems)):
+            xv.array[:] = xarr[:, j]
+            out.append(self.interface_forces(xv))
+        self.x.x.scatter_forward()
+        self.timings.add("transfer", time.perf_counter() - t0)
+        return out
+
+    def combine(self, weights: np.ndarray) -> None:
+        """``self.x`` = sum of the kept solutions with these weights (Stokes is linear)."""
+        self.x.x.petsc_vec.array[:] = self.kept @ weights
+        self.x.x.scatter_forward()
+
+    def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
+        """Consistent nodal forces on each particle: minus the momentum residual K x."""
+        assert self.K is not None
+        self.K.mult(xv, self.r)
+        if self.b_body is not None:
+            self.r.axpy(-1.0, self.b_body)
+        return self._gather(-self.r.array_r, list(range(len(self.interfaces))))
+
+    def dissipation(self) -> float:
+        """Viscous dissipation rate of ``self.x``, int 2 mu eps : eps [W/m]."""
+        return self.comm.allreduce(dolfinx.fem.assemble_scalar(self.D_form), MPI.SUM)
+
+    def velocity_pressure(self) -> tuple[dolfinx.fem.Function, dolfinx.fem.Function]:
+        """Velocity and pressure of the current solution (collapsed copies)."""
+        u = self.x.sub(0).collapse()
+        p = self.x.sub(1).collapse()
+        return u, p
+
+    # ------------------------------------------------------------------ free interfaces
+    def factor_free(self, free: list[int], robin: list[np.ndarray] | None = None) -> None:
+        """Factorise the Stokes matrix with the interfaces of particles ``free`` left
+        free (nodal forces given there, velocities unknown): the fluid half of the
+        coupling in which the solid takes the fluid's velocity. The walls and the
+        other particles stay Dirichlet; the pressure is not pinned (its level is set
+        by the forces on the free interfaces). Once per mesh.
+
+        ``robin`` (per free particle, (2n, 2n) on its loop's dofs, x and y per loop
+        point): an impedance Z [N s/m^2] added to the interface rows,
+        (K x)_i + (Z v)_i = -f_i + (Z v*)_i, with the reference velocity v* given per
+        solve (:meth:`solve_free`): a Robin condition whose Z cancels when v = v*. Z is
+        kept where the matrix has room, between the points of each interface edge
+        (:func:`edge_pattern`), symmetrised."""
+        t0 = time.perf_counter()
+        self.free = list(free)
+        fixed = [self._wall_bc]
+        if not free:
+            fixed += self._pin
+        for k, itf in enumerate(self.interfaces):
+            if k not in self.free:
+                fixed += list(itf.dofs)
+        bc = np.unique(np.concatenate(fixed).astype(np.int32))
+        self.bc_free_owned = bc[bc < self.n_owned]
+        imap = self.W.dofmap.index_map
+        rows = imap.local_to_global(self.bc_free_owned).astype(PETSc.IntType)
+        assert self.K is not None
+        K_free = self.K.duplicate(copy=True)
+        K_free.zeroRowsColumns(rows, 1.0)
+        self._robin = None
+        if robin is not None:
+            self._robin = []
+            for k, Z in zip(self.free, robin, strict=True):
+                itf = self.interfaces[k]
+                Zs = np.where(np.kron(edge_pattern(itf.n_points), np.ones((2, 2), bool)),
+                              0.5 * (Z + Z.T), 0.0)
+                self._robin.append(Zs)
+                gdof = self._global_loop_dofs(itf).ravel()
+                for c in range(2):
+                    own = itf.owned[c]
+                    for row, i in zip(gdof[2 * itf.point[c][own] + c], itf.point[c][own],
+                                      strict=True):
+                        cols = np.flatnonzero(Zs[2 * i + c])
+                        K_free.setValues([int(row)], gdof[cols].astype(PETSc.IntType),  # type: ignore[arg-type]  # arrays are sequences
+                                         Zs[2 * i + c, cols], addv=True)
+            K_free.assemble()
+        self.K_free = K_free
+        if len(self._options) == 1:
+            self._options.append(OptionsScope(self.prefix + "free_", self._free_options))
+        self.ksp_free = mumps_lu(self.comm, K_free, self.prefix + "free_",
+                                 "Stokes, free interfaces")
+        self.timings.add("factorization", time.perf_counter() - t0)
+
+    def _global_loop_dofs(self, itf: InterfaceDofs) -> np.ndarray:
+        """(n, 2) global W dof of each loop point and component (from every rank)."""
+        g = np.full((itf.n_points, 2), -1, dtype=np.int64)
+        imap = self.W.dofmap.index_map
+        for c in range(2):
+            g[itf.point[c], c] = imap.local_to_global(itf.dofs[c].astype(np.int32))
+        self.comm.Allreduce(MPI.IN_PLACE, g, op=MPI.MAX)
+        assert g.min() >= 0, "a loop point without a fluid dof"
+        return g
+
+    def solve_free(
+        self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]],
+        reference: list[list[np.ndarray]] | None = None,
+    ) -> list[list[np.ndarray]]:
+        """Solves on the free-interface factorisation (:meth:`factor_free`).
+
+        Each problem is (velocities of the Dirichlet particles, walls, nodal forces
+        the fluid exerts on each free particle, loop order (n, 2)); ``reference``, per
+        problem and free particle, the Robin reference velocities v*. Returns, per
+        problem, the fluid velocity at each free particle's loop points (n, 2).
+        The force on the fluid at a free interface is minus the force on the particle,
+        so the momentum rows there read (K x)_i = -f_i.
+        """
+        def fill(j: int, col: np.ndarray) -> None:
+            vel, walls, forces = problems[j]
+            self._rhs(vel, walls, col, dict(zip(self.free, forces, strict=True)),
+                      self.bc_free_owned)
+            if self._robin is None:
+                return
+            assert reference is not None, "a Robin factorisation needs reference velocities"
+            for k, Z, v in zip(self.free, self._robin, reference[j], strict=True):
+                itf = self.interfaces[k]
+                zv = (Z @ v.ravel()).reshape(-1, 2)
+                for c in range(2):
+                    own = itf.owned[c]
+                    col[itf.dofs[c][own]] += zv[itf.point[c][own], c]
+        assert self.ksp_free is not None
+        xarr = self._solve_columns(self.ksp_free, len(problems), fill,
+                                   "Stokes solve (free interfaces)")
+        t0 = time.perf_counter()
+        out = [self._gather(xarr[:, j], self.free) for j in range(len(problems))]
+        self.timings.add("transfer", time.perf_counter() - t0)
+        return out
+
+    def destroy(self) -> None:
+        for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.destroy()
+            setattr(self, name, None)
+
+
+def total_force_torque(
+    forces: np.ndarray, points: np.ndarray, center: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """Net force (2,) and torque about ``center`` of nodal forces at ``points``."""
+    d = points - center
+    return forces.sum(axis=0), float(np.sum(d[:, 0] * forces[:, 1] - d[:, 1] * forces[:, 0]))
+
+
+# 3-point Gauss-Legendre on [0, 1]: exact for the cubic integrand of a quadratic edge
+_GAUSS = (np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)]),
+          np.array([5.0, 8.0, 5.0]) / 18.0)
+
+
+def _edges(points: np.ndarray, values: np.ndarray
+           ) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(weight, dx/dxi, value) at the Gauss points of every quadratic edge of the
+    closed loop ``points`` (vertex, midside, vertex, ...; (2n, 2)), ``values`` (2n, 2)
+    at its nodes."""
+    a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
+    va, vm, vb = values[0::2], values[1::2], np.roll(values[0::2], -1, axis=0)
+    out = []
+    for xi, w in zip(*_GAUSS, strict=True):
+        dx = (4 * xi - 3) * a + (4 - 8 * xi) * m + (4 * xi - 1) * b
+        v = (1 - xi) * (1 - 2 * xi) * va + 4 * xi * (1 - xi) * vm + xi * (2 * xi - 1) * vb
+        out.append((float(w), dx, v))
+    return out
+
+
+def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
+    """Net outward flux int v . n ds [m^2/s] of nodal velocities (2n, 2) through the
+    closed counter-clockwise loop of quadratic edges through ``points`` (the fluid's
+    interface, exactly): the rate at which a particle's area changes. The P2-P1
+    continuity equations sum to it, so a Dirichlet solve can satisfy them all only
+    when the boundary data's fluxes add up to zero."""
+    return sum(w * float(np.sum(v[:, 0] * dx[:, 1] - v[:, 1] * dx[:, 0]))
+               for w, dx, v in _edges(points, velocity))
+
+
+def loop_length(points: np.ndarray) -> float:
+    """Length [m] of the closed loop of quadratic edges through ``points``."""
+    return sum(w * float(np.linalg.norm(dx, axis=1).sum())
+               for w, dx, _ in _edges(points, points))

@@ -1,0 +1,117 @@
+"""Where particles may be: one geometry check for the case file and the running coupler.
+
+:func:`problems` lists what makes a layout of particle boundaries unmeshable: a
+boundary crossing itself, two particles closer than a gap, a particle within the gap
+of a wall or of the window's ends. The case file checks the initial placement with
+gap = mesh.size_near (:func:`fsi.config.case.from_dict`); the coupler checks every step's
+boundaries with gap = mesh.size_near / 2 and stops the run on the first problem.
+
+The coupler's :meth:`fsi.simulation.simulation.Simulation._check_geometry` calls it with
+``self_crossing=True, strides=(1, 2)`` (its loops alternate vertices and edge
+midpoints, so the polygon gmsh meshes, ``lp[0::2]``, is checked too) and turns
+``found[0]`` into its stop message. The list is in the order of those checks: every
+self-crossing, then every pair too close, then each particle's wall and window
+problems.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from fsi.geometry import polygon
+
+Kind = Literal["self_crossing", "too_close", "wall", "window"]
+
+
+@dataclass(frozen=True)
+class LayoutProblem:
+    """One reason the particles cannot be meshed where they are."""
+
+    kind: Kind
+    particles: tuple[int, ...]  # one index, or two (j < k) for "too_close"
+    point: tuple[float, float]  # where [m]
+    description: str
+
+    def __str__(self) -> str:
+        return self.description
+
+
+def problems(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: float,
+             gap: float, self_crossing: bool = False,
+             strides: Sequence[int] = (1,),
+             contact_gap: float | None = None) -> list[LayoutProblem]:
+    """Problems of the closed boundaries ``loops`` (each (n, 2), m) in the channel
+    |y| < half_height, x0 < x < x1: a particle must keep ``gap`` [m] from the walls,
+    the window's ends and every other particle (``contact_gap``, if given, from the
+    walls and the other particles: the floor of :mod:`fsi.particles.contact`'s force). With
+    ``self_crossing`` each loop (and each ``loop[::s]`` for s in ``strides``) is also
+    checked for crossing itself. Empty when the layout is fine."""
+    out: list[LayoutProblem] = []
+    near = gap if contact_gap is None else contact_gap
+    if self_crossing:
+        for k, lp in enumerate(loops):
+            for s in strides:
+                pts = lp[::s]
+                if len(hit := polygon.crossings(pts)):
+                    x, y = (float(c) for c in pts[hit[0, 0]])
+                    out.append(LayoutProblem(
+                        "self_crossing", (k,), (x, y),
+                        f"particle {k}'s boundary crosses itself near ({x:.4g}, {y:.4g}) m"))
+                    break
+    for k in range(len(loops)):
+        for j in range(k):
+            d = polygon.distance(loops[k], loops[j])
+            if d < near:
+                out.append(LayoutProblem(
+                    "too_close", (j, k), _nearest(loops[k], loops[j]),
+                    f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m"))
+    for k, lp in enumerate(loops):
+        top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
+        if lp[top, 1] > half_height - near or lp[bottom, 1] < -half_height + near:
+            i = top if lp[top, 1] - half_height > -half_height - lp[bottom, 1] else bottom
+            out.append(LayoutProblem(
+                "wall", (k,), _point(lp[i]),
+                f"particle {k} is within {near:g} m of a wall (walls at y = +-{half_height:g}"
+                " m)"))
+        left, right = int(np.argmin(lp[:, 0])), int(np.argmax(lp[:, 0]))
+        if lp[left, 0] < x0 + gap or lp[right, 0] > x1 - gap:
+            i = left if x0 - lp[left, 0] > lp[right, 0] - x1 else right
+            out.append(LayoutProblem(
+                "window", (k,), _point(lp[i]),
+                f"particle {k} is within {gap:g} m of the window's ends or outside "
+                f"(x in [{x0:g}, {x1:g}] m)"))
+    return out
+
+
+def _point(p: np.ndarray) -> tuple[float, float]:
+    return float(p[0]), float(p[1])
+
+
+def _nearest(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """A point of ``a`` inside ``b``, or else the point of ``a`` nearest to b's points."""
+    inner = polygon.inside(a, b)
+    if inner.any():
+        return _point(a[int(np.argmax(inner))])
+    near = np.concatenate([((a[i:i + 256, None] - b[None]) ** 2).sum(-1).min(axis=1)
+                           for i in range(0, len(a), 256)])  # in chunks: loops can be long
+    return _point(a[int(np.argmin(near))])
+
+
+def estimate_triangles(window_area: float, perimeters: Sequence[float], near: float,
+                       far: float, distance: float) -> float:
+    """Triangles gmsh makes for the fluid (measured within ~20 %, under): 2.31 A / h^2
+    (equilateral triangles) over the size field, which grows linearly from ``near`` at
+    a particle's boundary (perimeter P) to ``far`` at ``distance`` from it."""
+    r = np.linspace(0.0, distance, 401)
+    h = near + (far - near) * r / max(distance, 1e-300)
+    band = 0.0
+    band_area = 0.0
+    for P in perimeters:
+        ring = P + 2.0 * np.pi * r  # length of the curve at distance r
+        band += float(np.trapezoid(ring / h**2, r)) if distance > 0 else 0.0
+        band_area += P * distance + np.pi * distance**2
+    return 2.31 * (band + max(window_area - band_area, 0.0) / far**2)

@@ -1,0 +1,272 @@
+"""The conforming fluid mesh around the current particle boundaries (paper §3.3).
+
+Each particle boundary arrives as a closed loop of interface nodes, alternating
+vertex and edge midpoint (``loop[0::2]`` vertices, ``loop[1::2]`` midpoints).
+Every loop edge becomes exactly one fluid boundary edge, so the fluid interface
+vertices are the solid boundary vertices. gmsh makes a P1 mesh; dolfinx gives it
+a P2 geometry and each interface midside node is moved onto the loop midpoint:
+the fluid boundary is then the same quadratic curve as the solid boundary (no
+gap at the midpoints, unlike the paper's Fig. 3.3). Loops whose midpoints are the
+chord midpoints give straight edges.
+
+gmsh runs on rank 0 only; one gmsh model per call, removed afterwards, and the gmsh
+options it sets restored (:func:`gmsh_options`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from mpi4py import MPI
+
+import basix
+import dolfinx
+import gmsh
+import numpy as np
+import ufl
+
+from fsi.geometry.matching import match_points
+from fsi.runtime.timings import Timings
+
+__all__ = ["MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
+           "gmsh_options", "straighten"]
+
+OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
+
+
+class MeshingError(RuntimeError):
+    """gmsh could not mesh the fluid domain."""
+
+
+def straighten(loop: np.ndarray) -> np.ndarray:
+    """The loop with its midpoints moved to the chord midpoints (straight edges)."""
+    out = loop.copy()
+    v = loop[0::2]
+    out[1::2] = 0.5 * (v + np.roll(v, -1, axis=0))
+    return out
+
+
+@dataclass(frozen=True)
+class MeshSizes:
+    near: float  # on the particle boundaries [m]
+    far: float  # far from the particles [m]
+    distance: float  # distance over which near grows to far [m]
+
+
+@contextmanager
+def gmsh_options(options: Mapping[str, float | str]) -> Iterator[None]:
+    """Set gmsh options (numbers or strings) for the block, then restore the old values.
+
+    gmsh's options are global to the session: a mesher that sets them and leaves them
+    set changes every later mesh made in that session.
+    """
+    old: dict[str, float | str] = {}
+    try:
+        for name, value in options.items():
+            if isinstance(value, str):
+                old[name] = gmsh.option.getString(name)
+                gmsh.option.setString(name, value)
+            else:
+                old[name] = gmsh.option.getNumber(name)
+                gmsh.option.setNumber(name, float(value))
+        yield
+    finally:
+        for name, value in old.items():
+            if isinstance(value, str):
+                gmsh.option.setString(name, value)
+            else:
+                gmsh.option.setNumber(name, value)
+
+
+# the fluid mesh: quiet; sizes from the background field alone; Delaunay triangles
+FLUID_OPTIONS: Mapping[str, float] = MappingProxyType({
+    "General.Terminal": 0,
+    "General.Verbosity": 1,
+    "Mesh.MeshSizeExtendFromBoundary": 0,
+    "Mesh.MeshSizeFromPoints": 0,
+    "Mesh.MeshSizeFromCurvature": 0,
+    "Mesh.Algorithm": 5,
+    "Mesh.RecombineAll": 0,
+    "Mesh.MeshSizeMin": 0.0,
+    "Mesh.MeshSizeMax": 1e22,
+})
+
+
+class Remesher:
+    """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
+
+    def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
+        self.comm = comm
+        self.sizes = sizes
+        self._ufl_p1 = ufl.Mesh(basix.ufl.element(
+            "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
+        self._cmap = dolfinx.fem.coordinate_element(
+            dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
+        self.count = 0
+        self._owns_gmsh = False
+        if comm.rank == 0 and not gmsh.isInitialized():
+            gmsh.initialize(interruptible=False)
+            self._owns_gmsh = True
+
+    def close(self) -> None:
+        if self._owns_gmsh and gmsh.isInitialized():
+            gmsh.finalize()
+            self._owns_gmsh = False
+
+    def __enter__(self) -> Remesher:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def build(
+        self,
+        x0: float,
+        x1: float,
+        h: float,
+        loops: list[np.ndarray],
+        timings: Timings | None = None,
+    ) -> dolfinx.mesh.Mesh:
+        """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
+        t0 = time.perf_counter()
+        with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
+            error = None
+            if self.comm.rank == 0:
+                try:
+                    self._model(x0, x1, h, loops)
+                    if len(gmsh.model.mesh.getElements(2)[1]) == 0:
+                        error = "no triangles"
+                except Exception as err:  # gmsh reports its errors as Exception
+                    error = str(err) or type(err).__name__
+                if error is not None:
+                    gmsh.model.remove()
+            # every rank must learn of a failure on rank 0, or the others wait forever
+            error = self.comm.bcast(error, root=0)
+            if error is not None:
+                raise MeshingError(f"gmsh could not mesh the fluid: {error}")
+            t1 = time.perf_counter()
+            try:
+                mesh1 = self._to_dolfinx()
+            finally:
+                if self.comm.rank == 0:
+                    gmsh.model.remove()
+        # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
+        mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
+        curve_interface(mesh, loops)
+        worst = min_jacobian_ratio(mesh)
+        if worst <= 0.0:
+            raise MeshingError(
+                "a curved interface element is inverted (its P2 Jacobian changes sign, "
+                f"min det J / straight det J = {worst:.3g}): the boundary curves too much "
+                "over one fluid element; a smaller mesh.size_near or mesh.curved = false")
+        self.count += 1
+        if timings is not None:
+            timings.add("meshing", t1 - t0)
+            timings.add("mesh conversion", time.perf_counter() - t1)
+        return mesh
+
+    def _to_dolfinx(self) -> dolfinx.mesh.Mesh:
+        """The gmsh triangles as a distributed P1 dolfinx mesh (read on rank 0).
+
+        A lean :func:`dolfinx.io.gmsh.model_to_mesh`: no physical groups or tags
+        are needed, since boundary dofs are found by their coordinates.
+        """
+        if self.comm.rank == 0:
+            tags, coords, _ = gmsh.model.mesh.getNodes()
+            lookup = np.empty(int(tags.max()) + 1, dtype=np.int64)
+            lookup[tags.astype(np.int64)] = np.arange(len(tags))
+            _, _, nodes = gmsh.model.mesh.getElements(2)
+            cells = lookup[np.asarray(nodes[0], dtype=np.int64)].reshape(-1, 3)
+            x = coords.reshape(-1, 3)[:, :2].copy()
+        else:
+            cells = np.empty((0, 3), dtype=np.int64)
+            x = np.empty((0, 2))
+        return dolfinx.mesh.create_mesh(self.comm, cells, self._ufl_p1, x)
+
+    def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
+        s = self.sizes
+        gmsh.model.add(f"fluid{self.count}")
+        geo = gmsh.model.geo
+        corners = [geo.addPoint(x0, -h, 0, s.far), geo.addPoint(x1, -h, 0, s.far),
+                   geo.addPoint(x1, h, 0, s.far), geo.addPoint(x0, h, 0, s.far)]
+        outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+        curve_loops = [geo.addCurveLoop(outer)]
+        particle_lines: list[list[int]] = []
+        particle_points: list[list[int]] = []
+        for loop in loops:
+            verts = loop[0::2]
+            pts = [geo.addPoint(float(x), float(y), 0, s.near) for x, y in verts]
+            n = len(pts)
+            lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
+            curve_loops.append(geo.addCurveLoop(lines))
+            particle_lines.append(lines)
+            particle_points.append(pts)
+        geo.addPlaneSurface(curve_loops)
+        geo.synchronize()
+        all_lines = [ln for lines in particle_lines for ln in lines]
+        for ln in all_lines:
+            gmsh.model.mesh.setTransfiniteCurve(ln, 2)
+        fld = gmsh.model.mesh.field
+        dist = fld.add("Distance")
+        fld.setNumbers(dist, "PointsList", [p for pts in particle_points for p in pts])
+        thr = fld.add("Threshold")
+        fld.setNumber(thr, "InField", dist)
+        fld.setNumber(thr, "SizeMin", s.near)
+        fld.setNumber(thr, "SizeMax", s.far)
+        fld.setNumber(thr, "DistMin", 0.0)
+        fld.setNumber(thr, "DistMax", max(s.distance, 1e-12))
+        fld.setAsBackgroundMesh(thr)
+        gmsh.model.mesh.generate(2)  # with FLUID_OPTIONS (set by build)
+
+
+def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
+    """Move each interface edge's midside node (at the chord midpoint after
+    :func:`dolfinx.fem.interpolate_geometry`) onto the loop midpoint.
+
+    A no-op for straight loops (midpoints already at the chord midpoints).
+    """
+    x = mesh.geometry.x
+    for k, loop in enumerate(loops):
+        v = loop[0::2]
+        chord = 0.5 * (v + np.roll(v, -1, axis=0))
+        iq, ir = match_points(x[:, :2], chord)
+        x[iq, :2] = loop[1::2][ir]
+        if mesh.comm.allreduce(len(iq), op=MPI.SUM) == 0:
+            raise RuntimeError(f"particle {k}: no interface midside nodes found")
+
+
+# P2 triangle (basix order: vertices, then edges (1,2), (0,2), (0,1)): the reference
+# points where det J is checked (its nodes and centroid; det J is quadratic in them)
+_CHECK_POINTS = np.array([[0, 0], [1, 0], [0, 1], [0.5, 0.5], [0, 0.5], [0.5, 0],
+                          [1 / 3, 1 / 3]])
+
+
+def _p2_gradients(xi: float, eta: float) -> np.ndarray:
+    """d N_i / d(xi, eta), (6, 2), of the P2 triangle's shape functions."""
+    l0 = 1.0 - xi - eta
+    d0, d1, d2 = np.array([-1.0, -1.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    return np.array([(4 * l0 - 1) * d0, (4 * xi - 1) * d1, (4 * eta - 1) * d2,
+                     4 * (eta * d1 + xi * d2), 4 * (eta * d0 + l0 * d2),
+                     4 * (xi * d0 + l0 * d1)])
+
+
+def min_jacobian_ratio(mesh: dolfinx.mesh.Mesh) -> float:
+    """min over cells and check points of det J (P2 map) / det J of the straight cell,
+    on all ranks: <= 0 where a moved midside node inverted an element."""
+    x = mesh.geometry.x[:, :2]
+    n_local = mesh.topology.index_map(2).size_local
+    cells = x[mesh.geometry.dofmaps[0][:n_local]]  # (c, 6, 2)
+    worst = np.inf
+    if len(cells):
+        e1 = cells[:, 1] - cells[:, 0]
+        e2 = cells[:, 2] - cells[:, 0]
+        straight = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        for xi, eta in _CHECK_POINTS:
+            J = np.einsum("cik,ij->ckj", cells, _p2_gradients(xi, eta))  # (c, 2, 2)
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            worst = min(worst, float((det / straight).min()))
+    return float(mesh.comm.allreduce(worst, op=MPI.MIN))

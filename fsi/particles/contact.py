@@ -1,0 +1,314 @@
+"""Short-range repulsion between particles, and between a particle and a wall.
+
+A mesh-based method cannot let two boundaries touch (the paper stops there, its
+§3.5): the fluid mesh in the gap degenerates long before the gap closes. The
+standard remedy of resolved particle simulations is a short-range repulsive force
+(Glowinski, Pan, Hesla & Joseph 1999, "A distributed Lagrange multiplier/fictitious
+domain method for particulate flows", Int. J. Multiphase Flow 25, 755-794, eq. 2.17;
+the range and stiffness as chosen by Wan & Turek 2006, "Direct numerical simulation of
+particulate flow via multigrid FEM techniques and the fictitious boundary method",
+Int. J. Numer. Meth. Fluids 51, 531-566: a range of about two mesh sizes, a stiffness
+from the flow's force scale).
+
+The law, on the gap g between the closest boundary points of two loops (or of a loop
+and a wall), with s = (range - g) / (range - min_gap) in [0, 1)::
+
+    F(g) = 0                            for g >= range          (s <= 0)
+    F(g) = k s^2 / (1 - s)              for min_gap < g < range  (0 < s < 1)
+
+GPHJ's quadratic law k s^2 (their c_ij / eps_P ((d - R_i - R_j - rho) / rho)^2, with
+the contact distance moved out to ``min_gap`` and rho = range - min_gap) times the
+barrier 1 / (1 - s), which grows without bound as g -> min_gap, so that no finite
+load can push the gap through the meshable minimum; for s -> 0 it is GPHJ's law, and
+it is C1 at g = range (F = F' = 0 there). Past s = ``S_LINEAR`` (= 0.95, within 5 % of
+range - min_gap above min_gap) it is continued linearly with its slope there, so that
+it stays finite (and its linearisation exact) for a gap that starts or steps below
+min_gap; the run stops only if the gap falls below half of min_gap
+(:attr:`ContactModel.floor`), which means the force failed.
+
+The force acts along the unit vector n between the closest points, pushing the two
+apart, applied at those points (so it has a torque about each centre). It is the
+gradient of a potential of the gap: on a rigid body's dofs q = (x, y, angle) the
+contact wrench is Fc = F(g) dg/dq, with dg/dq = -(n, r x n) for the body whose
+closest point is r from its centre (n pointing away from it). Its Jacobian for the
+implicit integration (:meth:`fsi.particles.rigid.RigidIntegrator.step`) is the normal stiffness
+K = F'(g) (dg/dq)(dg/dq)^T (negative semi-definite); the geometric term F d2g/dq2
+(the normal turning as the bodies roll on each other) is smaller by about
+gap / radius of curvature and is left out.
+
+Defaults (:func:`defaults`), with h = mesh.size_near:
+
+- ``min_gap`` = h. Measured with :mod:`fsi.mesh.remesh`'s size field (two circles of 10 h
+  diameter, h = 0.4 mm): every line across the gap near its narrowest point crosses at
+  least two triangles for gaps >= 0.5 h (2-3 at 0.5-1 h, 2-4 at 1.25-2 h, 5-7 at 3 h);
+  within one h either side of the narrowest point a line crosses a single triangle at
+  gaps < h. So at min_gap = h at least two elements span the gap everywhere.
+- ``range`` = 3 h: GPHJ's and Wan & Turek's range of two mesh sizes, beyond min_gap.
+- ``stiffness`` k = max(mu U, m U^2 / (range - min_gap)) per unit depth [N/m], U the
+  flow's velocity scale (Couette: shear rate x the longest particle; Poiseuille:
+  max_speed; at least the fastest initial particle speed): the viscous force scale
+  (GPHJ's c_ij, a force scale of the flow), or for heavy particles the force that
+  stops the heaviest one from speed U within the range.
+
+Rigid particles take the force implicitly (stable at large dt); deformable (svk)
+particles take it as nodal loads on the two loop nodes of each closest point,
+explicitly, from the configuration at t_n, added to the fluid's load over the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from fsi.config.case import Case
+
+S_LINEAR = 0.95  # past this s the law is continued linearly
+TOP, BOTTOM = -1, -2  # "particle" indices of the walls y = +h, y = -h
+
+# the rigid bodies' contact wrench and its Jacobian at their dofs q (3N,), or None
+ContactWrench = Callable[[np.ndarray], "tuple[np.ndarray, np.ndarray] | None"]
+
+
+@dataclass(frozen=True)
+class RepulsiveLaw:
+    """F(g): zero at and beyond ``range`` [m], unbounded (then linear) towards
+    ``min_gap`` [m], ``stiffness`` k [N/m] its scale (F = k/2 at s = 0.5)."""
+
+    range: float
+    min_gap: float
+    stiffness: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_gap < self.range:
+            raise ValueError(f"contact: need 0 <= min_gap < range, got min_gap = "
+                             f"{self.min_gap:g} m, range = {self.range:g} m")
+
+    def force(self, g: float) -> tuple[float, float]:
+        """F(g) [N/m] (>= 0, repulsive) and dF/dg [N/m^2] (<= 0)."""
+        width = self.range - self.min_gap
+        s = (self.range - g) / width
+        if s <= 0.0:
+            return 0.0, 0.0
+        k = self.stiffness
+        sc = min(s, S_LINEAR)
+        f = k * sc * sc / (1.0 - sc)
+        df_ds = k * sc * (2.0 - sc) / (1.0 - sc) ** 2
+        if s > S_LINEAR:
+            f += df_ds * (s - S_LINEAR)
+        return f, -df_ds / width
+
+
+@dataclass(frozen=True)
+class Touch:
+    """Two boundaries within the range: closest points ``pa`` on a, ``pb`` on b, gap
+    ``g`` and unit vector ``n`` from a to b. ``b`` is a particle index, or TOP/BOTTOM
+    for a wall. ``nodes_a``/``nodes_b``: the loop nodes (i, j) and weights (wi, wj)
+    the closest point lies between."""
+
+    a: int
+    b: int
+    pa: np.ndarray
+    pb: np.ndarray
+    g: float
+    n: np.ndarray
+    nodes_a: tuple[int, int, float, float]
+    nodes_b: tuple[int, int, float, float] | None
+
+
+def _point_to_loop(P: np.ndarray, Q: np.ndarray) -> tuple[float, int, int, float]:
+    """Smallest distance of points P to the closed polygon Q: (d^2, i in P, segment j
+    of Q, parameter t on it)."""
+    s0 = Q
+    d = np.roll(Q, -1, axis=0) - Q
+    t = np.clip(((P[:, None] - s0[None]) * d[None]).sum(-1) / (d ** 2).sum(-1)[None], 0, 1)
+    proj = s0[None] + t[..., None] * d[None]
+    d2 = ((P[:, None] - proj) ** 2).sum(-1)
+    i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
+    return float(d2[i, j]), int(i), int(j), float(t[i, j])
+
+
+def closest(a: np.ndarray, b: np.ndarray, reach: float) -> Touch | None:
+    """The closest points of the closed polygons ``a``, ``b`` (each (n, 2)) when they
+    are closer than ``reach``, else None (indices a = 0, b = 1)."""
+    lo_a, hi_a = a.min(axis=0), a.max(axis=0)
+    lo_b, hi_b = b.min(axis=0), b.max(axis=0)
+    if np.any(lo_a - hi_b >= reach) or np.any(lo_b - hi_a >= reach):
+        return None
+    best: tuple[float, bool, int, int, float] | None = None
+    for P, Q, lo, hi, swap in ((a, b, lo_b, hi_b, False), (b, a, lo_a, hi_a, True)):
+        inside = np.abs(P - 0.5 * (lo + hi)) < 0.5 * (hi - lo) + reach
+        near = np.nonzero(np.all(inside, axis=1))[0]
+        if len(near) == 0:
+            continue
+        d2, i, j, t = _point_to_loop(P[near], Q)
+        if best is None or d2 < best[0]:
+            best = (d2, swap, int(near[i]), j, t)
+    if best is None or best[0] >= reach * reach:
+        return None
+    d2, swap, i, j, t = best
+    m = len(a) if swap else len(b)
+    node_seg = (j, (j + 1) % m, 1.0 - t, t)
+    node_pt = (i, i, 1.0, 0.0)
+    if swap:  # a point of b, a segment of a
+        pb = b[i]
+        pa = a[j] + t * (a[(j + 1) % m] - a[j])
+        nodes_a, nodes_b = node_seg, node_pt
+    else:
+        pa = a[i]
+        pb = b[j] + t * (b[(j + 1) % m] - b[j])
+        nodes_a, nodes_b = node_pt, node_seg
+    g = float(np.sqrt(d2))
+    n = (pb - pa) / g if g > 0.0 else _fallback_normal(a, b)
+    return Touch(0, 1, pa.copy(), pb.copy(), g, n, nodes_a, nodes_b)
+
+
+def _fallback_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Touching boundaries: the direction between the centroids of their nodes."""
+    d = b.mean(axis=0) - a.mean(axis=0)
+    return d / max(float(np.linalg.norm(d)), 1e-300)
+
+
+def touches(loops: Sequence[np.ndarray], half_height: float, reach: float) -> list[Touch]:
+    """Every pair of loops, and every loop and wall (y = +-half_height), closer than
+    ``reach`` [m]. The window's ends (inlet, outlet) are not walls."""
+    out: list[Touch] = []
+    for k in range(len(loops)):
+        for j in range(k):
+            c = closest(loops[j], loops[k], reach)
+            if c is not None:
+                out.append(Touch(j, k, c.pa, c.pb, c.g, c.n, c.nodes_a, c.nodes_b))
+    for k, lp in enumerate(loops):
+        top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
+        for i, wall, sign in ((top, TOP, 1.0), (bottom, BOTTOM, -1.0)):
+            g = half_height - sign * float(lp[i, 1])
+            if g < reach:
+                pb = np.array([lp[i, 0], sign * half_height])
+                out.append(Touch(k, wall, lp[i].copy(), pb, g, np.array([0.0, sign]),
+                                 (i, i, 1.0, 0.0), None))
+    return out
+
+
+def _moved(loop: np.ndarray, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """A rigid loop at dofs ``q_from`` moved rigidly to ``q_to``."""
+    da = float(q_to[2] - q_from[2])
+    c, s = np.cos(da), np.sin(da)
+    return (loop - q_from[:2]) @ np.array([[c, s], [-s, c]]) + q_to[:2]
+
+
+def _cross(r: np.ndarray, n: np.ndarray) -> float:
+    return float(r[0] * n[1] - r[1] * n[0])
+
+
+class ContactModel:
+    """The repulsive force for one case: ``law`` on the walls y = +-``half_height``."""
+
+    def __init__(self, law: RepulsiveLaw, half_height: float) -> None:
+        self.law = law
+        self.half_height = half_height
+
+    @property
+    def floor(self) -> float:
+        """A gap below this [m] means the force failed: the run stops (half of min_gap)."""
+        return 0.5 * self.law.min_gap
+
+    def touches(self, loops: Sequence[np.ndarray]) -> list[Touch]:
+        return touches(loops, self.half_height, self.law.range)
+
+    def rigid_wrench(self, loops: Sequence[np.ndarray], rigid_idx: Sequence[int],
+                     q_now: np.ndarray) -> ContactWrench:
+        """The contact wrench on the rigid bodies (particles ``rigid_idx``, dofs q_now
+        (3N,) now, whose ``loops`` are the boundaries of all particles now) as a function
+        of their dofs: ``q -> (Fc (3N,), K = dFc/dq (3N, 3N))``, None when nothing is in
+        range. The other (deformable) particles stay where they are."""
+        pos = {k: i for i, k in enumerate(rigid_idx)}
+        base = [np.asarray(lp, dtype=float) for lp in loops]
+        q_now = np.array(q_now, dtype=float)
+
+        def wrench(q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+            cur = list(base)
+            for k, i in pos.items():
+                cur[k] = _moved(base[k], q_now[3 * i:3 * i + 3], q[3 * i:3 * i + 3])
+            found = self.touches(cur)
+            Fc, K = np.zeros(len(q)), np.zeros((len(q), len(q)))
+            active = False
+            for c in found:
+                f, df = self.law.force(c.g)
+                if f == 0.0 and df == 0.0:
+                    continue
+                G = np.zeros(len(q))
+                for k, p, sign in ((c.a, c.pa, -1.0), (c.b, c.pb, 1.0)):
+                    if k in pos:
+                        i = pos[k]
+                        r = p - q[3 * i:3 * i + 2]
+                        G[3 * i:3 * i + 3] += sign * np.array([c.n[0], c.n[1],
+                                                               _cross(r, c.n)])
+                if not G.any():
+                    continue
+                active = True
+                Fc += f * G
+                K += df * np.outer(G, G)
+            return (Fc, K) if active else None
+
+        return wrench
+
+    def nodal_loads(self, loops: Sequence[np.ndarray], which: Sequence[int]
+                    ) -> list[np.ndarray] | None:
+        """Nodal contact forces (2n, 2) on the loops of particles ``which`` (the
+        deformable ones) at these ``loops``; None when none of them is in range."""
+        found = self.touches(loops)
+        out = {k: np.zeros_like(loops[k]) for k in which}
+        active = False
+        for c in found:
+            f, _ = self.law.force(c.g)
+            if f == 0.0:
+                continue
+            for k, nodes, sign in ((c.a, c.nodes_a, -1.0), (c.b, c.nodes_b, 1.0)):
+                if k in out and nodes is not None:
+                    i, j, wi, wj = nodes
+                    out[k][i] += sign * f * wi * c.n
+                    out[k][j] += sign * f * wj * c.n
+                    active = True
+        return [out[k] for k in which] if active else None
+
+
+def defaults(size_near: float, viscosity: float, speed: float, mass: float,
+             dt: float) -> tuple[float, float, float]:
+    """(range, min_gap, stiffness) from the mesh size h, the flow's viscosity mu and
+    velocity scale U, the heaviest particle's mass m [kg/m] and the time step: 3 h, h,
+    max(mu U, m U^2 / (2 h)). A flow at rest with particles at rest (U = 0) takes
+    U = h / dt (a mesh size per step)."""
+    rng, gmin = 3.0 * size_near, size_near
+    u = speed if speed > 0.0 else size_near / dt
+    return rng, gmin, max(viscosity * u, mass * u * u / (rng - gmin))
+
+
+def stop_message(kind: str, t: str, particles: tuple[int, ...], floor: float) -> str:
+    """The coupler's stop for a gap below the floor while the force is on."""
+    k = particles[-1]
+    if kind == "too_close":
+        return (f"{t}: particles {particles[0]} and {k} are closer than {floor:g} m (half "
+                "of contact.min_gap): the repulsive force did not keep them apart; raise "
+                "contact.stiffness or lower time.dt")
+    return (f"{t}: particle {k} reached a wall (gap < {floor:g} m, half of "
+            "contact.min_gap): the repulsive force did not hold it; raise "
+            "contact.stiffness or lower time.dt")
+
+
+def from_case(case: Case, masses: Sequence[float]) -> ContactModel | None:
+    """The case's ``[contact]`` model (None for model = "none"), the keys left at 0
+    taken from :func:`defaults` with the particles' ``masses`` [kg/m]."""
+    c = case.contact
+    if c.model == "none":
+        return None
+    fl = case.flow
+    length = max(p.length for p in case.particles)
+    speed = case.shear_rate * length if fl.kind == "double_couette" else fl.max_speed
+    speed = max([speed] + [float(np.linalg.norm(p.velocity)) for p in case.particles])
+    rng, gmin, k = defaults(case.mesh.size_near, fl.viscosity, speed, max(masses),
+                            case.time.dt)
+    law = RepulsiveLaw(c.range or rng, c.min_gap or gmin, c.stiffness or k)
+    return ContactModel(law, 0.5 * case.channel.height)
