@@ -1,3 +1,5 @@
 """fsi: rigid and flexible particles carried by two-dimensional Stokes flow."""
 
-__version__ = "0.1.0"
+from importlib.metadata import version
+
+__version__ = version("fsi")

@@ -12,6 +12,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from fsi.geometry.kinematics import rotation
+
 
 @dataclass(frozen=True)
 class Shape:
@@ -100,7 +102,6 @@ class Shape:
 
     def placed(self, center: np.ndarray, angle: float, n: int = 256) -> np.ndarray:
         """Outline polygon (n, 2) moved to ``center`` and turned by ``angle`` [rad]."""
-        from fsi.particles.rigid import rotation  # here: fsi.particles.rigid imports geometries
 
         v, _ = self.sample(n)
         return v @ rotation(angle).T + np.asarray(center)

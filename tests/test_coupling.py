@@ -14,10 +14,10 @@ from fsi.app.runner import run_case
 from fsi.config import case as case_mod
 from fsi.coupling.schemes import wrench
 from fsi.fluid.stokes import StokesSolver
+from fsi.geometry.kinematics import rotation
 from fsi.io import plots
 from fsi.mesh.remesh import MeshSizes, Remesher
 from fsi.particles.protocols import InterfaceLoads
-from fsi.particles.rigid import rotation
 from fsi.physics import flows
 from fsi.simulation.simulation import Simulation
 

@@ -79,11 +79,10 @@ def test_impedances_are_the_reactions_derivatives(beta: float):
 
 def test_kept_maps_turn_with_the_body():
     """coupling.impedance_every > 1 keeps the maps and turns them with the particle
-    (fsi.coupling.schemes._turned): a free hyperelastic body's map is objective, so the map of
-    the deformed ellipse turned rigidly by 0.3 rad is R Z R^T of the unturned one, to
-    round-off; unturned it is off by O(1)."""
-    from fsi.coupling.schemes import _turned
-    from fsi.particles.rigid import rotation
+    (fsi.geometry.kinematics.turned_operator): a free hyperelastic body's map is
+    objective, so the map of the deformed ellipse turned rigidly by 0.3 rad is R Z R^T
+    of the unturned one, to round-off; unturned it is off by O(1)."""
+    from fsi.geometry.kinematics import rotation, turned_operator
 
     p = DeformableParticle(geometries.make("ellipse", 0.009, 3.0), make_law("svk", 10.0, 0.3),
                            1300.0, 0.0008, np.zeros(2), 0.3, prefix="test_robin_turn_")
@@ -101,7 +100,7 @@ def test_kept_maps_turn_with_the_body():
         Z1 = p.loop_impedance(dt)
         for a, b in zip(Z0, Z1, strict=True):
             scale = np.abs(b).max()
-            assert np.abs(_turned(a, 0.3) - b).max() < 1e-8 * scale
+            assert np.abs(turned_operator(a, 0.3) - b).max() < 1e-8 * scale
             assert np.abs(a - b).max() > 0.1 * scale
     finally:
         p.close()

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from fsi.config.case import CaseError, apply_override, from_dict, parse_override, to_toml
+from fsi.io.study_results import read_summary
 from fsi.io.timeseries import half_turn_time, read_timeseries
 
 MODES = ("product", "zip")
@@ -440,12 +441,6 @@ def write_summary(path: Path, keys: list[str], rows: Iterable[dict[str, Any]]) -
     os.replace(tmp, path)
 
 
-def read_summary(path: str | Path) -> list[dict[str, str]]:
-    """summary.csv as rows of strings."""
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 def _check_outdir(out: Path, spec: StudySpec, force: bool) -> None:
     """Refuse a directory holding something else (a run, another study) unless force;
     with force, clear what an earlier study wrote."""
@@ -664,12 +659,6 @@ def draw(outdir: str | Path) -> list[Path]:
         fig.savefig(path, dpi=120)
         written.append(path)
     return written
-
-
-def is_study(path: str | Path) -> bool:
-    """A study's results directory (summary.csv and cases/)."""
-    p = Path(path)
-    return (p / "summary.csv").is_file() and (p / "cases").is_dir()
 
 
 if __name__ == "__main__":

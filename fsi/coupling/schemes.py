@@ -30,8 +30,8 @@ import numpy as np
 
 from fsi.coupling.iqn import IQNILS
 from fsi.fluid.stokes import StokesSolver, total_force_torque
+from fsi.geometry.kinematics import perp, procrustes, rigid_fit, rotation, turned_operator
 from fsi.particles.protocols import Deformable, InterfaceLoads, InterfaceMotion, Particle
-from fsi.particles.rigid import rotation
 from fsi.runtime.guard import StepAborted
 
 
@@ -208,12 +208,12 @@ class Transfer:
         xh = x0 + 0.25 * dt * (v0 + vh)  # the trapezoidal substep, nodewise
         c0 = x0.mean(axis=0)
         d0 = x0 - c0
-        U0, W0 = _rigid_fit(d0, v0)
-        ch, Dh = _procrustes(d0, xh)
-        c1, D1 = _procrustes(d0, x1)
+        U0, W0 = rigid_fit(d0, v0)
+        ch, Dh = procrustes(d0, xh)
+        c1, D1 = procrustes(d0, x1)
         rig_h = ch + d0 @ rotation(Dh).T
         rig_1 = c1 + d0 @ rotation(D1).T
-        Jd = np.column_stack([-d0[:, 1], d0[:, 0]])
+        Jd = perp(d0)
         r0 = U0 + W0 * Jd  # v0's rigid part: the fitted motion's secant starts from it
         wh = vh - (4.0 * (rig_h - x0) / dt - r0)
         w1 = v1 - (x0 - 4.0 * rig_h + 3.0 * rig_1) / dt
@@ -477,7 +477,7 @@ class MotionSplit(StrongScheme):
             self._maps_dt, self._age = step.dt, 0
             self._maps_angle = [float(p.angle) for p in self.solids]
         self._age += 1
-        imp = [[_turned(z, p.angle - a) for z in maps] for p, a, maps in
+        imp = [[turned_operator(z, p.angle - a) for z in maps] for p, a, maps in
                zip(self.solids, self._maps_angle, self._maps, strict=True)]
         self.fluid.factor_free(self.idx, [z[0] for z in imp])
         self._cross = [z[1] for z in imp]
@@ -545,34 +545,6 @@ class MotionSplit(StrongScheme):
         out.velocity = [s[1] for s in self._solid[2]]
         out.fluid_velocity = list(hx[1])
         return out
-
-
-def _turned(Z: np.ndarray, angle: float) -> np.ndarray:
-    """A loop map (2n x 2n, x and y per node) of a body turned by ``angle``: R Z R^T with
-    R the rotation on every node (a free solid's map is objective: turning the body
-    turns it)."""
-    if angle == 0.0:
-        return Z
-    c, s = np.cos(angle), np.sin(angle)
-    n = Z.shape[0] // 2
-    Zr = Z.reshape(n, 2, n, 2)
-    R = np.array([[c, -s], [s, c]])
-    return np.einsum("ia,manb,jb->minj", R, Zr, R).reshape(Z.shape)
-
-
-def _rigid_fit(d: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least-squares rigid velocity (U, Omega) of v at offsets d from the centroid."""
-    U = v.mean(axis=0)
-    w = float(np.sum(d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0]) / np.sum(d * d))
-    return U, w
-
-
-def _procrustes(d0: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centroid and turn of the best rigid fit of points x to the offsets d0."""
-    c = x.mean(axis=0)
-    d = x - c
-    return c, float(np.arctan2(np.sum(d0[:, 0] * d[:, 1] - d0[:, 1] * d[:, 0]),
-                               np.sum(d0 * d)))
 
 
 def _pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:

@@ -67,18 +67,6 @@ def resistance(fluid: StokesSolver, idx: list[int], loops: list[np.ndarray]) -> 
     return 0.5 * (R + R.T)
 
 
-def rigid_modes(points: np.ndarray, center: np.ndarray) -> np.ndarray:
-    """(2n, 3): the loop velocities (x and y per node) of the unit rigid modes
-    (U, V, Omega) about ``center``."""
-    d = points - center
-    phi = np.zeros((2 * len(points), 3))
-    phi[0::2, 0] = 1.0
-    phi[1::2, 1] = 1.0
-    phi[0::2, 2] = -d[:, 1]
-    phi[1::2, 2] = d[:, 0]
-    return phi
-
-
 def inertia_time(R: np.ndarray, phi: np.ndarray, mass: float, inertia: float) -> float:
     """m/R: 1 / the largest eigenvalue of M^-1 (phi^T R phi) over the three rigid modes,
     M = diag(m, m, I) (the time the particle's rigid motion takes to follow the flow)."""

@@ -283,7 +283,7 @@ def animate_dir(results: str | Path, output: str | Path | None = None,
                 field: str = "pressure", full: bool = False, fps: float = 5.0) -> list[Path]:
     """Animate a run, or each case of a study: ``DIR/cases/NAME/animation.mp4`` (with
     ``output = P/F.ext``: ``P/F-NAME.ext``). The files written."""
-    from fsi.app.study import is_study
+    from fsi.io.study_results import is_study
 
     d = Path(results)
     if not d.is_dir():
@@ -311,7 +311,7 @@ def animate_dir(results: str | Path, output: str | Path | None = None,
 
 
 def _study_cases(d: Path) -> Iterator[Path]:
-    from fsi.app.study import read_summary
+    from fsi.io.study_results import read_summary
 
     for row in read_summary(d / "summary.csv"):
         case_dir = d / "cases" / row["case"]

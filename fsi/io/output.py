@@ -20,6 +20,7 @@ import re
 import shutil
 import tomllib
 from collections.abc import Callable
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,6 @@ from mpi4py import MPI
 import dolfinx
 import numpy as np
 
-from fsi import __version__
 from fsi.config.case import Case, to_toml
 from fsi.config.schema import toml_value
 from fsi.io.timeseries import read_timeseries  # noqa: F401 (fsi.io.output.read_timeseries)
@@ -67,7 +67,7 @@ def versions() -> dict[str, str]:
 
     petsc = ".".join(str(v) for v in PETSc.Sys.getVersion())
     return {
-        "fsi": __version__,
+        "fsi": version("fsi"),
         "dolfinx": dolfinx.__version__,
         "petsc": petsc,
         "gmsh": gmsh.__version__,

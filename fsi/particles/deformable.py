@@ -28,9 +28,16 @@ from dolfinx.io import gmsh as gmshio
 
 import geometries
 from fsi.config import case as case_mod
+from fsi.geometry.kinematics import (
+    perp,
+    rigid_modes,
+    rigid_velocity,
+    rotation,
+    weighted_rigid_fit,
+    weighted_turn,
+)
 from fsi.mesh.remesh import gmsh_options
 from fsi.particles.protocols import InterfaceLoads, InterfaceMotion, InterfaceStep, ParticleRow
-from fsi.particles.rigid import rigid_velocity, rotation
 from fsi.runtime.petsc_options import OptionValue
 from fsi.solid.solid import (
     LowRankLoad,
@@ -266,36 +273,26 @@ class DeformableParticle:
 
     def _update_angle(self) -> None:
         x = self.positions()
-        d = x - self._centroid(x)
-        D = self.X - self.Xc
-        J = np.column_stack([-D[:, 1], D[:, 0]])  # D turned by +90 degrees
-        fit = np.arctan2(self._mdot(J, d), self._mdot(D, d))
+        fit = weighted_turn(self.X - self.Xc, x - self._centroid(x), self._mdot)
         step = (fit - self._fit + np.pi) % (2 * np.pi) - np.pi
         self._fit = fit
         self._angle += step
 
     def _rigid_fit(self, field: np.ndarray) -> np.ndarray:
-        x = self.positions()
-        d = x - self._centroid(x)
-        mean = self._centroid(field)
-        J = np.column_stack([-d[:, 1], d[:, 0]])
-        omega = self._mdot(J, field - mean) / self._polar(d)
+        """(U, V, Omega): the mass-weighted rigid fit of ``field`` on the current body."""
+        _, _, mean, omega = weighted_rigid_fit(self.positions(), field, self._mdot,
+                                               self._centroid)
         return np.array([mean[0], mean[1], omega])
 
     def _rigid_predictor(self, u: np.ndarray, v: np.ndarray, tau: float) -> np.ndarray:
         """Newton start: the current shape carried a time tau by its rigid-body motion
         (exact for a rigid rotation, where u + tau v would stretch a stiff body)."""
-        x = self.X + u.reshape(-1, 2)
         vel = v.reshape(-1, 2)
-        c = self._centroid(x)
-        d = x - c
-        vc = self._centroid(vel)
-        J = np.column_stack([-d[:, 1], d[:, 0]])
-        omega = self._mdot(J, vel - vc) / self._polar(d)
-        ca, sa = np.cos(omega * tau), np.sin(omega * tau)
-        moved = c + vc * tau + d @ np.array([[ca, sa], [-sa, ca]])
+        c, d, vc, omega = weighted_rigid_fit(self.X + u.reshape(-1, 2), vel, self._mdot,
+                                             self._centroid)
+        moved = c + vc * tau + d @ rotation(omega * tau).T
         # the deformation rate not explained by the rigid motion, to first order
-        rest = vel - vc - omega * J
+        rest = vel - vc - omega * perp(d)
         return (moved + tau * rest - self.X).ravel()
 
     @property
@@ -414,13 +411,7 @@ class DeformableParticle:
     def rigid_fit_rows(self, points: np.ndarray) -> np.ndarray:
         """(3, n_dofs): least-squares rigid motion (U, V, Omega) about the centroid of
         the interface velocity, as a functional on the solid dof vector."""
-        d = points - self.center
-        n = len(points)
-        phi = np.zeros((2 * n, 3))
-        phi[0::2, 0] = 1.0
-        phi[1::2, 1] = 1.0
-        phi[0::2, 2] = -d[:, 1]
-        phi[1::2, 2] = d[:, 0]
+        phi = rigid_modes(points, self.center)
         fit = np.linalg.solve(phi.T @ phi, phi.T)  # (3, 2n) on loop-ordered values
         rows = np.zeros((3, self.X.size))
         dofs = (2 * self.loop_nodes[:, None] + np.arange(2)[None, :]).ravel()

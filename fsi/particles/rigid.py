@@ -26,18 +26,8 @@ from typing import Any
 import numpy as np
 
 import geometries
+from fsi.geometry.kinematics import rigid_velocity, rotation
 from fsi.particles.protocols import ParticleRow, RigidBody
-
-
-def rigid_velocity(mode: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.ndarray:
-    """Velocity (n, 2) at ``points`` of the rigid motion (U, V, Omega) about ``center``."""
-    d = points - center
-    return np.column_stack([mode[0] - mode[2] * d[:, 1], mode[1] + mode[2] * d[:, 0]])
-
-
-def rotation(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
 
 
 @dataclass(eq=False)

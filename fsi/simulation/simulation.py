@@ -42,6 +42,7 @@ from fsi.coupling.schemes import (
 )
 from fsi.fluid.stokes import StokesSolver, loop_flux, loop_length
 from fsi.geometry import layout
+from fsi.geometry.kinematics import rigid_modes
 from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
 from fsi.particles import contact, models
 from fsi.particles.protocols import Deformable, Particle, RigidBody
@@ -399,7 +400,7 @@ class Simulation:
         at, inertia = 0, np.inf
         for k, p in zip(self.flexible_idx, self.flexible, strict=True):
             n = 2 * len(loops[k])
-            phi = stability.rigid_modes(loops[k], p.center)
+            phi = rigid_modes(loops[k], p.center)
             inertia = min(inertia, stability.inertia_time(R[at:at + n, at:at + n], phi,
                                                           p.mass, p.inertia))
             at += n

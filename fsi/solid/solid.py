@@ -38,6 +38,7 @@ import numpy as np
 import ufl
 from petsc4py import PETSc
 
+from fsi.geometry.kinematics import perp_interleaved, rigid_modes
 from fsi.runtime.linalg import SolverAborted, SolverError, check, mumps_lu
 from fsi.runtime.petsc_options import OptionsScope, OptionValue, merged
 from fsi.solid import materials
@@ -102,14 +103,6 @@ class _RigidFit:
     def rates(self, v: np.ndarray) -> np.ndarray:
         """(U, V, Omega) of the M-weighted rigid fit of the velocity v: G^-1 Phi^T M v."""
         return (self.MPhi.T @ v) / self.G
-
-
-def _perp(a: np.ndarray) -> np.ndarray:
-    """J a: every node's vector of the interleaved dof array ``a`` (n, ...) turned by
-    +90 degrees."""
-    out = np.empty_like(a)
-    out[0::2], out[1::2] = -a[1::2], a[0::2]
-    return out
 
 
 @dataclass
@@ -296,10 +289,8 @@ class Solid:
         d[0::2] -= c[0]
         d[1::2] -= c[1]
         Md = Mx - self._Me @ c
-        Phi = np.zeros((x.size, 3))
-        Phi[0::2, 0] = Phi[1::2, 1] = 1.0
-        Phi[:, 2] = _perp(d)
-        MPhi = np.column_stack([self._Me, _perp(Md)])
+        Phi = rigid_modes(x.reshape(-1, 2), c)
+        MPhi = np.column_stack([self._Me, perp_interleaved(Md)])
         return _RigidFit(Phi, MPhi, np.array([self.mass, self.mass, float(d @ Md)]))
 
     def _fit_damped(self) -> bool:
@@ -327,8 +318,8 @@ class Solid:
         alpha = float(self.alpha.value)
         q = fit.rates(v)
         Mw = self._mult(v) - fit.MPhi @ q
-        Vt = dvdu * fit.MPhi.T + q[2] * _perp(fit.MPhi).T
-        Vt[2] -= _perp(Mw)
+        Vt = dvdu * fit.MPhi.T + q[2] * perp_interleaved(fit.MPhi).T
+        Vt[2] -= perp_interleaved(Mw)
         return alpha * fit.MPhi, Vt / fit.G[:, None], -alpha * float(q[2])
 
     # ------------------------------------------------------------------ SNES
