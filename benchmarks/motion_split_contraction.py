@@ -25,8 +25,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_fibre import PAPER, load_case  # noqa: E402
 
-from fsi.coupling import schemes as coupling  # noqa: E402
 from fsi.coupling import stability
+from fsi.coupling.motion_split import MotionSplit  # noqa: E402
+from fsi.coupling.strong import pack, unpack  # noqa: E402
 from fsi.fluid.stokes import edge_pattern  # noqa: E402
 from fsi.simulation.simulation import Simulation  # noqa: E402
 
@@ -69,41 +70,42 @@ def measured_contraction(sim: Simulation) -> None:
     """|H(x* + e0) - H(x*)| / |e0| on the next step, e0 = x0 - x* (x0 the iteration's
     start, x* its converged point), with and without the Gauss-Seidel term."""
     sch = sim.scheme
-    assert isinstance(sch, coupling.MotionSplit)
+    assert isinstance(sch, MotionSplit)
     cap: dict = {}
     orig = sch.evaluate
 
-    def spy(step, modes, geometric, vh, v1):  # type: ignore[no-untyped-def]
-        if "step" not in cap:
-            cap.update(step=step, modes=modes, geometric=geometric,
-                       snaps=[p.snapshot() for p in sch.solids])
+    def spy(context, vh, v1):  # type: ignore[no-untyped-def]
+        if "context" not in cap:
+            cap.update(context=context, snaps=[p.snapshot() for p in sch.solids])
         cap["x"] = (vh, v1)
-        return orig(step, modes, geometric, vh, v1)
+        return orig(context, vh, v1)
 
     sch.evaluate = spy  # type: ignore[method-assign]
     sim.advance(sim.prepare())
     sch.evaluate = orig  # type: ignore[method-assign]
-    step, snaps = cap["step"], cap["snaps"]
+    context, snaps = cap["context"], cap["snaps"]
+    step = context.step
     sizes = [2 * len(step.loops[k]) for k in sch.idx]
 
     def H(x: np.ndarray) -> np.ndarray:
         for p, sn in zip(sch.solids, snaps, strict=True):
             p.restore(sn)
-        vh, v1 = coupling._unpack(x, sizes)
-        return coupling._pack(*orig(step, cap["modes"], cap["geometric"], vh, v1))
+        vh, v1 = unpack(x, sizes)
+        new = orig(context, vh, v1)
+        return pack(new.half, new.full)
 
     for p, sn in zip(sch.solids, snaps, strict=True):
         p.restore(sn)
     v_now = [p.loop_velocity() for p in sch.solids]
-    x = coupling._pack(*cap["x"])
-    e0 = coupling._pack(v_now, v_now) - x
-    cross = sch._cross
+    x = pack(*cap["x"])
+    e0 = pack(v_now, v_now) - x
+    cross = sch.cross
     for label, c in (("with the Gauss-Seidel term", cross),
                      ("without it", [np.zeros_like(z) for z in cross])):
-        sch._cross = c
+        sch.cross = c
         ratio = np.linalg.norm(H(x + e0) - H(x)) / np.linalg.norm(e0)
         print(f"  measured |H(x* + e0) - H(x*)| / |e0| {label}: {ratio:.4f}")
-    sch._cross = cross
+    sch.cross = cross
 
 
 def main() -> None:

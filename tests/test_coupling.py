@@ -12,9 +12,8 @@ import pytest
 
 from fsi.app.runner import run_case
 from fsi.config import case as case_mod
-from fsi.coupling.schemes import wrench
 from fsi.fluid.stokes import StokesSolver
-from fsi.geometry.kinematics import rotation
+from fsi.geometry.kinematics import rotation, wrench
 from fsi.io import plots
 from fsi.mesh.remesh import MeshSizes, Remesher
 from fsi.particles.protocols import InterfaceLoads

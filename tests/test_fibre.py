@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fsi.config import case as case_mod
-from fsi.coupling.schemes import wrench
+from fsi.geometry.kinematics import wrench
 from fsi.simulation.simulation import Simulation
 
 from conftest import load_case, run_to_end

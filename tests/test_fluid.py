@@ -10,7 +10,8 @@ import pytest
 import ufl
 
 import geometries
-from fsi.fluid.stokes import StokesSolver, total_force_torque
+from fsi.fluid.stokes import StokesSolver
+from fsi.geometry.kinematics import total_force_torque
 from fsi.mesh.remesh import MeshSizes, Remesher
 from fsi.physics import flows
 

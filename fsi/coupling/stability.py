@@ -1,4 +1,4 @@
-"""The explicit scheme's stable time step (paper §3.3, :class:`fsi.coupling.schemes.Explicit`).
+"""The explicit scheme's stable time step (paper §3.3, :class:`fsi.coupling.explicit.Explicit`).
 
 The explicit scheme gives each solid the fluid's nodal forces at t_n, f = f0 - R_f v_n
 (v_n the loop velocities, R_f the fluid's resistance on the loop dofs: the Stokes
@@ -34,10 +34,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from fsi.fluid.stokes import StokesSolver
+from fsi.particles.protocols import Deformable
 
 SAFE_X = 1.37  # every mode is stable for x below this, at any y (the minimum is 1.3727)
 CHUNK = 64  # unit-velocity right-hand sides per multi-right-hand-side Stokes solve
@@ -45,6 +47,18 @@ CHUNK = 64  # unit-velocity right-hand sides per multi-right-hand-side Stokes so
 # a particle's response to unit loads on its loop dofs over a time tau: the mass and
 # stiffness (Z^T M Z, Z^T K Z) of the fields Z = (M + tau^2 K)^-1 B
 Response = Callable[[float], list[tuple[np.ndarray, np.ndarray]]]
+
+
+@runtime_checkable
+class RespondsToHeldLoads(Deformable, Protocol):
+    """What the stable-step estimate needs of a deformable particle."""
+
+    def interface_response(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """The solid's answer to unit loads on its loop dofs (order of
+        ``loop_velocity().ravel()``) held over a time ~tau: with Z = (M + tau^2 K)^-1 E
+        (M its mass, K its tangent stiffness, E the loop dofs' unit columns), the mass
+        and stiffness of those fields, Z^T M Z and Z^T K Z (4n x 4n)."""
+        ...
 
 
 def resistance(fluid: StokesSolver, idx: list[int], loops: list[np.ndarray]) -> np.ndarray:

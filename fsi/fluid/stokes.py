@@ -530,14 +530,6 @@ class StokesSolver:
             setattr(self, name, None)
 
 
-def total_force_torque(
-    forces: np.ndarray, points: np.ndarray, center: np.ndarray
-) -> tuple[np.ndarray, float]:
-    """Net force (2,) and torque about ``center`` of nodal forces at ``points``."""
-    d = points - center
-    return forces.sum(axis=0), float(np.sum(d[:, 0] * forces[:, 1] - d[:, 1] * forces[:, 0]))
-
-
 # 3-point Gauss-Legendre on [0, 1]: exact for the cubic integrand of a quadratic edge
 _GAUSS = (np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)]),
           np.array([5.0, 8.0, 5.0]) / 18.0)

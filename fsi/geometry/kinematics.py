@@ -1,7 +1,7 @@
 """Planar rigid-body kinematics, written once: the rotation matrix, the perpendicular,
 the velocity field of a rigid motion, the rigid-mode matrix, rigid fits of a velocity
 field (equal weights or an inner product such as the mass matrix's) and the Procrustes
-turn between two point sets.
+turn between two point sets, and the resultant (force and torque) of nodal forces.
 
 Points are (n, 2) arrays; an *interleaved* array holds x and y per node, (2n, ...).
 A rigid motion is ``(U, V, Omega)``: a translation and an angular velocity about a
@@ -102,3 +102,16 @@ def turned_operator(Z: np.ndarray, angle: float) -> np.ndarray:
     Zr = Z.reshape(n, 2, n, 2)
     R = np.array([[c, -s], [s, c]])
     return np.einsum("ia,manb,jb->minj", R, Zr, R).reshape(Z.shape)
+
+
+def total_force_torque(forces: np.ndarray, points: np.ndarray, center: np.ndarray
+                       ) -> tuple[np.ndarray, float]:
+    """Net force (2,) and torque about ``center`` of nodal forces (n, 2) at ``points``."""
+    d = points - center
+    return forces.sum(axis=0), float(np.sum(d[:, 0] * forces[:, 1] - d[:, 1] * forces[:, 0]))
+
+
+def wrench(forces: np.ndarray, points: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """(Fx, Fy, torque about ``center``) of nodal forces (n, 2) at ``points``."""
+    F, T = total_force_torque(forces, points, center)
+    return np.array([F[0], F[1], T])

@@ -8,7 +8,7 @@ A particle is coupled to the fluid in one of two ways, named by its ``coupling``
   a surface velocity of its own (a swimmer) and may have prescribed velocities.
 - ``"deformable"`` (:class:`Deformable`): a solid with nodes on its interface loop. It
   takes nodal forces or a prescribed interface motion per Bathe substep and returns
-  its interface velocities or reactions (:mod:`fsi.coupling.schemes` chooses which).
+  its interface velocities or reactions (:mod:`fsi.coupling` chooses which).
 
 Everything else (its boundary loop, state, output row, checkpoint) is common. The
 coupler and the runner talk to particles only through these methods; a new particle
@@ -30,8 +30,9 @@ import geometries
 class InterfaceLoads:
     """Nodal forces on the interface loop (2n, 2) at t + dt/2 and t + dt, and an optional
     implicit rigid-mode load (the fluid's resistance, strong coupling's load split):
-    ``rigid_modes`` as made by :meth:`Deformable.rigid_mode_load`, at the loop
-    velocities ``v_ref`` (half, full) the explicit forces are for."""
+    ``rigid_modes`` as made by the particle's ``rigid_mode_load``
+    (:class:`fsi.coupling.contracts.StronglyCoupled`), at the loop velocities ``v_ref``
+    (half, full) the explicit forces are for."""
 
     half: np.ndarray
     full: np.ndarray
@@ -174,7 +175,11 @@ class RigidBody(Particle, Protocol):
 
 
 class Deformable(Particle, Protocol):
-    """A solid meshed on its own reference configuration, coupled at its loop nodes."""
+    """A solid meshed on its own reference configuration, coupled at its loop nodes:
+    what every coupling scheme uses. What one scheme needs beyond it is a protocol of
+    that scheme's (:mod:`fsi.coupling.contracts`: the strong splits' rigid-mode fit,
+    the load split's implicit rigid-mode force, the motion split's interface maps;
+    :mod:`fsi.coupling.stability`: the explicit stable step's interface response)."""
 
     youngs_modulus: float  # Pa, the stiffness scale that chooses the coupling split
 
@@ -189,17 +194,6 @@ class Deformable(Particle, Protocol):
 
     def at_rest(self) -> bool: ...
 
-    def loop_impedance(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The reactions on the loop per unit loop velocity over a step dt, the interior
-        free (each 4n x 4n [N s/m^2], order of ``loop_velocity().ravel()``): the Bathe
-        substeps' Dirichlet-to-Neumann maps Z_hh, Z_1h, Z_11, dr_h = Z_hh dv_h,
-        dr_1 = Z_1h dv_h + Z_11 dv_1 (the motion split's Robin impedance)."""
-        ...
-
-    def set_rigid_velocity(self, q: np.ndarray) -> None:
-        """Velocity field of the rigid motion (U, V, Omega) about the centroid."""
-        ...
-
     def snapshot(self) -> Any:
         """The state at t, to :meth:`restore` for another try of the step."""
         ...
@@ -209,26 +203,4 @@ class Deformable(Particle, Protocol):
     def step(self, dt: float, loads: InterfaceLoads | None = None,
              motion: InterfaceMotion | None = None) -> InterfaceStep:
         """One Bathe step under ``loads`` or with the interface ``motion``."""
-        ...
-
-    def interface_response(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """The solid's answer to unit loads on its loop dofs (order of
-        ``loop_velocity().ravel()``) held over a time ~tau: with Z = (M + tau^2 K)^-1 E
-        (M its mass, K its tangent stiffness, E the loop dofs' unit columns), the mass
-        and stiffness of those fields, Z^T M Z and Z^T K Z (4n x 4n). For the explicit
-        scheme's stable step (:mod:`fsi.coupling.stability`)."""
-        ...
-
-    def rigid_mode_load(self, mode_forces: np.ndarray, points: np.ndarray) -> Any:
-        """The implicit rigid-mode load of :class:`InterfaceLoads` from the nodal forces
-        (3, 2n, 2) of the unit rigid modes on this mesh's loop ``points``."""
-        ...
-
-    def rigid_rates(self, load: Any, v: np.ndarray) -> np.ndarray:
-        """(U, V, Omega): the least-squares rigid fit of loop velocities ``v`` under
-        ``load``'s fit (the functional the implicit load uses)."""
-        ...
-
-    def rigid_mode_force(self, load: Any, dv: np.ndarray) -> np.ndarray:
-        """Loop forces of the implicit load for a change ``dv`` of loop velocities."""
         ...

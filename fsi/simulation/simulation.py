@@ -9,7 +9,7 @@ Per step, on the configuration at t_n (:meth:`Simulation.run`):
      mode (the resistance A): F_rigid(v) = F0 + A v (:meth:`Simulation.prepare`);
   4. the state at t_n is recorded (:meth:`Simulation.record`);
   5. rigid bodies advance implicitly (:class:`fsi.particles.rigid.RigidIntegrator`), deformable
-     particles by the case's coupling scheme (:mod:`fsi.coupling.schemes`): explicit (§3.3)
+     particles by the case's coupling scheme (:mod:`fsi.coupling`): explicit (§3.3)
      or strong (load or motion split) (:meth:`Simulation.advance`).
 
 The coupler knows particles only through the protocols of :mod:`fsi.particles.protocols`.
@@ -28,21 +28,21 @@ import numpy as np
 
 from fsi.config.case import Case, with_mesh_sizes
 from fsi.coupling import stability
-from fsi.coupling.schemes import (
+from fsi.coupling.contracts import (
     CouplingDiverged,
     CouplingResult,
     CouplingScheme,
-    Explicit,
-    LoadSplit,
-    MotionSplit,
     StepInput,
-    StrongScheme,
-    mode_problems,
-    wrench,
+    require,
 )
+from fsi.coupling.explicit import Explicit
+from fsi.coupling.load_split import LoadSplit
+from fsi.coupling.motion_split import MotionSplit
+from fsi.coupling.rigid_modes import mode_problems
+from fsi.coupling.strong import StrongScheme
 from fsi.fluid.stokes import StokesSolver, loop_flux, loop_length
 from fsi.geometry import layout
-from fsi.geometry.kinematics import rigid_modes
+from fsi.geometry.kinematics import rigid_modes, wrench
 from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
 from fsi.particles import contact, models
 from fsi.particles.protocols import Deformable, Particle, RigidBody
@@ -405,8 +405,11 @@ class Simulation:
                                                           p.mass, p.inertia))
             at += n
 
+        responding = require(self.flexible, stability.RespondsToHeldLoads,
+                             "explicit stable-step estimate")
+
         def response(tau: float) -> list[tuple[np.ndarray, np.ndarray]]:
-            return [p.interface_response(tau) for p in self.flexible]
+            return [p.interface_response(tau) for p in responding]
 
         dt = stability.stable_step(R, response)
         run_dt = self.case.time.dt

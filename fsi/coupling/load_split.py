@@ -1,0 +1,83 @@
+"""The load split of the strong coupling: the solid takes the fluid's load, the fluid
+the solid's velocities (stiff or heavy particles, 4 mu / (E dt) < 1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsi.coupling.contracts import LoadCoupled
+from fsi.coupling.strong import Iterate, StepContext, StrongScheme
+from fsi.particles.protocols import Deformable, InterfaceLoads
+
+
+@dataclass(frozen=True)
+class LoadIterate(Iterate):
+    """A load-split pass: the fluid's forces at the iterate (every particle, half and
+    full) and the solids' own loop velocities (half, full; ``half`` and ``full`` are
+    those as the fluid takes them on the t_n mesh)."""
+
+    fluid: tuple[list[np.ndarray], list[np.ndarray]]
+    solid: tuple[list[np.ndarray], list[np.ndarray]]
+
+
+class LoadSplit(StrongScheme):
+    """The solid takes the fluid load at the iterate's velocities plus, implicit in its
+    Newton solve, its own rigid-mode resistance (rank 3); the fluid takes the solid's
+    velocities.
+
+    The iterate is the interface velocity on the t_n mesh (what the fluid takes); the
+    solid's substep velocities come back through :meth:`Transfer.solid_to_mesh`, so the
+    secant velocities of a turning stiff body never reach the fluid as a dilation."""
+
+    name = "load"
+    contract = LoadCoupled
+    solids: list[LoadCoupled]  # type: ignore[assignment]
+
+    def initial(self, p: Deformable, forces: np.ndarray) -> None:
+        p.initialize(forces)  # a(0) from the fluid load at the current velocity
+
+    def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
+                 ) -> LoadIterate:
+        step, modes, geometric = context.step, context.modes, context.geometric
+        vel_h, vel_1 = list(step.base), list(step.base)
+        for j, k in enumerate(self.idx):
+            vel_h[k], vel_1[k] = vh[j], v1[j]
+        fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
+        new_h, new_1, solid_h, solid_1 = [], [], [], []
+        for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
+            c = step.contact_load(j)  # contact, explicit
+            # the implicit part acts on the rigid rates only, which the two frames share
+            loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]) + c,
+                                   f1[k] + geometric(j, 1.0, v1[j]) + c,
+                                   modes.loads[j], (vh[j], v1[j]))
+            x0, v0 = p.loop_points(), p.loop_velocity()
+            res = p.step(step.dt, loads)
+            solid_h.append(res.v_half)
+            solid_1.append(res.v_full)
+            a, b = context.transfer.solid_to_mesh(x0, v0, res.v_half, res.v_full,
+                                                  p.loop_points())
+            new_h.append(a)
+            new_1.append(b)
+        return LoadIterate(new_h, new_1, (fh, f1), (solid_h, solid_1))
+
+    def received(self, context: StepContext, j: int, k: int,
+                 x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        assert isinstance(new, LoadIterate)
+        p, geometric = self.solids[j], context.geometric
+        fh, f1 = new.fluid
+        vh, v1 = x
+        load = geometric.now.loads[j]
+        applied_1 = f1[k] + geometric(j, 1.0, v1[j]) + p.rigid_mode_force(
+            load, new.full[j] - v1[j])
+        applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.rigid_mode_force(
+            load, new.half[j] - vh[j])
+        solid_h, solid_1 = new.solid
+        return applied_h, applied_1, solid_h[j], solid_1[j]
+
+    def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
+                   ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        assert isinstance(new, LoadIterate)
+        return list(new.solid[1]), list(x[1])

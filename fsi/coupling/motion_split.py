@@ -1,0 +1,139 @@
+"""The motion split of the strong coupling: the solid takes the interface motion and
+returns its reaction, which the fluid, its interfaces free, takes as the interface force
+(soft particles, 4 mu / (E dt) > 1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fsi.coupling.contracts import MotionCoupled, StepInput
+from fsi.coupling.rigid_modes import RigidModes
+from fsi.coupling.strong import Iterate, StepContext, StrongScheme
+from fsi.geometry.kinematics import turned_operator
+from fsi.particles.protocols import Deformable, InterfaceMotion
+
+
+@dataclass(frozen=True)
+class MotionIterate(Iterate):
+    """A motion-split pass: the load the fluid had to supply at t + dt/2, the solids'
+    reactions at t + dt, and the (half, full) loop velocities each solid took."""
+
+    need_half: list[np.ndarray]
+    reaction_full: list[np.ndarray]
+    solid: list[tuple[np.ndarray, np.ndarray]]
+
+
+class MotionSplit(StrongScheme):
+    """The solid takes the iterate's interface motion and returns its reaction; the
+    fluid (interfaces free, its second factorisation) takes that as the interface
+    force. Soft particles: the fluid's resistance 4 mu / dt to any interface mode
+    dwarfs the solid's E, which would amplify every mode in the load split.
+
+    The fluid's interface condition is Robin, f + Z v = r(v*) + Z v* with v* the iterate,
+    so Z cancels at the fixed point, and Z the solid's own answer to a loop velocity:
+    its first substep's Dirichlet-to-Neumann map (:meth:`Deformable.loop_impedance`),
+    kept between the points of each interface edge (the fluid matrix's room). It carries
+    the inertia of the whole body, interior included, to the loop. Without it a heavy
+    particle's inertia, which the fluid (Neumann) does not see, is handed back each
+    iteration with the gain ~4 m/(R dt) on its rigid and long bending modes; with the
+    lumped mass of the loop nodes alone (4 m_i/dt: 9 % of the paper fibre's mass) the
+    linearised iteration's spectral radius is 0.53, with the edge-kept map 0.033. The
+    second substep's reaction also depends on the half-step velocity (Z_1h): the fluid
+    solves the half step first and hands the second substep r_1 + Z_1h (v_h - v_h*)
+    (block Gauss-Seidel; without it the half step's error comes back in the full step's
+    at O(1)). The iterate is the interface velocity on the t_n mesh; the solid takes it
+    through :meth:`Transfer.from_mesh`."""
+
+    name = "motion"
+    contract = MotionCoupled
+    solids: list[MotionCoupled]  # type: ignore[assignment]
+
+    def __init__(self, *args: Any, refresh: int = 1, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # the maps are computed every `refresh` steps (and when dt changes) and turned
+        # with each solid's rigid fit between (coupling.impedance_every)
+        self.refresh = refresh
+        self._maps: list[list[np.ndarray]] | None = None  # per solid (Z_hh, Z_1h)
+        self._maps_dt = 0.0
+        self._maps_angle: list[float] = []
+        self._age = 0  # steps the kept maps have served
+        self.cross: list[np.ndarray] = []  # this step's turned Z_1h per solid (before())
+
+    def before(self, step: StepInput, modes: RigidModes) -> None:
+        if self._maps is None or self._age >= self.refresh or step.dt != self._maps_dt:
+            # (Z_hh, Z_1h): the half step's map factorised with the fluid, the second
+            # substep's dependence on the half step (Z_11 is not needed)
+            self._maps = [list(p.loop_impedance(step.dt)[:2]) for p in self.solids]
+            self._maps_dt, self._age = step.dt, 0
+            self._maps_angle = [float(p.angle) for p in self.solids]
+        self._age += 1
+        imp = [[turned_operator(z, p.angle - a) for z in maps] for p, a, maps in
+               zip(self.solids, self._maps_angle, self._maps, strict=True)]
+        self.fluid.factor_free(self.idx, [z[0] for z in imp])
+        self.cross = [z[1] for z in imp]
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The strong scheme's, and the kept Dirichlet-to-Neumann maps."""
+        out = super().checkpoint()
+        # kept only if the next step may use them (refresh 1: it computes its own)
+        out["maps"] = None if self._maps is None or self.refresh == 1 else {
+            "maps": [m for maps in self._maps for m in maps], "dt": self._maps_dt,
+            "angle": list(self._maps_angle), "age": self._age}
+        return out
+
+    def restore_checkpoint(self, state: dict[str, Any]) -> None:
+        super().restore_checkpoint(state)
+        kept = state.get("maps")
+        if kept is None:
+            self._maps = None
+            return
+        flat = [np.array(m) for m in kept["maps"]]
+        self._maps = [flat[i : i + 2] for i in range(0, len(flat), 2)]
+        self._maps_dt, self._age = float(kept["dt"]), int(kept["age"])
+        self._maps_angle = [float(a) for a in kept["angle"]]
+
+    def initial(self, p: Deformable, forces: np.ndarray) -> None:
+        # soft particle: the load's local imbalance at release relaxes on the viscous
+        # time mu/E, not through inertia; an a(0) balancing it (M a = imbalance, M tiny)
+        # would hand the whole imbalance to the first substep again: start from a(0) = 0
+        p.initialize(None)
+
+    def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
+                 ) -> MotionIterate:
+        step, geometric = context.step, context.geometric
+        need_h, need_1, react, solid = [], [], [], []
+        for j, p in enumerate(self.solids):
+            sh, s1 = context.transfer.from_mesh(j, vh[j], v1[j])
+            solid.append((sh, s1))
+            res = p.step(step.dt, motion=InterfaceMotion(sh, s1))
+            assert res.reactions is not None
+            rh, r1 = res.reactions
+            react.append(r1)
+            # the fluid on this mesh must supply the reaction less the extrapolated
+            # geometric change and the contact load (explicit)
+            c = step.contact_load(j)
+            need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
+            need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
+        [new_h] = self.fluid.solve_free([(step.base, True, need_h)], reference=[list(vh)])
+        # the second substep's reaction at the fluid's new half-step velocity (block
+        # Gauss-Seidel: the half-step error would otherwise come back in it at ~O(1))
+        need_1 = [n1 + (z @ (a - b).ravel()).reshape(-1, 2)
+                  for n1, z, a, b in zip(need_1, self.cross, new_h, vh, strict=True)]
+        [new_1] = self.fluid.solve_free([(step.base, True, need_1)], reference=[list(v1)])
+        return MotionIterate(new_h, new_1, need_h, react, solid)
+
+    def received(self, context: StepContext, j: int, k: int,
+                 x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        assert isinstance(new, MotionIterate)
+        vh = x[0]
+        return (new.need_half[j] + context.geometric(j, 0.5, vh[j]), new.reaction_full[j],
+                new.solid[j][0], new.solid[j][1])
+
+    def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
+                   ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        assert isinstance(new, MotionIterate)
+        return [s[1] for s in new.solid], list(new.full)
