@@ -11,7 +11,7 @@ import pytest
 
 from fsi.config import case as case_mod
 from fsi.config import schema
-from fsi.config.case import Case, Particle, Solver
+from fsi.config.case import Case, ParticleSpec, Solver
 
 DOC = Path(__file__).parents[1] / "docs" / "case-format.md"
 
@@ -50,7 +50,7 @@ def test_defaults_satisfy_their_own_declaration():
 
 
 def test_range_messages_come_from_the_declaration():
-    spec = {f.name: f.metadata["spec"] for f in dataclasses.fields(Particle)}
+    spec = {f.name: f.metadata["spec"] for f in dataclasses.fields(ParticleSpec)}
     assert spec["poisson_ratio"].lt == 0.5 and spec["poisson_ratio"].le is None
     with pytest.raises(case_mod.CaseError, match=r"must be < 0.5 \(the incompressible"):
         schema.check("f", "particles[0].poisson_ratio", 0.5, spec["poisson_ratio"])

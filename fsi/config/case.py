@@ -27,7 +27,7 @@ from fsi.physics import flows
 
 __all__ = [
     "Case", "CaseError", "Channel", "Contact", "Coupling", "Flow", "Mesh", "Output",
-    "Particle", "Solver", "Time", "apply_override", "from_dict", "load", "parse_override",
+    "ParticleSpec", "Solver", "Time", "apply_override", "from_dict", "load", "parse_override",
     "resolve_mesh", "to_toml", "with_mesh_sizes",
 ]
 
@@ -64,7 +64,7 @@ class Channel:
 
 
 @dataclass
-class Particle:
+class ParticleSpec:
     shape: str = option(
         "ellipse", help="outline, a file in geometries/", choices=_shapes,
         doc="`fiber` is a stadium: a rectangle with semicircular ends")
@@ -315,7 +315,7 @@ class Solver:
 class Case:
     flow: Flow = section(Flow)
     channel: Channel = section(Channel)
-    particles: list[Particle] = section(Particle, many=True)
+    particles: list[ParticleSpec] = section(ParticleSpec, many=True)
     time: Time = section(Time)
     coupling: Coupling = section(Coupling)
     mesh: Mesh = section(Mesh)
@@ -351,7 +351,7 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
         raise fail(src, "particles", parts, "need at least one [[particles]] table")
     for i, p in enumerate(parts):
         label = f"particles[{i}]"
-        part = schema.build(src, Particle, p, label)
+        part = schema.build(src, ParticleSpec, p, label)
         if part.curvature != 0.0:
             if part.model != "svk":
                 raise fail(src, f"{label}.curvature", part.curvature,

@@ -29,7 +29,7 @@ from petsc4py import PETSc
 
 from fsi.geometry.matching import match_points
 from fsi.mesh import remesh
-from fsi.physics.flows import Flow
+from fsi.physics.flows import BackgroundFlow
 from fsi.runtime.linalg import SolverError, check, mumps_lu
 from fsi.runtime.petsc_options import OptionsScope, OptionValue, merged
 from fsi.runtime.timings import Timings
@@ -72,7 +72,7 @@ class StokesSolver:
     def __init__(
         self,
         comm: MPI.Intracomm,
-        flow: Flow,
+        flow: BackgroundFlow,
         timings: Timings | None = None,
         body_force: Callable[[np.ndarray], np.ndarray] | None = None,
         prefix: str = "fsi_stokes_",

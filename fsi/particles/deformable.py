@@ -170,7 +170,7 @@ class DeformableParticle:
                      for sgn in (1.0, -1.0)]
 
     @classmethod
-    def from_case(cls, p: case_mod.Particle, mesh: case_mod.Mesh, prefix: str = "fsi_svk_",
+    def from_case(cls, p: case_mod.ParticleSpec, mesh: case_mod.Mesh, prefix: str = "fsi_svk_",
                   petsc_options: Mapping[str, OptionValue] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> DeformableParticle:
         law = materials.make_law(p.law, p.youngs_modulus, p.poisson_ratio, p.plane)

@@ -61,10 +61,11 @@ class Poiseuille:
         return self.pressure_gradient * (x_outlet - x[0])
 
 
-Flow = DoubleCouette | Poiseuille
+BackgroundFlow = DoubleCouette | Poiseuille
 
 
-def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float) -> Flow:
+def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float
+         ) -> BackgroundFlow:
     """The background flow named in the case file."""
     h = 0.5 * height
     if kind == "double_couette":
