@@ -28,7 +28,7 @@ from test_fibre import PAPER, load_case  # noqa: E402
 from fsi.coupling import stability
 from fsi.coupling.motion_split import MotionSplit  # noqa: E402
 from fsi.coupling.strong import pack, unpack  # noqa: E402
-from fsi.fluid.stokes import edge_pattern  # noqa: E402
+from fsi.fluid.interface import edge_pattern  # noqa: E402
 from fsi.simulation.simulation import Simulation  # noqa: E402
 
 

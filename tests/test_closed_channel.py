@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.fluid.stokes import loop_flux, loop_length
+from fsi.fluid.interface import loop_flux, loop_length
 from fsi.io.output import read_timeseries
 from fsi.simulation.simulation import Simulation
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.fluid.stokes import edge_pattern
+from fsi.fluid.interface import edge_pattern
 from fsi.particles.deformable import DeformableParticle
 from fsi.particles.protocols import InterfaceMotion
 from fsi.solid.materials import make_law

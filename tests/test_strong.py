@@ -12,7 +12,7 @@ import pytest
 from fsi.app.runner import run_case
 from fsi.config import case as case_mod
 from fsi.coupling.rigid_modes import mode_problems
-from fsi.fluid.stokes import loop_flux, loop_length
+from fsi.fluid.interface import loop_flux, loop_length
 from fsi.geometry.kinematics import wrench
 from fsi.io import plots
 from fsi.simulation.simulation import Simulation

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 
 from mpi4py import MPI
 
@@ -27,43 +26,16 @@ import ufl
 from dolfinx.fem import IntegralType
 from petsc4py import PETSc
 
-from fsi.geometry.matching import match_points
+from fsi.fluid.interface import InterfaceDofs, edge_pattern
 from fsi.mesh import remesh
 from fsi.physics.flows import BackgroundFlow
-from fsi.runtime.linalg import SolverError, check, mumps_lu
+from fsi.runtime.linalg import mumps_lu, solve_columns
 from fsi.runtime.petsc_options import OptionsScope, OptionValue, merged
 from fsi.runtime.timings import Timings
 
 
 def sym_grad(u: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
     return ufl.sym(ufl.grad(u))
-
-
-def edge_pattern(n: int) -> np.ndarray:
-    """(n, n) bool: the points of a closed quadratic loop (vertex, midside, vertex, ...)
-    that share an edge, where the Stokes matrix couples their dofs: a vertex with its
-    two midside and two vertex neighbours, a midside point with its edge's vertices."""
-    pattern = np.eye(n, dtype=bool)
-    i = np.arange(n)
-    for step in (1, 2):
-        keep = i % 2 == 0 if step == 2 else np.ones(n, bool)
-        pattern[i[keep], (i[keep] + step) % n] = True
-        pattern[i[keep], (i[keep] - step) % n] = True
-    return pattern
-
-
-@dataclass
-class InterfaceDofs:
-    """Local W dofs of one particle's interface, per velocity component.
-
-    ``dofs[c]`` are W-local dof indices, ``point[c]`` the index into the
-    particle's loop of the node each dof sits on, ``owned[c]`` marks owned dofs.
-    """
-
-    dofs: list[np.ndarray]
-    point: list[np.ndarray]
-    owned: list[np.ndarray]
-    n_points: int
 
 
 class StokesSolver:
@@ -232,7 +204,9 @@ class StokesSolver:
             corner = np.nonzero((np.abs(gx[gdm[:, :3].ravel(), 0] - x1) < tol)
                                 & (np.abs(gx[gdm[:, :3].ravel(), 1] + h) < tol))[0]
             pin.append(np.unique(pd.ravel()[corner]))
-        self.interfaces = [self._interface(k, loop) for k, loop in enumerate(loops)]
+        self.interfaces = [InterfaceDofs.find(self.comm, k, loop, self.vel_dofs, self.vel_xy,
+                                             self.n_owned)
+                           for k, loop in enumerate(loops)]
         self._wall_bc = np.concatenate(wall_dofs).astype(np.int32)
         self._pin = pin
         self.ksp_free: PETSc.KSP | None = None
@@ -269,21 +243,6 @@ class StokesSolver:
             self.b_body.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         self.timings.add("assembly", (t1 - t0) + (t2 - t1) + (t3 - t2))
         self.timings.add("factorization", t4 - t3)
-
-    def _interface(self, k: int, loop: np.ndarray) -> InterfaceDofs:
-        """Particle k's interface dofs: the velocity dofs that sit on its loop points."""
-        dofs, point, owned = [], [], []
-        for c in range(2):
-            iq, ir = match_points(self.vel_xy[c], loop)
-            dofs_w = self.vel_dofs[c][iq]
-            dofs.append(dofs_w)
-            point.append(ir)
-            owned.append(dofs_w < self.n_owned)
-        n_found = self.comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
-        if n_found != len(loop):
-            raise SolverError(
-                f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
-        return InterfaceDofs(dofs, point, owned, len(loop))
 
     # ------------------------------------------------------------------ solves
     def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray,
@@ -324,51 +283,6 @@ class StokesSolver:
         arr[bc] = g[bc]
         out[:] = arr
 
-    def _solve_columns(self, ksp: PETSc.KSP, m: int, fill: Callable[[int, np.ndarray], None],
-                       what: str) -> np.ndarray:
-        """One multi-right-hand-side solve on ``ksp``: ``fill(j, column)`` writes the
-        owned entries of right-hand side j; returns the solutions (owned, one column
-        each)."""
-        t0 = time.perf_counter()
-        n_loc, n_glob = self.b.getLocalSize(), self.b.getSize()
-        B = PETSc.Mat().createDense(((n_loc, n_glob), (PETSc.DECIDE, m)),
-                                    comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
-        B.setUp()
-        barr = B.getDenseArray()
-        for j in range(m):
-            fill(j, barr[:, j])
-        B.assemble()
-        X = B.duplicate()
-        t1 = time.perf_counter()
-        if m == 1:
-            bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
-            ksp.solve(bv, xv)
-            B.restoreDenseColumnVec(0)
-            X.restoreDenseColumnVec(0)
-        else:
-            ksp.matSolve(B, X)
-        check(ksp, what)
-        t2 = time.perf_counter()
-        xarr = X.getDenseArray().copy()
-        B.destroy()
-        X.destroy()
-        self.timings.add("solves", t2 - t1)
-        self.timings.add("transfer", t1 - t0)
-        return xarr
-
-    def _gather(self, arr: np.ndarray, particles: list[int]) -> list[np.ndarray]:
-        """Values of an owned dof array at each listed particle's loop points (n, 2),
-        summed over ranks (every interface dof is owned by one rank)."""
-        out = []
-        for k in particles:
-            itf = self.interfaces[k]
-            v = np.zeros((itf.n_points, 2))
-            for c in range(2):
-                own = itf.owned[c]
-                np.add.at(v[:, c], itf.point[c][own], arr[itf.dofs[c][own]])
-            out.append(self.comm.allreduce(v, op=MPI.SUM))
-        return out
-
     def solve(self, velocities: list[np.ndarray | None], walls: bool = True) -> list[np.ndarray]:
         """Solve with interface velocities (per particle, (n_points, 2) or None = 0).
 
@@ -388,8 +302,9 @@ class StokesSolver:
         (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
         """
         assert self.ksp is not None
-        xarr = self._solve_columns(
-            self.ksp, len(problems), lambda j, col: self._rhs(*problems[j], col), "Stokes solve")
+        xarr = solve_columns(self.comm, self.ksp, self.b, len(problems),
+                             lambda j, col: self._rhs(*problems[j], col), "Stokes solve",
+                             self.timings)
         t0 = time.perf_counter()
         if keep:
             self.kept = xarr
@@ -413,7 +328,7 @@ class StokesSolver:
         self.K.mult(xv, self.r)
         if self.b_body is not None:
             self.r.axpy(-1.0, self.b_body)
-        return self._gather(-self.r.array_r, list(range(len(self.interfaces))))
+        return [itf.gather(self.comm, -self.r.array_r) for itf in self.interfaces]
 
     def dissipation(self) -> float:
         """Viscous dissipation rate of ``self.x``, int 2 mu eps : eps [W/m]."""
@@ -462,7 +377,7 @@ class StokesSolver:
                 Zs = np.where(np.kron(edge_pattern(itf.n_points), np.ones((2, 2), bool)),
                               0.5 * (Z + Z.T), 0.0)
                 self._robin.append(Zs)
-                gdof = self._global_loop_dofs(itf).ravel()
+                gdof = itf.global_dofs(self.comm, imap).ravel()
                 for c in range(2):
                     own = itf.owned[c]
                     for row, i in zip(gdof[2 * itf.point[c][own] + c], itf.point[c][own],
@@ -477,16 +392,6 @@ class StokesSolver:
         self.ksp_free = mumps_lu(self.comm, K_free, self.prefix + "free_",
                                  "Stokes, free interfaces")
         self.timings.add("factorization", time.perf_counter() - t0)
-
-    def _global_loop_dofs(self, itf: InterfaceDofs) -> np.ndarray:
-        """(n, 2) global W dof of each loop point and component (from every rank)."""
-        g = np.full((itf.n_points, 2), -1, dtype=np.int64)
-        imap = self.W.dofmap.index_map
-        for c in range(2):
-            g[itf.point[c], c] = imap.local_to_global(itf.dofs[c].astype(np.int32))
-        self.comm.Allreduce(MPI.IN_PLACE, g, op=MPI.MAX)
-        assert g.min() >= 0, "a loop point without a fluid dof"
-        return g
 
     def solve_free(
         self, problems: list[tuple[list[np.ndarray | None], bool, list[np.ndarray]]],
@@ -515,10 +420,11 @@ class StokesSolver:
                     own = itf.owned[c]
                     col[itf.dofs[c][own]] += zv[itf.point[c][own], c]
         assert self.ksp_free is not None
-        xarr = self._solve_columns(self.ksp_free, len(problems), fill,
-                                   "Stokes solve (free interfaces)")
+        xarr = solve_columns(self.comm, self.ksp_free, self.b, len(problems), fill,
+                             "Stokes solve (free interfaces)", self.timings)
         t0 = time.perf_counter()
-        out = [self._gather(xarr[:, j], self.free) for j in range(len(problems))]
+        out = [[self.interfaces[k].gather(self.comm, xarr[:, j]) for k in self.free]
+               for j in range(len(problems))]
         self.timings.add("transfer", time.perf_counter() - t0)
         return out
 
@@ -530,37 +436,3 @@ class StokesSolver:
             setattr(self, name, None)
 
 
-# 3-point Gauss-Legendre on [0, 1]: exact for the cubic integrand of a quadratic edge
-_GAUSS = (np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)]),
-          np.array([5.0, 8.0, 5.0]) / 18.0)
-
-
-def _edges(points: np.ndarray, values: np.ndarray
-           ) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """(weight, dx/dxi, value) at the Gauss points of every quadratic edge of the
-    closed loop ``points`` (vertex, midside, vertex, ...; (2n, 2)), ``values`` (2n, 2)
-    at its nodes."""
-    a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
-    va, vm, vb = values[0::2], values[1::2], np.roll(values[0::2], -1, axis=0)
-    out = []
-    for xi, w in zip(*_GAUSS, strict=True):
-        dx = (4 * xi - 3) * a + (4 - 8 * xi) * m + (4 * xi - 1) * b
-        v = (1 - xi) * (1 - 2 * xi) * va + 4 * xi * (1 - xi) * vm + xi * (2 * xi - 1) * vb
-        out.append((float(w), dx, v))
-    return out
-
-
-def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
-    """Net outward flux int v . n ds [m^2/s] of nodal velocities (2n, 2) through the
-    closed counter-clockwise loop of quadratic edges through ``points`` (the fluid's
-    interface, exactly): the rate at which a particle's area changes. The P2-P1
-    continuity equations sum to it, so a Dirichlet solve can satisfy them all only
-    when the boundary data's fluxes add up to zero."""
-    return sum(w * float(np.sum(v[:, 0] * dx[:, 1] - v[:, 1] * dx[:, 0]))
-               for w, dx, v in _edges(points, velocity))
-
-
-def loop_length(points: np.ndarray) -> float:
-    """Length [m] of the closed loop of quadratic edges through ``points``."""
-    return sum(w * float(np.linalg.norm(dx, axis=1).sum())
-               for w, dx, _ in _edges(points, points))

@@ -1,10 +1,17 @@
-"""Direct solves with MUMPS: factorise once, check KSP and INFOG(1) every time."""
+"""Direct solves with MUMPS: factorise once, check KSP and INFOG(1) every time; many
+right-hand sides in one solve."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 from mpi4py import MPI
 
+import numpy as np
 from petsc4py import PETSc
+
+from fsi.runtime.timings import Timings
 
 
 class SolverError(RuntimeError):
@@ -39,3 +46,38 @@ def check(ksp: PETSc.KSP, what: str) -> None:
     info = ksp.getPC().getFactorMatrix().getMumpsInfog(1)
     if not ksp.is_converged or info < 0:
         raise SolverError(f"{what} failed: KSP reason {reason}, INFOG(1) = {info}")
+
+
+def solve_columns(comm: MPI.Comm, ksp: PETSc.KSP, like: PETSc.Vec, m: int,
+                  fill: Callable[[int, np.ndarray], None], what: str, timings: Timings
+                  ) -> np.ndarray:
+    """One multi-right-hand-side solve on ``ksp`` (vectors laid out as ``like``):
+    ``fill(j, column)`` writes the owned entries of right-hand side j; returns the
+    solutions (owned, one column each). Times "solves" and, for the rest, "transfer"."""
+    t0 = time.perf_counter()
+    n_loc, n_glob = like.getLocalSize(), like.getSize()
+    B = PETSc.Mat().createDense(((n_loc, n_glob), (PETSc.DECIDE, m)),
+                                comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+    B.setUp()
+    barr = B.getDenseArray()
+    for j in range(m):
+        fill(j, barr[:, j])
+    B.assemble()
+    X = B.duplicate()
+    t1 = time.perf_counter()
+    if m == 1:
+        bv, xv = B.getDenseColumnVec(0), X.getDenseColumnVec(0)
+        ksp.solve(bv, xv)
+        B.restoreDenseColumnVec(0)
+        X.restoreDenseColumnVec(0)
+    else:
+        ksp.matSolve(B, X)
+    check(ksp, what)
+    t2 = time.perf_counter()
+    xarr = X.getDenseArray().copy()
+    B.destroy()
+    X.destroy()
+    timings.add("solves", t2 - t1)
+    timings.add("transfer", t1 - t0)
+    return xarr
+

@@ -40,7 +40,8 @@ from fsi.coupling.load_split import LoadSplit
 from fsi.coupling.motion_split import MotionSplit
 from fsi.coupling.rigid_modes import mode_problems
 from fsi.coupling.strong import StrongScheme
-from fsi.fluid.stokes import StokesSolver, loop_flux, loop_length
+from fsi.fluid.interface import loop_flux, loop_length
+from fsi.fluid.stokes import StokesSolver
 from fsi.geometry import layout
 from fsi.geometry.kinematics import rigid_modes, wrench
 from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
@@ -86,7 +87,7 @@ class ClosedChannelFlux:
     pins its pressure at one dof, the corner (x1, -h)). A deformable particle whose
     interface velocity, the fluid's Dirichlet data, has a net outflow Q = int v . n ds
     (its area changes) gives the incompressible fluid a problem it cannot satisfy: its
-    continuity equations sum to Q (:func:`fsi.fluid.stokes.loop_flux`), and the one dropped at
+    continuity equations sum to Q (:func:`fsi.fluid.interface.loop_flux`), and the one dropped at
     the pin absorbs it, a mass source at that corner, while the particle feels the pin's
     pressure level rather than the one that would hold its area. Warns once when
     |Q| / (U P) > ``threshold`` (U the flow's velocity scale or the particle's own

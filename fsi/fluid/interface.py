@@ -1,0 +1,115 @@
+"""A particle's loop on the fluid mesh: the velocity dofs on its points
+(:class:`InterfaceDofs`), which of them an interface edge couples
+(:func:`edge_pattern`), and the loop's exact quadratic-edge quadrature
+(:func:`loop_flux`, :func:`loop_length`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mpi4py import MPI
+
+import dolfinx
+import numpy as np
+
+from fsi.geometry.matching import match_points
+from fsi.runtime.linalg import SolverError
+
+
+def edge_pattern(n: int) -> np.ndarray:
+    """(n, n) bool: the points of a closed quadratic loop (vertex, midside, vertex, ...)
+    that share an edge, where the Stokes matrix couples their dofs: a vertex with its
+    two midside and two vertex neighbours, a midside point with its edge's vertices."""
+    pattern = np.eye(n, dtype=bool)
+    i = np.arange(n)
+    for step in (1, 2):
+        keep = i % 2 == 0 if step == 2 else np.ones(n, bool)
+        pattern[i[keep], (i[keep] + step) % n] = True
+        pattern[i[keep], (i[keep] - step) % n] = True
+    return pattern
+
+
+@dataclass
+class InterfaceDofs:
+    """Local W dofs of one particle's interface, per velocity component.
+
+    ``dofs[c]`` are W-local dof indices, ``point[c]`` the index into the
+    particle's loop of the node each dof sits on, ``owned[c]`` marks owned dofs.
+    """
+
+    dofs: list[np.ndarray]
+    point: list[np.ndarray]
+    owned: list[np.ndarray]
+    n_points: int
+
+    @classmethod
+    def find(cls, comm: MPI.Comm, k: int, loop: np.ndarray, vel_dofs: list[np.ndarray],
+             vel_xy: list[np.ndarray], n_owned: int) -> InterfaceDofs:
+        """Particle k's interface dofs: the velocity dofs (``vel_dofs[c]`` at
+        ``vel_xy[c]``) that sit on its loop points."""
+        dofs, point, owned = [], [], []
+        for c in range(2):
+            iq, ir = match_points(vel_xy[c], loop)
+            dofs_w = vel_dofs[c][iq]
+            dofs.append(dofs_w)
+            point.append(ir)
+            owned.append(dofs_w < n_owned)
+        n_found = comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
+        if n_found != len(loop):
+            raise SolverError(
+                f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
+        return cls(dofs, point, owned, len(loop))
+
+    def gather(self, comm: MPI.Comm, arr: np.ndarray) -> np.ndarray:
+        """Values of an owned dof array at the loop points (n, 2), summed over ranks
+        (every interface dof is owned by one rank)."""
+        v = np.zeros((self.n_points, 2))
+        for c in range(2):
+            own = self.owned[c]
+            np.add.at(v[:, c], self.point[c][own], arr[self.dofs[c][own]])
+        return comm.allreduce(v, op=MPI.SUM)
+
+    def global_dofs(self, comm: MPI.Comm, imap: dolfinx.common.IndexMap) -> np.ndarray:
+        """(n, 2) global W dof of each loop point and component (from every rank)."""
+        g = np.full((self.n_points, 2), -1, dtype=np.int64)
+        for c in range(2):
+            g[self.point[c], c] = imap.local_to_global(self.dofs[c].astype(np.int32))
+        comm.Allreduce(MPI.IN_PLACE, g, op=MPI.MAX)
+        assert g.min() >= 0, "a loop point without a fluid dof"
+        return g
+
+
+# 3-point Gauss-Legendre on [0, 1]: exact for the cubic integrand of a quadratic edge
+_GAUSS = (np.array([0.5 - np.sqrt(0.15), 0.5, 0.5 + np.sqrt(0.15)]),
+          np.array([5.0, 8.0, 5.0]) / 18.0)
+
+
+def _edges(points: np.ndarray, values: np.ndarray
+           ) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(weight, dx/dxi, value) at the Gauss points of every quadratic edge of the
+    closed loop ``points`` (vertex, midside, vertex, ...; (2n, 2)), ``values`` (2n, 2)
+    at its nodes."""
+    a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
+    va, vm, vb = values[0::2], values[1::2], np.roll(values[0::2], -1, axis=0)
+    out = []
+    for xi, w in zip(*_GAUSS, strict=True):
+        dx = (4 * xi - 3) * a + (4 - 8 * xi) * m + (4 * xi - 1) * b
+        v = (1 - xi) * (1 - 2 * xi) * va + 4 * xi * (1 - xi) * vm + xi * (2 * xi - 1) * vb
+        out.append((float(w), dx, v))
+    return out
+
+
+def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
+    """Net outward flux int v . n ds [m^2/s] of nodal velocities (2n, 2) through the
+    closed counter-clockwise loop of quadratic edges through ``points`` (the fluid's
+    interface, exactly): the rate at which a particle's area changes. The P2-P1
+    continuity equations sum to it, so a Dirichlet solve can satisfy them all only
+    when the boundary data's fluxes add up to zero."""
+    return sum(w * float(np.sum(v[:, 0] * dx[:, 1] - v[:, 1] * dx[:, 0]))
+               for w, dx, v in _edges(points, velocity))
+
+
+def loop_length(points: np.ndarray) -> float:
+    """Length [m] of the closed loop of quadratic edges through ``points``."""
+    return sum(w * float(np.linalg.norm(dx, axis=1).sum())
+               for w, dx, _ in _edges(points, points))
