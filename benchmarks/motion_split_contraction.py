@@ -76,7 +76,7 @@ def measured_contraction(sim: Simulation) -> None:
 
     def spy(context, vh, v1):  # type: ignore[no-untyped-def]
         if "context" not in cap:
-            cap.update(context=context, snaps=[p.snapshot() for p in sch.solids])
+            cap.update(context=context, snaps=[p.checkpoint() for p in sch.solids])
         cap["x"] = (vh, v1)
         return orig(context, vh, v1)
 
@@ -89,13 +89,13 @@ def measured_contraction(sim: Simulation) -> None:
 
     def H(x: np.ndarray) -> np.ndarray:
         for p, sn in zip(sch.solids, snaps, strict=True):
-            p.restore(sn)
+            p.restore_checkpoint(sn)
         vh, v1 = unpack(x, sizes)
         new = orig(context, vh, v1)
         return pack(new.half, new.full)
 
     for p, sn in zip(sch.solids, snaps, strict=True):
-        p.restore(sn)
+        p.restore_checkpoint(sn)
     v_now = [p.loop_velocity() for p in sch.solids]
     x = pack(*cap["x"])
     e0 = pack(v_now, v_now) - x

@@ -44,10 +44,10 @@ def test_impedances_are_the_reactions_derivatives(beta: float):
         p.step(dt)  # a deformed, moving state
         Zhh, Z1h, Z11 = p.loop_impedance(dt)
         v0 = p.loop_velocity()
-        snap = p.snapshot()
+        snap = p.checkpoint()
 
         def reactions(dh: np.ndarray, d1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            p.restore(snap)
+            p.restore_checkpoint(snap)
             res = p.step(dt, motion=InterfaceMotion(v0 + dh.reshape(-1, 2),
                                                     v0 + d1.reshape(-1, 2)))
             assert res.reactions is not None

@@ -153,10 +153,12 @@ class SpringRing:
         return 0, 0
 
     def checkpoint(self) -> dict[str, Any]:
-        return {}
+        return {"u": self.u.copy(), "v": self.vel.copy(), "a": self.acc.copy(),
+                "initialized": self._initialized}
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
-        pass
+        self.u, self.vel, self.acc = state["u"].copy(), state["v"].copy(), state["a"].copy()
+        self._initialized = state["initialized"]
 
     def close(self) -> None:
         pass
@@ -172,13 +174,6 @@ class SpringRing:
 
     def at_rest(self) -> bool:
         return not np.any(self.vel)
-
-    def snapshot(self) -> tuple:
-        return self.u.copy(), self.vel.copy(), self.acc.copy(), self._initialized
-
-    def restore(self, snap: tuple) -> None:
-        self.u, self.vel, self.acc = snap[0].copy(), snap[1].copy(), snap[2].copy()
-        self._initialized = snap[3]
 
     def step(self, dt: float, loads: InterfaceLoads | None = None,
              motion: InterfaceMotion | None = None) -> InterfaceStep:

@@ -85,7 +85,7 @@ class StrongScheme(CouplingScheme):
         self._prev = modes
         self.before(step, modes)
         self._release(step, modes)
-        snaps = [p.snapshot() for p in self.solids]
+        start = [p.checkpoint() for p in self.solids]
         sizes = [2 * len(step.loops[k]) for k in self.idx]
         v_now = [p.loop_velocity() for p in self.solids]
         context = StepContext(step, modes, geometric,
@@ -95,8 +95,8 @@ class StrongScheme(CouplingScheme):
         scale = max(np.abs(x).max(), self.velocity_scale)
         for it in range(1, self.max_iterations + 1):
             vh, v1 = unpack(x, sizes)
-            for p, snap in zip(self.solids, snaps, strict=True):
-                p.restore(snap)
+            for p, state in zip(self.solids, start, strict=True):
+                p.restore_checkpoint(state)
             new = self.evaluate(context, vh, v1)
             hx = pack(new.half, new.full)
             # relative to the flow's velocity scale, or the particle's own motion

@@ -337,8 +337,9 @@ class DeformableParticle:
                 "angle": self._angle, "fit": self._fit}
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
-        self.restore(((state["u"], state["v"], state["a"], state["t"],
-                       bool(state["initialized"])), state["angle"], state["fit"]))
+        self.solver.set_state((state["u"], state["v"], state["a"], state["t"],
+                               bool(state["initialized"])))
+        self._angle, self._fit = state["angle"], state["fit"]
 
     def close(self) -> None:
         self.solver.destroy()
@@ -353,13 +354,6 @@ class DeformableParticle:
 
     def at_rest(self) -> bool:
         return not np.any(self.solver.v.x.array)
-
-    def snapshot(self) -> tuple:
-        return self.solver.state(), self._angle, self._fit
-
-    def restore(self, snap: tuple) -> None:
-        self.solver.set_state(snap[0])
-        self._angle, self._fit = snap[1], snap[2]
 
     def rigid_mode_load(self, mode_forces: np.ndarray, points: np.ndarray) -> _RigidModeLoad:
         F = np.column_stack([self.embed(m) for m in mode_forces])

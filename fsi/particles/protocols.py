@@ -136,7 +136,9 @@ class Particle(Protocol):
         ...
 
     def checkpoint(self) -> dict[str, Any]:
-        """Everything the particle needs to continue exactly (arrays and numbers)."""
+        """Everything the particle needs to continue exactly (arrays and numbers): what
+        a restart reads from disk and what a retaken step or coupling iteration starts
+        from again (:meth:`restore_checkpoint`)."""
         ...
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None: ...
@@ -193,12 +195,6 @@ class Deformable(Particle, Protocol):
         ...
 
     def at_rest(self) -> bool: ...
-
-    def snapshot(self) -> Any:
-        """The state at t, to :meth:`restore` for another try of the step."""
-        ...
-
-    def restore(self, snap: Any) -> None: ...
 
     def step(self, dt: float, loads: InterfaceLoads | None = None,
              motion: InterfaceMotion | None = None) -> InterfaceStep:

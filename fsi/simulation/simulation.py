@@ -556,7 +556,7 @@ class Simulation:
         them at t_n."""
         bodies, history, snaps = self._kept
         for p, snap in zip(self.flexible, snaps, strict=True):
-            p.restore(snap)
+            p.restore_checkpoint(snap)
         for b, state in zip(self.rigid, bodies, strict=True):
             b.restore_checkpoint(state)
         if self.integrator is not None:
@@ -600,7 +600,7 @@ class Simulation:
         t0 = time.perf_counter()
         self._kept = ([p.checkpoint() for p in self.rigid],
                       self.integrator.checkpoint() if self.integrator is not None else {},
-                      [p.snapshot() for p in self.flexible])
+                      [p.checkpoint() for p in self.flexible])
         # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
         # wrench sees the deformables at t_n too: action equals reaction)
         contact_loads = self._contact_loads()
