@@ -89,7 +89,7 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     parallel = run(tmp_path, f"{kind}-{model}", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
     # direct solvers everywhere, and the geometry handed to gmsh is snapped to 1e-5 of
-    # the mesh size so that round-off does not flip a mesh edge (Simulation._snap):
+    # the mesh size so that round-off does not flip a mesh edge (Domain.snap):
     # measured agreement is to the CSV's digits, torque to 2e-11 of its peak, also
     # with other MUMPS orderings (icntl_7 = 0, 2, 6) in place of the second rank
     compare(serial, parallel, f"{kind} {model}")

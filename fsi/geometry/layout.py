@@ -6,7 +6,7 @@ of a wall or of the window's ends. The case file checks the initial placement wi
 gap = mesh.size_near (:func:`fsi.config.case.from_dict`); the coupler checks every step's
 boundaries with gap = mesh.size_near / 2 and stops the run on the first problem.
 
-The coupler's :meth:`fsi.simulation.simulation.Simulation._check_geometry` calls it with
+The time loop's :meth:`fsi.simulation.domain.Domain.check` calls it with
 ``self_crossing=True, strides=(1, 2)`` (its loops alternate vertices and edge
 midpoints, so the polygon gmsh meshes, ``lp[0::2]``, is checked too) and turns
 ``found[0]`` into its stop message. The list is in the order of those checks: every

@@ -1,16 +1,17 @@
 """The time loop of one case (paper Fig. 3.2): remesh, fluid, transfer, particles, output.
 
 Per step, on the configuration at t_n (:meth:`Simulation.run`):
-  1. every particle's interface loop (rounded, :meth:`Simulation.loops`) is checked
-     and gmsh builds the fluid mesh around them (:mod:`fsi.mesh.remesh`);
+  1. every particle's interface loop (rounded, :class:`fsi.simulation.domain.Domain`) is
+     checked and gmsh builds the fluid mesh around them (:mod:`fsi.mesh.remesh`);
   2. one factorisation of the Stokes matrix on it (:mod:`fsi.fluid.stokes`);
   3. a solve with the walls moving and the deformable particles at their current
      surface velocity, the rigid bodies held still (F0), plus one solve per rigid
-     mode (the resistance A): F_rigid(v) = F0 + A v (:meth:`Simulation.prepare`);
+     mode (the resistance A): F_rigid(v) = F0 + A v (:mod:`fsi.simulation.loads`);
   4. the state at t_n is recorded (:meth:`Simulation.record`);
   5. rigid bodies advance implicitly (:class:`fsi.particles.rigid.RigidIntegrator`), deformable
      particles by the case's coupling scheme (:mod:`fsi.coupling.schemes`): explicit (§3.3)
-     or strong (load or motion split) (:meth:`Simulation.advance`).
+     or strong (load or motion split) (:meth:`Simulation.advance`), by the step size of
+     :class:`fsi.simulation.stepper.TimeStepper` (adaptive: retaken where its estimate says).
 
 The coupler knows particles only through the protocols of :mod:`fsi.particles.protocols`.
 """
@@ -20,30 +21,23 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any, NamedTuple, overload
+from typing import Any, overload
 
 from mpi4py import MPI
 
 import numpy as np
 
 from fsi.config.case import Case, with_mesh_sizes
-from fsi.coupling import stability
 from fsi.coupling.schemes import (
     CouplingDiverged,
     CouplingResult,
     CouplingScheme,
-    Explicit,
-    LoadSplit,
-    MotionSplit,
     StepInput,
     StrongScheme,
-    mode_problems,
     wrench,
 )
-from fsi.fluid.stokes import StokesSolver, loop_flux, loop_length
-from fsi.geometry import layout
-from fsi.geometry.kinematics import rigid_modes
-from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings, straighten
+from fsi.fluid.stokes import StokesSolver, loop_flux
+from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings
 from fsi.particles import contact, models
 from fsi.particles.protocols import Deformable, Particle, RigidBody
 from fsi.particles.rigid import RigidIntegrator
@@ -51,11 +45,42 @@ from fsi.physics import flows
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
 from fsi.runtime.petsc_options import merged
+from fsi.simulation import choice, diagnostics, scales, state
+from fsi.simulation import loads as fluid_loads
+from fsi.simulation.diagnostics import ClosedChannelFlux, SimulationStopped
+from fsi.simulation.domain import Domain
+from fsi.simulation.loads import FluidLoads
+from fsi.simulation.stable_step import stable_dt
+from fsi.simulation.stepper import Configuration, StepFailed, TimeStepper, local_error
 from fsi.solid.solid import Solid
 
+__all__ = ["ClosedChannelFlux", "FluidLoads", "Simulation", "SimulationStopped", "StepRecord",
+           "with_solver_defaults"]
 
-class SimulationStopped(RuntimeError):
-    """The run cannot continue (results so far are kept)."""
+class _Part[T]:
+    """An attribute of one of the simulation's parts, read and set through it (the
+    names other code reads: ``sim.t`` is ``sim.clock.t``)."""
+
+    def __init__(self, part: str) -> None:
+        self.part = part
+        self.name = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _Part[T]: ...
+
+    @overload
+    def __get__(self, obj: object, objtype: type | None = None) -> T: ...
+
+    def __get__(self, obj: object | None, objtype: type | None = None) -> T | _Part[T]:
+        if obj is None:
+            return self
+        return getattr(getattr(obj, self.part), self.name)  # type: ignore[no-any-return]
+
+    def __set__(self, obj: object, value: T) -> None:
+        setattr(getattr(obj, self.part), self.name, value)
 
 
 @dataclass
@@ -80,75 +105,6 @@ class StepRecord:
     dt: float = 0.0  # the step that ended at this time [s] (0: the first row)
 
 
-@dataclass
-class ClosedChannelFlux:
-    """The check of a closed channel (double Couette: every wall Dirichlet, so the fluid
-    pins its pressure at one dof, the corner (x1, -h)). A deformable particle whose
-    interface velocity, the fluid's Dirichlet data, has a net outflow Q = int v . n ds
-    (its area changes) gives the incompressible fluid a problem it cannot satisfy: its
-    continuity equations sum to Q (:func:`fsi.fluid.stokes.loop_flux`), and the one dropped at
-    the pin absorbs it, a mass source at that corner, while the particle feels the pin's
-    pressure level rather than the one that would hold its area. Warns once when
-    |Q| / (U P) > ``threshold`` (U the flow's velocity scale or the particle's own
-    speed, P its perimeter).
-
-    The default 1e-3 is above the flux the Bathe velocity of a turning particle has
-    without any area change (measured: up to 1.5e-4 for the stiff 37 GPa ellipse of the
-    bounded Couette tests at dt = 0.5 s, whose area changes by 1e-10) and below that of
-    the soft compressible particle whose area oscillation the pin drives unstable in
-    the explicit scheme (2.8e-3 at its second step, tests/test_closed_channel.py).
-
-    Only for couplings where the fluid takes the particle's velocity (explicit, load
-    split). The motion split solves the fluid with the interface free and the pressure
-    unpinned: the velocity it returns has no net flux (round-off), so the fluid holds
-    the particle's area (the soft ellipse of the test: within 2e-5 over 5 s)."""
-
-    velocity_scale: float
-    threshold: float = 1e-3
-    warned: bool = False
-
-    def __call__(self, t: float, loops: list[np.ndarray], velocities: list[np.ndarray],
-                 flexible: list[int], fluxes: list[float]) -> str | None:
-        """The warning, the first time a deformable particle's flux is over the threshold."""
-        if self.warned:
-            return None
-        for k in flexible:
-            scale = max(self.velocity_scale, float(np.abs(velocities[k]).max()))
-            rel = abs(fluxes[k]) / (scale * loop_length(loops[k]))
-            if rel > self.threshold:
-                self.warned = True
-                return (
-                    f"t = {t:g} s: particle {k}'s interface velocity has a net outflow "
-                    f"int v.n ds = {fluxes[k]:.3g} m^2/s, {rel:.2g} of velocity scale x "
-                    "perimeter: its area changes, which the incompressible fluid of this "
-                    "closed channel cannot take. The fluid puts the flux through its one "
-                    "pinned pressure dof, a mass source at the corner (x1, -h), and the "
-                    "particle feels that pin's pressure, not the one that would hold its "
-                    "area (the explicit scheme can drive its area oscillation unstable this "
-                    "way). Less of it: the strong coupling (coupling.scheme = 'strong'; "
-                    "with split 'motion' the fluid, its interface free and the pressure "
-                    "unpinned, holds the area at each step's configuration), a channel with "
-                    "an outlet (flow.kind = 'poiseuille'), a less compressible particle "
-                    "(law = 'neo_hookean', poisson_ratio near 0.5). timeseries.csv's "
-                    "interface_flux has each step's flux. (Said once.)")
-        return None
-
-
-class _StepFailed(Exception):
-    """A step failed and every particle is back at t_n; ``cause`` is why."""
-
-    def __init__(self, cause: Exception) -> None:
-        super().__init__(str(cause))
-        self.cause = cause
-
-
-class FluidLoads(NamedTuple):
-    """The fluid's loads at t_n on this step's mesh."""
-
-    forces: list[np.ndarray]  # nodal forces on every particle at the current velocities
-    F0: np.ndarray | None  # rigid bodies: wrench with them held still (3 per body)
-    A: np.ndarray | None  # and the resistance, F = F0 + A v
-
 
 def with_solver_defaults(case: Case) -> Case:
     """The case with its [solver] tables completed by the solvers' defaults (what a run
@@ -165,13 +121,24 @@ def with_solver_defaults(case: Case) -> Case:
 
 class Simulation:
     """A case being run: owns the remesher, the fluid solver, the particles and the
-    coupling scheme. ``particles`` (default: the case's, :func:`fsi.particles.models.make`) may
-    be any objects implementing :mod:`fsi.particles.protocols`'s protocols."""
+    coupling scheme; its clock and step sizes are ``clock``'s
+    (:class:`~fsi.simulation.stepper.TimeStepper`), its window and loops ``domain``'s
+    (:class:`~fsi.simulation.domain.Domain`). ``particles`` (default: the case's,
+    :func:`fsi.particles.models.make`) may be any objects implementing
+    :mod:`fsi.particles.protocols`'s protocols."""
+
+    t = _Part[float]("clock")
+    step_index = _Part[int]("clock")
+    dt_prev = _Part["float | None"]("clock")  # the last step taken [s]
+    dt_next = _Part[float]("clock")  # adaptive: the next step the controller asks for [s]
+    end = _Part[float]("clock")  # the run's end time (Simulation.run may change it)
+    rejected = _Part["list[tuple[float, str]]"]("clock")  # adaptive: (t_n, why) per retake
+    local_errors = _Part["list[float]"]("clock")  # adaptive: each accepted step's estimate
+    window_center = _Part[float]("domain")
 
     def __init__(self, case: Case, comm: MPI.Intracomm = MPI.COMM_WORLD,
                  particles: list[Particle] | None = None, guard: Guard | None = None) -> None:
         case = with_mesh_sizes(case)  # a Case built in Python may leave them at 0
-        self.case = case
         self.comm = comm
         self.guard = guard if guard is not None else Guard(comm, case.time.max_wall_per_step)
         self.timings = Timings()
@@ -179,7 +146,7 @@ class Simulation:
         self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
                                fl.max_speed)
         m = case.mesh
-        # mesh.curved = false is handled by straightening the loops (see loops())
+        # mesh.curved = false is handled by straightening the loops (Domain.loops)
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
         options = case.solver  # the case's [solver] tables
         self.fluid = StokesSolver(comm, self.flow, self.timings,
@@ -195,7 +162,14 @@ class Simulation:
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
         # [contact]: the repulsive force (None: model = "none", a close pair stops)
         self.contact = contact.from_case(case, [p.mass for p in self.particles])
-        self.scheme: CouplingScheme | None = self._scheme() if self.flexible else None
+        self.clock = TimeStepper(case.time, case.output)
+        self.domain = Domain(case.mesh, case.channel, self.contact)
+        self.case = case
+        self.scheme: CouplingScheme | None = (
+            choice.make_scheme(case.coupling, self.fluid, self.flexible, self.flexible_idx,
+                               self._velocity_scale(), self._iteration, self.guard.expired,
+                               self._softness)
+            if self.flexible else None)
         self.strong = isinstance(self.scheme, StrongScheme)
         self.split = self.scheme.name if self.strong else None  # type: ignore[union-attr]
         self.coupling_log: list[tuple[int, float]] = []  # (iterations, residual) per step
@@ -203,40 +177,27 @@ class Simulation:
         # strong coupling: called after every coupling iteration with (iteration,
         # residual), e.g. to report a slow step
         self.on_iteration: Callable[[int, float], None] | None = None
-        self.t = 0.0
-        self.step_index = 0
-        self.window_center = 0.0
         self.dt_stable: float | None = None  # the explicit scheme's stable step [s]
         self.inertia_time = np.inf  # min m/R of the deformable particles' rigid modes [s]
         # explicit, time.dt above dt_stable: whether time.dt's own modes are stable
         self.dt_stable_at_dt: bool | None = None
         self.loops_now: list[np.ndarray] = []
-        self.end = case.time.end  # the run's end time (Simulation.run may change it)
-        self.dt_prev: float | None = None  # the last step taken [s]
-        self.dt_next = case.time.dt  # adaptive: the next step the controller asks for [s]
-        self.rejected: list[tuple[float, str]] = []  # adaptive: (t_n, why) per retaken step
-        self.local_errors: list[float] = []  # adaptive: each accepted step's estimate
-        self._kept_dt_prev: float | None = None
-        self._kept: tuple = ([], {}, [])  # the state at t_n _advance started from
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
             if self.flow.dirichlet_outlet and self.flexible and self.split != "motion"
             else None)
 
-    def _scheme(self) -> CouplingScheme:
-        cp = self.case.coupling
-        if cp.scheme == "explicit":
-            return Explicit(self.fluid, self.flexible, self.flexible_idx)
-        name = self._split()
-        reuse = cp.reuse if cp.reuse >= 0 else (
-            2 if name == "load" else 4 if cp.impedance_every > 1 else 0)
-        args = (self.fluid, self.flexible, self.flexible_idx, cp.tolerance,
-                cp.max_iterations, reuse, self._velocity_scale(), self._iteration,
-                self.guard.expired)
-        if name == "motion":
-            return MotionSplit(*args, refresh=cp.impedance_every)
-        return LoadSplit(*args)
+    @property
+    def case(self) -> Case:
+        return self._case
+
+    @case.setter
+    def case(self, case: Case) -> None:
+        """A case (e.g. another time.dt) for the steps from now on."""
+        self._case = case
+        self.clock.time, self.clock.output = case.time, case.output
+        self.domain.mesh, self.domain.channel = case.mesh, case.channel
 
     def _solid_should_stop(self) -> bool:
         """The solid's Newton, replicated per rank, may stop only in a serial run."""
@@ -252,72 +213,18 @@ class Simulation:
         for p in self.particles:
             p.close()
 
-    # ------------------------------------------------------------------ geometry
-    @overload
-    def _snap(self, a: np.ndarray) -> np.ndarray: ...
-
-    @overload
-    def _snap(self, a: float) -> float: ...
-
-    def _snap(self, a: np.ndarray | float) -> np.ndarray | float:
-        """Round the geometry handed to gmsh to q = 1e-5 of the boundary mesh size.
-
-        gmsh's mesh is a discontinuous function of its input: a point moved by 2e-14 m
-        flipped an edge and changed a torque by 3e-8 (tests/test_mpi.py's case). Round-
-        off (serial vs MPI, another MUMPS ordering) moves the particles by up to 6e-16 m
-        in that case, so a rounded coordinate differs with probability ~6e-16 m / q
-        per coordinate and remesh: it happened within eight steps at the former
-        quantum of 1e-12 of the channel height; at q = 4e-9 m it is ~3e-4 per run of
-        that case (224 coordinates, nine meshes). The mesh boundary is then off the
-        particle by < q / 2 = 2e-9 m, against a straight-chord error h^2 / 8R ~ 1e-5 m."""
-        q = 1e-5 * self.case.mesh.size_near
-        return np.round(np.asarray(a) / q) * q
-
     def loops(self) -> list[np.ndarray]:
-        loops = [self._snap(p.loop_points()) for p in self.particles]
-        return loops if self.case.mesh.curved else [straighten(lp) for lp in loops]
-
-    def _window(self) -> tuple[float, float]:
-        if self.case.channel.follow:
-            self.window_center = float(self._snap(np.mean([p.center[0] for p in self.particles])))
-        half = 0.5 * self.case.channel.length
-        return self.window_center - half, self.window_center + half
-
-    def _check_geometry(self, loops: list[np.ndarray], x0: float, x1: float) -> None:
-        """Stop (cleanly) where no fluid mesh can be made (:func:`fsi.geometry.layout.problems`):
-        a boundary crossing itself (gmsh then never returns), or another particle, a
-        wall or the window's end closer than half of mesh.size_near."""
-        h, gap = 0.5 * self.case.channel.height, 0.5 * self.case.mesh.size_near
-        floor = gap if self.contact is None else self.contact.floor  # contact
-        found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2),
-                                contact_gap=floor)
-        if not found:
-            return
-        q, t = found[0], f"t = {self.t:g} s"
-        k = q.particles[-1]
-        x, y = q.point
-        if self.contact is not None and q.kind in ("too_close", "wall"):  # contact
-            raise SimulationStopped(contact.stop_message(q.kind, t, q.particles, floor))
-        raise SimulationStopped({
-            "self_crossing": f"{t}: particle {k}'s boundary crosses itself near "
-                             f"({x:.4g}, {y:.4g}) m: the solid has folded over (an element "
-                             "turned inside out), so no fluid mesh can be made. A finer "
-                             "solid mesh (mesh.solid_size), a smaller time.dt or "
-                             "particles.law = 'neo_hookean' (SVK softens under strong "
-                             "compression) may help",
-            "too_close": f"{t}: particles {q.particles[0]} and {k} are closer than "
-                         f"{gap:g} m (half of mesh.size_near); contact is not modelled",
-            "wall": f"{t}: particle {k} reached a wall (gap < {gap:g} m)",
-            "window": f"{t}: particle {k} left the channel window [{x0:g}, {x1:g}] m "
-                      "(use channel.follow = true for a long run)",
-        }[q.kind])
+        """Every particle's interface loop as gmsh gets it (:meth:`Domain.loops`)."""
+        return self.domain.loops(self.particles)
 
     # ------------------------------------------------------------------ one step
     def prepare(self) -> FluidLoads:
-        """Mesh and factorise at t_n; the nodal forces and the rigid bodies' F0, A."""
+        """Mesh and factorise at t_n; the nodal forces and the rigid bodies' F0, A
+        (:func:`fsi.simulation.loads.fluid_loads`); on the first mesh also the explicit
+        scheme's stable step (:func:`fsi.simulation.stable_step.stable_dt`)."""
         loops = self.loops()
-        x0, x1 = self._window()
-        self._check_geometry(loops, x0, x1)
+        x0, x1 = self.domain.window(self.particles)
+        self.domain.check(loops, x0, x1, self.t)
         try:
             mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
                                        self.timings)
@@ -325,56 +232,19 @@ class Simulation:
             raise SimulationStopped(f"t = {self.t:g} s: {err}") from err
         # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
         # (snapped like the geometry, so that round-off cannot change it)
-        datum = float(self._snap(np.mean([p.center[0] for p in self.particles])))
+        datum = float(self.domain.snap(np.mean([p.center[0] for p in self.particles])))
         self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
         self.loops_now = loops
-        # rigid bodies held still (but for a surface velocity of their own), deformable
-        # particles at their nodes' velocity; then one solve per rigid mode
-        vel = [self._held(k) for k in range(len(self.particles))]
-        problems = [(vel, True), *mode_problems(
-            ((i, self.particles[i]) for i in self.rigid_idx), loops)]
-        results = self.fluid.solve_many(problems, keep=True)
-        forces = results[0]
-        F0 = A = None
-        if self.rigid:
-            idx = self.rigid_idx
-            F0 = np.concatenate([self._wrench(forces[i], i) for i in idx])
-            A = np.column_stack([np.concatenate([self._wrench(fm[k], k) for k in idx])
-                                 for fm in results[1:]])
-            # nodal forces of the actual (current-velocity) flow, for the deformable ones
-            vr = np.concatenate([p.v for p in self.rigid])
-            for fm, w in zip(results[1:], vr, strict=True):
-                for k in range(len(forces)):
-                    forces[k] = forces[k] + w * fm[k]
+        loads = fluid_loads.fluid_loads(self.fluid, self.particles, self.rigid_idx, loops)
         if self.dt_stable is None:
-            self.dt_stable, self.inertia_time, self.dt_stable_at_dt = self._stable_dt()
-        return FluidLoads(forces, F0, A)
-
-    def _held(self, k: int) -> np.ndarray | None:
-        """Particle k's fluid Dirichlet data with the rigid bodies held still."""
-        p = self.particles[k]
-        if p.coupling == "rigid":
-            return p.surface_velocity(self.loops_now[k])  # type: ignore[attr-defined]
-        return p.loop_velocity()
-
-    def _moving(self, k: int) -> np.ndarray | None:
-        """Rigid body k's fluid Dirichlet data at its velocity; None for the others."""
-        p = self.particles[k]
-        if p.coupling != "rigid":
-            return None
-        lp = self.loops_now[k]
-        v = p.mode_velocity(p.v, lp)
-        slip = p.surface_velocity(lp)  # type: ignore[attr-defined]
-        return v if slip is None else v + slip
+            self.dt_stable, self.inertia_time, self.dt_stable_at_dt = stable_dt(
+                self.fluid, self.flexible_idx, self.flexible, loops, self.case.time.dt,
+                self.scheme is not None and not self.strong)
+        return loads
 
     def _dirichlet(self, k: int) -> np.ndarray:
         """Particle k's fluid Dirichlet data at its current velocity (loop order)."""
-        v = self._moving(k)
-        if v is not None:
-            return v
-        held = self._held(k)
-        assert held is not None
-        return held
+        return fluid_loads.dirichlet(self.particles[k], self.loops_now[k])
 
     def flux_warning(self, rec: StepRecord) -> str | None:
         """The closed channel's warning (:class:`ClosedChannelFlux`), once, or None."""
@@ -386,33 +256,6 @@ class Simulation:
 
     def _wrench(self, f: np.ndarray, k: int) -> np.ndarray:
         return wrench(f, self.loops_now[k], self.particles[k].center)
-
-    def _stable_dt(self) -> tuple[float, float, bool | None]:
-        """The explicit scheme's estimated stable step, the deformable particles' min
-        rigid-mode inertia time m/R, and (explicit scheme, time.dt above that step)
-        whether time.dt itself is stable, on this mesh (:mod:`fsi.coupling.stability`): the
-        fluid's resistance on their loop dofs (one Stokes solve per loop dof) against
-        each solid's response to loads held over a step."""
-        if not self.flexible:
-            return np.inf, np.inf, None
-        loops = self.loops_now
-        R = stability.resistance(self.fluid, self.flexible_idx, loops)
-        at, inertia = 0, np.inf
-        for k, p in zip(self.flexible_idx, self.flexible, strict=True):
-            n = 2 * len(loops[k])
-            phi = rigid_modes(loops[k], p.center)
-            inertia = min(inertia, stability.inertia_time(R[at:at + n, at:at + n], phi,
-                                                          p.mass, p.inertia))
-            at += n
-
-        def response(tau: float) -> list[tuple[np.ndarray, np.ndarray]]:
-            return [p.interface_response(tau) for p in self.flexible]
-
-        dt = stability.stable_step(R, response)
-        run_dt = self.case.time.dt
-        ok = (stability.stable_at(R, response, run_dt)
-              if self.scheme is not None and not self.strong and run_dt > dt else None)
-        return dt, inertia, ok
 
     def record(self, loads: FluidLoads) -> StepRecord:
         """The state at t_n with the hydrodynamic loads on it."""
@@ -441,186 +284,37 @@ class Simulation:
             dt=self.dt_prev or 0.0,
         )
 
-    def _dt(self) -> float:
-        """time.dt (adaptive: the controller's next step, landing on the field output
-        times), but the last step lands on time.end exactly (shorter if dt does not
-        divide it)."""
-        tm = self.case.time
-        dt = min(self.dt_next, tm.dt_max or np.inf) if tm.adaptive else tm.dt
-        interval = self.output_interval()
-        if interval > 0.0:
-            to = (np.floor(self.t / interval + 1e-9) + 1.0) * interval - self.t
-            if dt > to > 1e-9 * dt:
-                dt = to
-        left = self.end - self.t
-        return left if dt > left > 1e-9 * dt else dt
-
     def output_interval(self) -> float:
-        """Adaptive steps with field output: the field output times' spacing,
-        output.every x time.dt (what fixed steps of time.dt would give); else 0."""
-        out, tm = self.case.output, self.case.time
-        return out.every * tm.dt if tm.adaptive and out.fields and out.every > 0 else 0.0
+        """The field output times' spacing (:meth:`TimeStepper.output_interval`)."""
+        return self.clock.output_interval()
 
     def fields_due(self) -> bool:
-        """Whether the state at t_n is one the fields are written at (every
-        output.every steps; adaptive: at the output times)."""
-        every = self.case.output.every
-        if not self.case.output.fields or every <= 0:
-            return False
-        interval = self.output_interval()
-        if interval == 0.0:
-            return self.step_index % every == 0
-        k = round(self.t / interval)
-        return abs(self.t - k * interval) <= 1e-9 * interval
+        """Whether the fields are written at t_n (:meth:`TimeStepper.fields_due`)."""
+        return self.clock.fields_due()
 
     def advance(self, loads: FluidLoads) -> None:
         """t_n -> t_n+1: the rigid bodies (implicit), then the deformable particles by
-        the coupling scheme; a failed step leaves every particle at t_n. Adaptive
-        (time.adaptive): a step whose local error estimate (:meth:`local_error`) is
-        above time.tolerance, or whose solver or coupling fails, is taken again from
-        t_n on the same mesh, shorter (by 0.9 tol/err, within 0.1-0.9: the estimate
-        goes as dt where the meshes' noise or a release dominates it); the accepted one
-        sets the next step, 0.8 (tol/err)^(1/3) times it (the estimate's dt^3), within
-        0.2-2, not growing right after a retake. A step at time.dt_min is accepted
-        whatever its estimate."""
-        tm = self.case.time
-        if not tm.adaptive:
-            try:
-                self._advance(loads, self._dt())
-            except _StepFailed as failed:
-                raise self._stopped(failed.cause) from failed.cause
-            return
-        dt_min = tm.dt_min or tm.dt / 1000.0
-        retaken = False
-        while True:
-            dt = self._dt()
-            before = self._configuration()
-            logged = len(self.coupling_log)
-            scheme = self.scheme.checkpoint() if self.scheme is not None else {}
-            try:
-                self._advance(loads, dt)
-            except _StepFailed as failed:
-                if dt <= dt_min * (1.0 + 1e-9) or isinstance(
-                        failed.cause, SimulationStopped | StepAborted | SolverAborted):
-                    raise self._stopped(failed.cause) from failed.cause
-                self.dt_next = max(0.25 * dt, dt_min)
-                retaken = True
-                self._retried(scheme, logged, f"failed ({failed.cause})")
-                continue
-            err = self.local_error(before, dt)
-            ratio = tm.tolerance / max(err, 1e-300)
-            if err <= tm.tolerance or dt <= dt_min * (1.0 + 1e-9):
-                landed = dt < self.dt_next * (1.0 - 1e-9)  # shortened to land on a time
-                # the estimate's dt^3 for growth; none right after a retaken step
-                grow = 1.0 if retaken else 2.0
-                new = dt * min(grow, max(0.2, 0.8 * ratio ** (1.0 / 3.0)))
-                if landed:
-                    new = max(new, self.dt_next)
-                self.dt_next = min(max(new, dt_min), tm.dt_max or np.inf)
-                self.local_errors.append(err)
-                return
-            self._undo(dt)
-            # shrink as if the estimate went as dt (the mesh-to-mesh noise in the
-            # velocities and a velocity jump at a release do), not dt^3: one retake, not
-            # a string of them
-            self.dt_next = max(dt * min(0.9, max(0.1, 0.9 * ratio)), dt_min)
-            retaken = True
-            self._retried(scheme, logged, f"error estimate {err:.3g} > {tm.tolerance:g}")
+        the coupling scheme; a failed step leaves every particle at t_n and stops the
+        run. Adaptive (time.adaptive): the clock (:meth:`TimeStepper.advance`) retakes
+        a step shorter whose estimate (:func:`fsi.simulation.stepper.local_error`) is
+        over time.tolerance or whose solver or coupling fails."""
+        try:
+            self.clock.advance(_Step(self, loads))
+        except StepFailed as failed:
+            raise self._stopped(failed.cause) from failed.cause
 
-    def _retried(self, scheme: dict[str, Any], logged: int, why: str) -> None:
-        """A rejected adaptive step: the scheme's state and log back as at t_n."""
-        if self.scheme is not None:
-            self.scheme.restore_checkpoint(scheme)
-        del self.coupling_log[logged:]
-        self.rejected.append((self.t, why))
-
-    def _configuration(self) -> list[tuple[np.ndarray, float, np.ndarray, float]]:
-        """Each particle's (centre, angle, velocity, length) at t_n."""
+    def _configuration(self) -> list[Configuration]:
+        """Each particle's (centre, angle, velocity, length) now."""
         return [(p.center.copy(), float(p.angle), np.array(p.v, dtype=float),
                  float(p.shape.length))
                 for p in self.particles]
 
-    def _undo(self, dt: float) -> None:
-        """Back to t_n after a step taken and then rejected."""
-        self._restore_start()
-        self.t -= dt
-        self.dt_prev = self._kept_dt_prev
-        self.step_index -= 1
-
-    def _restore_start(self) -> None:
-        """Every particle and the rigid integrator's history as :meth:`_advance` found
-        them at t_n."""
-        bodies, history, snaps = self._kept
-        for p, snap in zip(self.flexible, snaps, strict=True):
-            p.restore(snap)
-        for b, state in zip(self.rigid, bodies, strict=True):
-            b.restore_checkpoint(state)
-        if self.integrator is not None:
-            self.integrator.restore_checkpoint(history)
-
-    def local_error(self, before: list, dt: float) -> float:
-        """The step's local error estimate, as a time shift of the trajectory over the
-        flow's time scale 1/gamma (gamma the velocity scale over the channel's half
-        height): the largest, over the particles, of gamma |e_q| / |v_mid|, e_q =
-        q_1 - q_0 - dt/2 (v_0 + v_1) the configuration's change against the trapezoidal
-        rule on the velocities at both ends, for the centre and the angle, |v_mid| the
-        mean of the two velocities (at least 0.01 gamma, times the length for the
-        centre). For the Bathe step, q_1 - q_0 = dt/3 (v_0 + v_h + v_1), so e_q is
-        dt/6 |2 v_h - v_0 - v_1|, about dt^3/24 times the third derivative of q: the
-        size of the step's own second-order error, from its velocities alone (the
-        accelerations carry more of the remeshing's noise). Over the velocity it is the
-        time by which the step puts the particle late or early: what an orbit's period
-        sums, which an angle error alone would weigh too little where the particle is
-        slow.
-
-        Not over the step's own motion (dt v): consecutive meshes' velocities differ by
-        their discretisation error, which enters e_q as dt/6 times that difference; over
-        dt v it would not fall with dt, and the step would shrink without end."""
+    def local_error(self, before: list[Configuration], dt: float) -> float:
+        """The step just taken's local error estimate from ``before``
+        (:func:`fsi.simulation.stepper.local_error`, gamma the velocity scale over the
+        channel's half height)."""
         gamma = self._velocity_scale() / (0.5 * self.case.channel.height)
-        err = 0.0
-        for p, (c, th, v, length) in zip(self.particles, before, strict=True):
-            v1 = np.asarray(p.v, dtype=float)
-            mid = 0.5 * (v + v1)
-            dc = p.center - c - dt * mid[:2]
-            dth = float(p.angle) - th - dt * mid[2]
-            speed = max(float(np.abs(mid[:2]).max()), 0.01 * gamma * length)
-            rate = max(abs(float(mid[2])), 0.01 * gamma)
-            err = max(err, gamma * float(np.abs(dc).max()) / speed, gamma * abs(dth) / rate)
-        return err
-
-    def _advance(self, loads: FluidLoads, dt: float) -> None:
-        """One step of dt from t_n (:meth:`advance`); a failure restores every particle
-        and raises :class:`_StepFailed`."""
-        self._kept_dt_prev = self.dt_prev
-        ratio = dt / self.dt_prev if self.dt_prev else 1.0
-        t0 = time.perf_counter()
-        self._kept = ([p.checkpoint() for p in self.rigid],
-                      self.integrator.checkpoint() if self.integrator is not None else {},
-                      [p.snapshot() for p in self.flexible])
-        # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
-        # wrench sees the deformables at t_n too: action equals reaction)
-        contact_loads = self._contact_loads()
-        if self.integrator is not None:
-            assert loads.F0 is not None and loads.A is not None
-            self.integrator.step(loads.F0, loads.A, dt, self.t, ratio,
-                                 self._contact_wrench())
-        if self.scheme is not None:
-            step = StepInput(self.t, dt, self.step_index, self.loops_now, loads.forces,
-                             [self._moving(k) for k in range(len(self.particles))],
-                             self.inertia_time, ratio, contact=contact_loads)
-            try:
-                result = self.scheme.advance(step)
-            except (SolverError, CouplingDiverged, SimulationStopped, StepAborted,
-                    np.linalg.LinAlgError) as err:
-                self._restore_start()  # a failed step leaves every particle at t_n
-                raise _StepFailed(err) from err
-            self.last_coupling = result
-            if result.iterations > 0:
-                self.coupling_log.append((result.iterations, result.residual))
-        self.timings.add("solid", time.perf_counter() - t0)
-        self.t += dt
-        self.dt_prev = dt
-        self.step_index += 1
+        return local_error(before, self._configuration(), dt, gamma)
 
     # ------------------------------------------------------------------ contact
     def _contact_wrench(self) -> contact.ContactWrench | None:
@@ -638,97 +332,41 @@ class Simulation:
         return self.contact.nodal_loads([p.loop_points() for p in self.particles],
                                         self.flexible_idx)
 
+    # ------------------------------------------------------------------ stops
     def _stopped(self, err: Exception) -> SimulationStopped:
-        if isinstance(err, SimulationStopped):
-            return err
-        if isinstance(err, StepAborted | SolverAborted):
-            return SimulationStopped(f"t = {self.t:g} s: {self.guard.reason()}")
-        if isinstance(err, CouplingDiverged):
-            return SimulationStopped(f"t = {self.t:g} s: {err}")
-        if self.strong:
-            hint = ""
-            if self.split == "load":
-                ratio = self._softness()
-                if ratio > 0.1:  # bending.toml at dt = 0.2 s: 0.92, the load split fails
-                    hint = (f", or coupling.split = \"motion\" (the load split is in use; "
-                            f"4 mu / (E dt) = {ratio:.2g}: a soft particle)")
-            return SimulationStopped(
-                f"t = {self.t:g} s: strongly coupled step failed: {err}; the particle "
-                f"is straining too far in one step: lower time.dt{hint}")
-        return SimulationStopped(
-            f"t = {self.t:g} s: explicit step failed: {err}; the explicit scheme's "
-            f"estimated stable step is {self.dt_stable:.3g} s: use coupling.scheme = "
-            "\"strong\" or a smaller time.dt")
-
-    def _split(self) -> str:
-        """Which side takes which interface condition (case key coupling.split).
-
-        "load": the solid takes the fluid's force, the fluid the solid's velocity, with
-        the particle's rigid-mode resistance implicit in the solid (stiff or heavy
-        particles). "motion": the solid takes the fluid's interface motion and returns
-        its reaction, which the fluid takes as the interface force (soft particles:
-        the fluid's resistance 4 mu / dt to any interface mode dwarfs the solid's E, so
-        the load split would amplify every mode by ~4 mu / (E dt)). "auto" picks
-        "motion" when 4 mu / (E dt) > 1 for some deformable particle.
-        """
-        cp = self.case.coupling
-        if cp.split != "auto":
-            return cp.split
-        return "motion" if self._softness() > 1.0 else "load"
+        """The stop for a failed step (:func:`fsi.simulation.diagnostics.stopped`)."""
+        return diagnostics.stopped(err, self.t, guard_reason=self.guard.reason,
+                                   strong=self.strong, split=self.split,
+                                   softness=self._softness, dt_stable=self.dt_stable)
 
     def _softness(self) -> float:
-        """max over the deformable particles of 4 mu / (E dt): the load split's gain on
-        an interface mode (:meth:`_split`)."""
-        mu, dt = self.case.flow.viscosity, self.case.time.dt
-        return max(4.0 * mu / (p.youngs_modulus * dt) for p in self.flexible)
+        """max over the deformable particles of 4 mu / (E dt) (:func:`scales.softness`)."""
+        return scales.softness(self.case.flow.viscosity, self.case.time.dt,
+                               (p.youngs_modulus for p in self.flexible))
 
     def _velocity_scale(self) -> float:
         """A flow velocity scale for relative residuals [m/s]."""
-        fl = self.case.flow
-        return max(fl.wall_speed if fl.kind == "double_couette" else fl.max_speed, 1e-30)
+        return scales.velocity_scale(self.case.flow)
 
+    # ------------------------------------------------------------------ restart
     def checkpoint(self) -> dict[str, Any]:
         """Everything the next step needs (taken at the start of a step, before its mesh):
-        see :mod:`fsi.simulation.checkpoint`."""
-        last = self.last_coupling
-        return {
-            "t": self.t, "step_index": self.step_index, "window_center": self.window_center,
-            "dt_prev": self.dt_prev,
-            "dt_next": self.dt_next,
-            "dt_stable": self.dt_stable,
-            "inertia_time": self.inertia_time,
-            "particles": [p.checkpoint() for p in self.particles],
-            "integrator": self.integrator.checkpoint() if self.integrator else {},
-            "scheme": self.scheme.checkpoint() if self.scheme else {},
-            # the runner reads the last entry only (the whole log would grow each step)
-            "coupling_log": [list(c) for c in self.coupling_log[-1:]],
-            "last_coupling": None if last is None else
-            {"iterations": last.iterations, "residual": last.residual, "work": last.work},
-        }
+        see :mod:`fsi.simulation.checkpoint` and :mod:`fsi.simulation.state`."""
+        own = state.LoopState(self.t, self.step_index, self.window_center, self.dt_prev,
+                              self.dt_next, self.dt_stable, self.inertia_time,
+                              self.coupling_log, self.last_coupling)
+        return state.checkpoint(own, self.particles, self.integrator, self.scheme)
 
-    def restore(self, state: dict[str, Any]) -> None:
+    def restore(self, saved: dict[str, Any]) -> None:
         """Continue from :meth:`checkpoint`'s state."""
-        self.t, self.step_index = float(state["t"]), int(state["step_index"])
-        self.window_center = float(state["window_center"])
-        self.dt_prev = None if state.get("dt_prev") is None else float(state["dt_prev"])
-        self.dt_next = float(state.get("dt_next", self.case.time.dt))
-        self.dt_stable = None if state["dt_stable"] is None else float(state["dt_stable"])
-        # a checkpoint of before the interface-mode estimate: dt_stable was 3 m/R
-        self.inertia_time = float(state.get("inertia_time", (
-            np.inf if self.dt_stable is None else self.dt_stable / 3.0)))
-        if len(state["particles"]) != len(self.particles):
-            raise ValueError("the checkpoint holds another number of particles")
-        for p, ps in zip(self.particles, state["particles"], strict=True):
-            p.restore_checkpoint(ps)
-        if self.integrator is not None:
-            self.integrator.restore_checkpoint(state["integrator"])
-        if self.scheme is not None:
-            self.scheme.restore_checkpoint(state["scheme"])
-        self.coupling_log = [(int(i), float(r)) for i, r in state["coupling_log"]]
-        last = state["last_coupling"]
-        self.last_coupling = None if last is None else CouplingResult(
-            int(last["iterations"]), float(last["residual"]), [float(w) for w in last["work"]])
+        own = state.restore(saved, self.case.time.dt, self.particles, self.integrator,
+                            self.scheme)
+        self.t, self.step_index, self.window_center = own.t, own.step_index, own.window_center
+        self.dt_prev, self.dt_next = own.dt_prev, own.dt_next
+        self.dt_stable, self.inertia_time = own.dt_stable, own.inertia_time
+        self.coupling_log, self.last_coupling = own.coupling_log, own.last_coupling
 
+    # ------------------------------------------------------------------ the loop
     def run(
         self,
         on_step: Callable[[StepRecord, Simulation], None] | None = None,
@@ -765,3 +403,73 @@ class Simulation:
         solves of :meth:`prepare` combined with the rigid velocities as weights."""
         weights = np.concatenate([[1.0], *[p.v for p in self.rigid]])
         self.fluid.combine(weights)
+
+@dataclass
+class _Step:
+    """One step of ``sim`` from t_n on its mesh (``loads``), as its clock drives it
+    (:class:`fsi.simulation.stepper.Step`)."""
+
+    sim: Simulation
+    loads: FluidLoads
+    before: list[Configuration] = field(default_factory=list)
+    logged: int = 0
+    scheme_state: dict[str, Any] = field(default_factory=dict)
+    kept: tuple = ([], {}, [])  # the particles' and integrator's state at t_n
+
+    def keep(self) -> None:
+        sim = self.sim
+        self.before = sim._configuration()
+        self.logged = len(sim.coupling_log)
+        self.scheme_state = sim.scheme.checkpoint() if sim.scheme is not None else {}
+
+    def take(self, dt: float) -> None:
+        """The rigid bodies (implicit), then the deformables by the coupling scheme; a
+        failure restores every particle and raises :class:`StepFailed`."""
+        sim, loads = self.sim, self.loads
+        ratio = dt / sim.dt_prev if sim.dt_prev else 1.0
+        t0 = time.perf_counter()
+        self.kept = ([p.checkpoint() for p in sim.rigid],
+                     sim.integrator.checkpoint() if sim.integrator is not None else {},
+                     [p.snapshot() for p in sim.flexible])
+        # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
+        # wrench sees the deformables at t_n too: action equals reaction)
+        contact_loads = sim._contact_loads()
+        if sim.integrator is not None:
+            assert loads.F0 is not None and loads.A is not None
+            sim.integrator.step(loads.F0, loads.A, dt, sim.t, ratio, sim._contact_wrench())
+        if sim.scheme is not None:
+            step = StepInput(sim.t, dt, sim.step_index, sim.loops_now, loads.forces,
+                             [fluid_loads.moving(p, lp)
+                              for p, lp in zip(sim.particles, sim.loops_now, strict=True)],
+                             sim.inertia_time, ratio, contact=contact_loads)
+            try:
+                result = sim.scheme.advance(step)
+            except (SolverError, CouplingDiverged, SimulationStopped, StepAborted,
+                    np.linalg.LinAlgError) as err:
+                self.undo()  # a failed step leaves every particle at t_n
+                raise StepFailed(err, retake=not isinstance(
+                    err, SimulationStopped | StepAborted | SolverAborted)) from err
+            sim.last_coupling = result
+            if result.iterations > 0:
+                sim.coupling_log.append((result.iterations, result.residual))
+        sim.timings.add("solid", time.perf_counter() - t0)
+
+    def error(self, dt: float) -> float:
+        return self.sim.local_error(self.before, dt)
+
+    def undo(self) -> None:
+        """Every particle and the rigid integrator's history as :meth:`take` found them."""
+        sim = self.sim
+        bodies, history, snaps = self.kept
+        for p, snap in zip(sim.flexible, snaps, strict=True):
+            p.restore(snap)
+        for b, saved in zip(sim.rigid, bodies, strict=True):
+            b.restore_checkpoint(saved)
+        if sim.integrator is not None:
+            sim.integrator.restore_checkpoint(history)
+
+    def forget(self) -> None:
+        sim = self.sim
+        if sim.scheme is not None:
+            sim.scheme.restore_checkpoint(self.scheme_state)
+        del sim.coupling_log[self.logged:]
