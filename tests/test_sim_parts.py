@@ -191,3 +191,72 @@ def test_loop_state_round_trip():
     assert (back.dt_prev, back.dt_next, back.inertia_time) == (None, 0.25, 0.01)
     with pytest.raises(ValueError, match="another number of particles"):
         state.restore(saved, 0.25, particles[:1], integrator, scheme)
+
+
+@dataclass
+class Body:
+    """A rigid body: rigid velocities of (U, V, Omega) about its centre, a slip."""
+
+    center: np.ndarray
+    v: np.ndarray
+    slip: float | None = None
+    coupling: str = "rigid"
+
+    def mode_velocity(self, mode: np.ndarray, points: np.ndarray) -> np.ndarray:
+        r = points - self.center
+        return np.c_[mode[0] - mode[2] * r[:, 1], mode[1] + mode[2] * r[:, 0]]
+
+    def surface_velocity(self, points: np.ndarray) -> np.ndarray | None:
+        return None if self.slip is None else np.full_like(points, self.slip)
+
+
+@dataclass
+class Soft:
+    velocity: np.ndarray
+    center: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    coupling: str = "deformable"
+
+    def loop_velocity(self) -> np.ndarray:
+        return self.velocity
+
+
+class LinearFluid:
+    """Nodal forces -3 x (the loop's Dirichlet velocity), plus (walls moving) a
+    uniform 0.5 on every loop: linear like Stokes."""
+
+    def solve_many(self, problems, keep):
+        assert keep
+        out = []
+        for vel, walls in problems:
+            out.append([(-3.0 * v if v is not None else np.zeros((8, 2)))
+                        + (0.5 if walls else 0.0) for v in vel])
+        return out
+
+
+def test_fluid_loads_are_the_flow_at_the_current_velocities():
+    """F0 + A v is the wrench of the flow with the bodies at their velocity v, and the
+    nodal forces are those of that flow, on the bodies and the deformables; the
+    Dirichlet data are each particle's (a body's slip included)."""
+    from fsi.coupling.schemes import wrench
+    from fsi.simulation import loads
+
+    loops = [square(0.0, 0.0, n=2), square(0.005, 0.001, n=2), square(-0.005, 0.0, n=2)]
+    soft = Soft(np.full((8, 2), 0.1))
+    bodies = [Body(np.array([0.005, 0.001]), np.array([0.2, -0.1, 30.0]), slip=0.01),
+              Body(np.array([-0.005, 0.0]), np.array([0.0, 0.3, -5.0]))]
+    particles: list[Any] = [soft, *bodies]
+    got = loads.fluid_loads(LinearFluid(), particles, [1, 2], loops)  # type: ignore[arg-type]
+    data = [loads.dirichlet(p, lp) for p, lp in zip(particles, loops, strict=True)]
+    assert np.array_equal(data[0], soft.velocity)
+    assert np.allclose(data[1], bodies[0].mode_velocity(bodies[0].v, loops[1]) + 0.01)
+    assert loads.moving(soft, loops[0]) is None  # type: ignore[arg-type]
+    assert loads.held(bodies[1], loops[2]) is None  # type: ignore[arg-type]
+    for k in range(3):
+        assert np.allclose(got.forces[k], -3.0 * data[k] + 0.5, rtol=1e-13, atol=1e-15)
+    assert got.F0 is not None and got.A is not None and got.A.shape == (6, 6)
+    v = np.concatenate([b.v for b in bodies])
+    actual = np.concatenate([wrench(got.forces[k], loops[k], particles[k].center)
+                             for k in (1, 2)])
+    assert np.allclose(got.F0 + got.A @ v, actual, rtol=1e-12, atol=1e-15)
+    none = loads.fluid_loads(LinearFluid(), [soft], [], loops[:1])  # type: ignore[arg-type]
+    assert none.F0 is None and none.A is None

@@ -105,7 +105,6 @@ class StepRecord:
     dt: float = 0.0  # the step that ended at this time [s] (0: the first row)
 
 
-
 def with_solver_defaults(case: Case) -> Case:
     """The case with its [solver] tables completed by the solvers' defaults (what a run
     uses, written to the results' case.toml; PETSC_OPTIONS still wins over both)."""
@@ -190,11 +189,12 @@ class Simulation:
 
     @property
     def case(self) -> Case:
+        """The case being run; one set (e.g. another time.dt) holds for the steps from
+        then on (the clock's and the domain's settings are its)."""
         return self._case
 
     @case.setter
     def case(self, case: Case) -> None:
-        """A case (e.g. another time.dt) for the steps from now on."""
         self._case = case
         self.clock.time, self.clock.output = case.time, case.output
         self.domain.mesh, self.domain.channel = case.mesh, case.channel
