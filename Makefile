@@ -4,7 +4,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.fsi-installed
 export OMP_NUM_THREADS := 1
 
-.PHONY: demo test validate lint bench clean-venv
+.PHONY: demo test validate lint docs bench clean-venv
 
 $(PY):
 	@python=$$(tools/find-python) || exit 1; \
@@ -30,6 +30,9 @@ validate: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(PY) -m mypy
+
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict    # the site, API reference included, into site/
 
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
