@@ -1,10 +1,19 @@
-"""Helpers shared by the paper-section-4 demo notebooks (demos/boundary_effect, shape,
-aspect_ratio, density, lateral_migration, two_particles).
+"""Helpers shared by the demo notebooks: the paper-section-4 studies (demos/boundary_effect,
+shape, aspect_ratio, density, lateral_migration, two_particles), demos/jeffery,
+demos/study_example and demos/flexible_fibre.
 
-Each notebook: ``coarse, out = setup(here, "name")``; ``rows = run(here / "study.toml",
-out / "name", coarse, COARSE)``; the curves from :func:`series`; its figure saved with
-:func:`save` (into the results and, for the full run, into docs/images/paper/, the
-figure docs/paper-reproduction.md shows).
+Each notebook starts with the same preamble, which finds this file beside its folder::
+
+    here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+    sys.path.insert(0, str(here.parent))
+    import paper_common as pc
+
+    coarse, (out,) = pc.start("name")
+
+A paper study then runs with ``rows = run(here / "study.toml", out, coarse, COARSE)``,
+takes its curves from :func:`series` and saves its figure with :func:`save` (into the
+results and, for the full run, into docs/images/paper/, the figure
+docs/paper-reproduction.md shows).
 """
 
 from __future__ import annotations
@@ -23,16 +32,23 @@ ROOT = Path(__file__).resolve().parents[1]
 IMAGES = ROOT / "docs" / "images" / "paper"
 
 
-def setup(here: Path, name: str) -> tuple[bool, Path]:
-    """(coarse, results root): ``FSI_DEMO_COARSE=1`` for the seconds-long version (the
-    tests), ``FSI_DEMO_OUTPUT`` for where results go (default ``results/``)."""
+def start(*names: str, suffix: str = "-coarse") -> tuple[bool, list[Path]]:
+    """A demo notebook's set-up: matplotlib draws off screen (Agg: call this before
+    importing pyplot), pyvista renders off screen with static images kept in the
+    notebook; (coarse, the results directory of each of ``names``).
+
+    ``FSI_DEMO_COARSE=1``: the seconds-long coarse version (the tests), whose results
+    directories end in ``suffix``; ``FSI_DEMO_OUTPUT``: where results go (default the
+    repository's ``results/``)."""
+    import matplotlib
+    import pyvista as pv
+
+    matplotlib.use("Agg")
+    pv.set_jupyter_backend("static")
+    pv.OFF_SCREEN = True
     coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
-    out = Path(os.environ.get("FSI_DEMO_OUTPUT", ROOT / "results"))
-    return coarse, out
-
-
-def results_dir(out: Path, name: str, coarse: bool) -> Path:
-    return out / (f"{name}-coarse" if coarse else name)
+    root = Path(os.environ.get("FSI_DEMO_OUTPUT", ROOT / "results"))
+    return coarse, [root / (f"{name}{suffix}" if coarse else name) for name in names]
 
 
 def run(study: Path, outdir: Path, coarse: bool, coarse_overrides: list[str],

@@ -30,24 +30,18 @@
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyvista as pv  # noqa: E402
-from IPython.display import Image, Markdown, display  # noqa: E402
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
+# off-screen drawing (before pyplot is imported) and the results directories
+coarse, (out,) = pc.start("aspect_ratio")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
 from fsi.physics import theory  # noqa: E402
 
-pv.set_jupyter_backend("static")
-pv.OFF_SCREEN = True
-coarse, root = pc.setup(here, "aspect_ratio")
-out = pc.results_dir(root, "aspect_ratio", coarse)
 # coarse: the ellipses only, a 0.15 mm mesh at the particle (2 edges across the
 # aspect-9 one), three steps of 1 s
 COARSE = ["mesh.size_near=0.00015", "mesh.size_far=0.004", "time.dt=1.0", "time.end=3.0",

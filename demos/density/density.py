@@ -41,21 +41,16 @@
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from IPython.display import Image, Markdown, display  # noqa: E402
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
-coarse, root = pc.setup(here, "density")
-out = pc.results_dir(root, "density", coarse)
-out_long = pc.results_dir(root, "density-long", coarse)
-out_svk = pc.results_dir(root, "density-svk", coarse)
+# off-screen drawing (before pyplot is imported) and the results directories
+coarse, (out, out_long, out_svk) = pc.start("density", "density-long", "density-svk")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
 # coarse: the lightest and the heaviest, a 1 mm mesh, three steps of 0.1 s; svk: the
 # two schemes at 1300 kg/m^3, two steps of the paper's 0.03 s
 COARSE = ["mesh.size_near=0.001", "mesh.size_far=0.004", "time.dt=0.1", "time.end=0.3",

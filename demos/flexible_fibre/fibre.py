@@ -26,38 +26,36 @@
 # into `results/fibre-<case>-coarse-mode` (what tests/test_demos.py runs).
 
 # %%
-import os
 import sys
 from pathlib import Path
 
-from mpi4py import MPI
-
-import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-
-from fsi.app.runner import run_case
-from fsi.config import case as case_mod
-from fsi.io import plots
-from fsi.io.output import read_timeseries
-
 # run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
-here = Path(__file__).parent if "__file__" in globals() else Path.cwd()
+here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+sys.path.insert(0, str(here.parent))
+import paper_common as pc  # noqa: E402
+
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "bending.toml"
-coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
+coarse, (out,) = pc.start(f"fibre-{case_file.stem}", suffix="-coarse-mode")
+from mpi4py import MPI  # noqa: E402
+
+import numpy as np  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+import fsi  # noqa: E402
+from fsi.io import plots  # noqa: E402
+
 COARSE = ["time.end=4.0", "time.dt=0.1", "mesh.size_far=0.003", "mesh.refine_distance=0.003",
           "output.every=10"]
-out = Path(os.environ.get("FSI_DEMO_OUTPUT", "results")) / (
-    f"fibre-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
-case = case_mod.load(case_file, COARSE if coarse else [])
-summary = run_case(case, out, MPI.COMM_WORLD)
+case = fsi.load(case_file, COARSE if coarse else [])
+summary = fsi.run_case(case, out, MPI.COMM_WORLD)
 
 # %% [markdown]
 # ## How far it turned, how it bent, what the coupling cost
 
 # %%
-ts = read_timeseries(out / "timeseries.csv")
+ts = fsi.read_timeseries(out / "timeseries.csv")
 turn = np.degrees(np.unwrap(np.arctan2(ts["end_to_end_y"], ts["end_to_end_x"])))
 turn -= turn[0]
 log = np.loadtxt(out / "coupling.csv", delimiter=",", skiprows=1, ndmin=2)

@@ -24,35 +24,33 @@
 # `results/jeffery-<case>-coarse-mode` (what tests/test_demos.py runs).
 
 # %%
-import os
 import sys
 from pathlib import Path
 
-from mpi4py import MPI
-
-import pyvista as pv
-
-from fsi.app.runner import run_case
-from fsi.config import case as case_mod
-from fsi.io import plots
-from fsi.io.output import read_timeseries
-
 # run as a script: this file's folder; as a notebook: the notebook's folder (the cwd)
-here = Path(__file__).parent if "__file__" in globals() else Path.cwd()
+here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
+sys.path.insert(0, str(here.parent))
+import paper_common as pc  # noqa: E402
+
 case_file = Path(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].endswith(".toml") \
     else here / "coarse.toml"
-coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
+coarse, (out,) = pc.start(f"jeffery-{case_file.stem}", suffix="-coarse-mode")
+from mpi4py import MPI  # noqa: E402
+
+import pyvista as pv  # noqa: E402
+
+import fsi  # noqa: E402
+from fsi.io import plots  # noqa: E402
+
 COARSE = ["time.dt=1.0", "mesh.size_far=0.03"]
-out = Path(os.environ.get("FSI_DEMO_OUTPUT", "results")) / (
-    f"jeffery-{case_file.stem}" + ("-coarse-mode" if coarse else ""))
-case = case_mod.load(case_file, COARSE if coarse else [])
-summary = run_case(case, out, MPI.COMM_WORLD)
+case = fsi.load(case_file, COARSE if coarse else [])
+summary = fsi.run_case(case, out, MPI.COMM_WORLD)
 
 # %% [markdown]
 # ## Angle against Jeffery's curve
 
 # %%
-ts = read_timeseries(out / "timeseries.csv")
+ts = fsi.read_timeseries(out / "timeseries.csv")
 r, gamma = case.particles[0].aspect_ratio, case.shear_rate
 got, exact, dev = plots.jeffery_comparison(ts["time"], ts["angle"], r, gamma)
 print(f"half turn {got:.4f} s, Jeffery {exact:.4f} s, error {100 * (got / exact - 1):+.3f} %")

@@ -30,19 +30,16 @@
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from IPython.display import Image, Markdown, display  # noqa: E402
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
-coarse, root = pc.setup(here, "lateral_migration")
-out = pc.results_dir(root, "lateral_migration", coarse)
+# off-screen drawing (before pyplot is imported) and the results directories
+coarse, (out,) = pc.start("lateral_migration")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
 # coarse: r = 5 and 7 mm, a 0.1 mm mesh at the square, three steps of 0.2 s
 COARSE = ["mesh.size_near=0.0001", "mesh.size_far=0.004", "time.dt=0.2", "time.end=0.6"]
 COARSE_VARY = {"particles.0.center": [[0.0, 0.005], [0.0, 0.007]]}

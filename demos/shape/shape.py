@@ -27,22 +27,16 @@
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyvista as pv  # noqa: E402
-from IPython.display import Image, Markdown, display  # noqa: E402
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
-pv.set_jupyter_backend("static")
-pv.OFF_SCREEN = True
-coarse, root = pc.setup(here, "shape")
-out = pc.results_dir(root, "shape", coarse)
+# off-screen drawing (before pyplot is imported) and the results directories
+coarse, (out,) = pc.start("shape")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
 # coarse: a 0.25 mm mesh at the particle, three steps of 1 s
 COARSE = ["mesh.size_near=0.00025", "mesh.size_far=0.004", "time.dt=1.0", "time.end=3.0",
           "time.stop_after_turn=0", "output.every=1"]

@@ -14,7 +14,7 @@
 # # A parameter study from a notebook
 #
 # A circle and an aspect-2 ellipse (rigid, 6 mm) in double Couette flow,
-# `study.toml` over `case.toml`, run with `fsi.app.study.run_study`: the cases run side by
+# `study.toml` over `case.toml`, run with `fsi.run_study`: the cases run side by
 # side, each in its own process, and a rerun skips the cases already done. The same
 # from the shell: `fsi study demos/study_example/study.toml -o results/study_example`.
 #
@@ -23,33 +23,31 @@
 # tests do); `FSI_DEMO_OUTPUT` chooses where the results go (default `results/`).
 
 # %%
-import os
+import sys
 from pathlib import Path
 
-import pyvista as pv
-from IPython.display import Image, Markdown, display
-
-from fsi.app.study import run_study
-from fsi.config import case as case_mod
-
-pv.set_jupyter_backend("static")  # images kept in the notebook
-pv.OFF_SCREEN = True
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
-coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
-out = Path(os.environ.get("FSI_DEMO_OUTPUT", here.parents[1] / "results"))
-out = out / ("study_example-coarse" if coarse else "study_example")
+sys.path.insert(0, str(here.parent))
+import paper_common as pc  # noqa: E402
+
+# off-screen drawing, pyvista's images kept in the notebook, and the results directory
+coarse, (out,) = pc.start("study_example")
+import pyvista as pv  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
+import fsi  # noqa: E402
+
 # coarse: a 1 mm mesh at the particle, three steps of 0.5 s
 overrides = ["mesh.size_near=0.001", "mesh.size_far=0.005", "mesh.refine_distance=0.005",
              "time.dt=0.5", "time.end=1.5", "output.every=1"] if coarse else []
-shear_rate = case_mod.load(here / "case.toml").shear_rate
+shear_rate = fsi.load(here / "case.toml").shear_rate
 print(f"shear rate {shear_rate:g} 1/s; results in {out}")
 
 # %% [markdown]
 # ## Run the study
 
 # %%
-rows = run_study(here / "study.toml", out, jobs=2, overrides=overrides)
+rows = fsi.run_study(here / "study.toml", out, jobs=2, overrides=overrides)
 keys = ["case", "status", "steps", "end_time", "wall_s", "mean_angular_velocity",
         "max_lateral_drift"]
 

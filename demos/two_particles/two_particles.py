@@ -36,23 +36,16 @@
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyvista as pv  # noqa: E402
-from IPython.display import Image, Markdown, display  # noqa: E402
-
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 sys.path.insert(0, str(here.parent))
 import paper_common as pc  # noqa: E402
 
-pv.set_jupyter_backend("static")
-pv.OFF_SCREEN = True
-coarse, root = pc.setup(here, "two_particles")
-out = pc.results_dir(root, "two_particles", coarse)
-out_single = pc.results_dir(root, "two_particles-single", coarse)
+# off-screen drawing (before pyplot is imported) and the results directories
+coarse, (out, out_single) = pc.start("two_particles", "two_particles-single")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from IPython.display import Image, Markdown, display  # noqa: E402
+
 # coarse: the 5 mm pair and its single square, a 0.3 mm mesh, a 0.06 m window, three
 # steps of 1 s
 COARSE = ["mesh.size_near=0.0003", "mesh.size_far=0.004", "channel.length=0.06",
