@@ -4,6 +4,7 @@ sys.path). Import mpi4py.MPI before dolfinx everywhere."""
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +31,59 @@ wall_speed = 0.0015
 length = 0.04
 height = 0.02
 """
+
+# two particles (the second rigid) in Couette or Poiseuille flow (KIND), the window
+# following them, fields every 4 steps: 9 time levels (tests/test_mpi.py,
+# tests/test_restart.py); see two_particles
+_TWO_PARTICLES = textwrap.dedent("""
+    [flow]
+    kind = "KIND"
+    viscosity = 17.0
+    wall_speed = 0.0015
+    max_speed = 0.003
+    [channel]
+    length = 0.04
+    height = 0.02
+    follow = true
+    [[particles]]
+    shape = "ellipse"
+    length = 0.009
+    aspect_ratio = 3.0
+    angle = 20.0
+    center = [0.0, 0.002]
+    DENSITY
+    model = "MODEL"
+    [[particles]]
+    shape = "rectangle"
+    length = 0.004
+    aspect_ratio = 2.0
+    center = [0.004, -0.005]
+    density = 1.3e7
+    model = "rigid"
+""")
+_TWO_PARTICLES_TAIL = textwrap.dedent("""\
+    [time]
+    dt = 0.25
+    end = 2.0
+    [mesh]
+    size_near = 0.0004
+    size_far = 0.002
+    refine_distance = 0.01
+    solid_size = 0.0008
+    [output]
+    every = 4
+    figures = false
+""")
+
+
+def two_particles(kind: str, model: str, density: str = "density = 1.3e7",
+                  scheme: str | None = None) -> str:
+    """The two-particle case: flow ``kind``, the first particle's ``model`` and its
+    density line(s), and a ``[coupling] scheme`` when given (else the default)."""
+    coupling = f'[coupling]\nscheme = "{scheme}"\n' if scheme is not None else ""
+    head = _TWO_PARTICLES.replace("KIND", kind).replace("MODEL", model)
+    return head.replace("DENSITY", density) + coupling + _TWO_PARTICLES_TAIL
+
 
 QUIET_OUTPUT = """
 [output]

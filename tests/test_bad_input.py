@@ -9,15 +9,9 @@ import pytest
 
 from fsi.app.cli import main
 
-BASE = """
-[flow]
-kind = "double_couette"
-viscosity = 17.0
-wall_speed = 0.0015
-[channel]
-length = 0.04
-height = 0.02
-[[particles]]
+from conftest import COUETTE_CHANNEL
+
+BASE = COUETTE_CHANNEL + """[[particles]]
 shape = "ellipse"
 length = 0.009
 aspect_ratio = 3.0

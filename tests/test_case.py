@@ -10,16 +10,10 @@ import pytest
 from fsi.app.cli import main
 from fsi.config import case as case_mod
 
-GOOD = textwrap.dedent("""
-    [flow]
-    kind = "double_couette"
-    viscosity = 17.0
-    wall_speed = 0.0015
+from conftest import COUETTE_CHANNEL
 
-    [channel]
-    length = 0.04
-    height = 0.02
-
+# the case every mistake below is made in: two particles in conftest's channel
+GOOD = COUETTE_CHANNEL + textwrap.dedent("""
     [[particles]]
     shape = "ellipse"
     length = 0.003

@@ -14,47 +14,10 @@ import pytest
 
 from fsi.io.output import read_timeseries
 
+from conftest import two_particles
+
 BIN = Path(sys.executable).parent
 MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
-
-CASE = textwrap.dedent("""
-    [flow]
-    kind = "KIND"
-    viscosity = 17.0
-    wall_speed = 0.0015
-    max_speed = 0.003
-    [channel]
-    length = 0.04
-    height = 0.02
-    follow = true
-    [[particles]]
-    shape = "ellipse"
-    length = 0.009
-    aspect_ratio = 3.0
-    angle = 20.0
-    center = [0.0, 0.002]
-    density = 1.3e7
-    model = "MODEL"
-    [[particles]]
-    shape = "rectangle"
-    length = 0.004
-    aspect_ratio = 2.0
-    center = [0.004, -0.005]
-    density = 1.3e7
-    model = "rigid"
-    [time]
-    dt = 0.25
-    end = 2.0
-    [mesh]
-    size_near = 0.0004
-    size_far = 0.002
-    refine_distance = 0.01
-    solid_size = 0.0008
-    [output]
-    every = 4
-    figures = false
-""")
-
 
 def run(tmp_path: Path, name: str, text: str, ranks: int, petsc_options: str = ""
         ) -> dict[str, np.ndarray]:
@@ -79,7 +42,7 @@ def run(tmp_path: Path, name: str, text: str, ranks: int, petsc_options: str = "
 def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     """rigid; svk (strong coupling, load split); soft: an svk ellipse at E = 20 Pa and
     density 1300 (strong coupling, motion split, free-interface factorisation)."""
-    text = CASE.replace("KIND", kind).replace("MODEL", "svk" if model == "soft" else model)
+    text = two_particles(kind, "svk" if model == "soft" else model)
     if model == "soft":
         text = text.replace('density = 1.3e7\nmodel = "svk"',
                             'density = 1300.0\nmodel = "svk"\nyoungs_modulus = 20.0'
@@ -111,7 +74,7 @@ def test_other_mumps_ordering_matches(tmp_path: Path):
     rounded point moved by one quantum at t = 1.5 s, gmsh flipped an edge and the
     angular velocity changed by 2e-8 of its scale (as it did in CI between 1 and 2
     ranks)."""
-    text = CASE.replace("KIND", "poiseuille").replace("MODEL", "rigid")
+    text = two_particles("poiseuille", "rigid")
     ref = run(tmp_path, "rigid", text, 1)
     amd = run(tmp_path, "rigid", text, 1, "-fsi_stokes_mat_mumps_icntl_7 0")
     assert len(ref["time"]) == len(amd["time"]) == 2 * 9
@@ -145,7 +108,7 @@ def test_gmsh_failure_on_rank_0_stops_every_rank(tmp_path: Path):
     """A gmsh error on rank 0 reaches the other rank (which would otherwise wait in the
     mesh distribution forever): both stop with the message."""
     case = tmp_path / "case.toml"
-    case.write_text(CASE.replace("KIND", "poiseuille").replace("MODEL", "rigid"))
+    case.write_text(two_particles("poiseuille", "rigid"))
     script = tmp_path / "fail.py"
     script.write_text(GMSH_FAILS)
     res = subprocess.run([MPIRUN, "-n", "2", sys.executable, str(script), str(case)],

@@ -11,7 +11,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -20,52 +19,13 @@ import pytest
 
 from fsi.simulation import checkpoint
 
+from conftest import two_particles
+
 BIN = Path(sys.executable).parent
 MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
 ROOT = Path(__file__).parents[1]
 
-# tests/test_mpi.py's case: two particles (the second rigid), Couette or Poiseuille,
-# the window following them, fields every 4 steps: 9 time levels
-CASE = textwrap.dedent("""
-    [flow]
-    kind = "KIND"
-    viscosity = 17.0
-    wall_speed = 0.0015
-    max_speed = 0.003
-    [channel]
-    length = 0.04
-    height = 0.02
-    follow = true
-    [[particles]]
-    shape = "ellipse"
-    length = 0.009
-    aspect_ratio = 3.0
-    angle = 20.0
-    center = [0.0, 0.002]
-    DENSITY
-    model = "MODEL"
-    [[particles]]
-    shape = "rectangle"
-    length = 0.004
-    aspect_ratio = 2.0
-    center = [0.004, -0.005]
-    density = 1.3e7
-    model = "rigid"
-    [coupling]
-    scheme = "SCHEME"
-    [time]
-    dt = 0.25
-    end = 2.0
-    [mesh]
-    size_near = 0.0004
-    size_far = 0.002
-    refine_distance = 0.01
-    solid_size = 0.0008
-    [output]
-    every = 4
-    figures = false
-""")
-
+# conftest.two_particles: (kind, model, density line(s), coupling scheme)
 VARIANTS = {
     "rigid": ("poiseuille", "rigid", "density = 1.3e7", "strong"),
     "explicit": ("double_couette", "svk", "density = 1.3e7", "explicit"),
@@ -79,8 +39,7 @@ VARIANTS = {
 def case_file(tmp_path: Path, name: str) -> Path:
     kind, model, density, scheme = VARIANTS[name]
     f = tmp_path / f"{name}.toml"
-    f.write_text(CASE.replace("KIND", kind).replace("MODEL", model)
-                 .replace("DENSITY", density).replace("SCHEME", scheme))
+    f.write_text(two_particles(kind, model, density, scheme))
     return f
 
 
