@@ -1,5 +1,5 @@
 """The soft fibre (demos/flexible_fibre/bending.toml) to t = 20 s with this code and with
-an earlier commit (default fa15336, the code issue 10 measured against), one after the
+an earlier commit (default fa15336, the code the speed-up is measured against), one after the
 other in one run; the same .venv, the earlier code and its own bending.toml from a
 temporary git worktree (the case file's settings are part of what is compared).
 

@@ -166,10 +166,10 @@ def test_heavy_fibre_iterations(tmp_path: Path, density: float, most: float):
     Robin fluid (the solid's substep Dirichlet-to-Neumann map, its second substep's
     dependence on the first taken Gauss-Seidel) takes the heavy solid's inertia into the
     fluid's solve; mean coupling iterations over the first 10 steps measured 5.6 and 6.5
-    (issue 11 asks for <= 6 at 1.3e6; at density 1300: 4.6,
-    test_soft_fibre_couples_with_the_motion_split). Before: the lumped loop mass
-    4 m_i/dt as the impedance, 7.1 and 8.5 (4.3 at 1300); the plain Neumann fluid 8.1
-    and 14.8 (4.1)."""
+    (the target: <= 6 at 1.3e6; at density 1300: 4.6,
+    test_soft_fibre_couples_with_the_motion_split). With the lumped loop mass 4 m_i/dt
+    as the impedance: 7.1 and 8.5 (4.3 at 1300); with the plain Neumann fluid 8.1 and
+    14.8 (4.1)."""
     case = load_case(tmp_path, PAPER, [f"particles.0.density={density}"])
     sim = Simulation(case, MPI.COMM_WORLD)
     try:

@@ -92,7 +92,7 @@ def test_wide_channel_mesh_error():
 @pytest.mark.validate
 def test_unbounded_demo_half_turn_within_0_2_percent(tmp_path: Path):
     """demos/jeffery/unbounded.toml (automatic mesh, dt = 0.5 s) against Jeffery: the
-    check of issue 10 (docs/performance.md: +0.141 %, 144 steps; 16 s)."""
+    half turn within 0.2 % (docs/performance.md: +0.141 %, 144 steps; 16 s)."""
     from fsi.config import case as case_mod
     from fsi.io.timeseries import half_turn_time
     from fsi.physics import theory
