@@ -71,9 +71,8 @@ def compare(serial: dict[str, np.ndarray], other: dict[str, np.ndarray], what: s
 def test_other_mumps_ordering_matches(tmp_path: Path):
     """Round-off alone (here: AMD instead of the default ordering, serial) must not
     change the mesh. With the geometry snapped to 1e-12 of the channel height a
-    rounded point moved by one quantum at t = 1.5 s, gmsh flipped an edge and the
-    angular velocity changed by 2e-8 of its scale (as it did in CI between 1 and 2
-    ranks)."""
+    rounded point moves by one quantum at t = 1.5 s, gmsh flips an edge and the
+    angular velocity changes by 2e-8 of its scale (as between 1 and 2 ranks)."""
     text = two_particles("poiseuille", "rigid")
     ref = run(tmp_path, "rigid", text, 1)
     amd = run(tmp_path, "rigid", text, 1, "-fsi_stokes_mat_mumps_icntl_7 0")
