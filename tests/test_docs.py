@@ -40,6 +40,13 @@ def test_every_subpackage_has_an_api_page():
         assert f"::: fsi.{init.parent.name}" in page.read_text()
 
 
+def test_every_page_is_in_the_nav():
+    nav = (ROOT / "mkdocs.yml").read_text()
+    for page in sorted((ROOT / "docs").rglob("*.md")):
+        name = page.relative_to(ROOT / "docs").as_posix()
+        assert f": {name}\n" in nav, f"docs/{name} is not in mkdocs.yml's nav"
+
+
 def test_the_pages_are_built(site: Path):
     for page in ["index.html", "architecture/index.html", "case-format/index.html",
                  "api/index.html", "api/geometry/index.html", "api/simulation/index.html"]:
