@@ -18,9 +18,10 @@ Python; ``fsi.run_study`` runs a parameter study. The names are imported on firs
 
 from __future__ import annotations
 
-import importlib
 from importlib.metadata import version
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from fsi.lazy import exports
 
 if TYPE_CHECKING:
     from fsi.app.runner import run_case
@@ -31,33 +32,16 @@ if TYPE_CHECKING:
 
 __version__ = version("fsi")
 
-# public name -> the module that defines it
+# public name -> the module below fsi that defines it
 _HOME = {
-    "Case": "fsi.config.case",
-    "load": "fsi.config.case",
-    "Simulation": "fsi.simulation.simulation",
-    "run_case": "fsi.app.runner",
-    "run_study": "fsi.app.study",
-    "read_timeseries": "fsi.io.timeseries",
+    "Case": "config.case",
+    "load": "config.case",
+    "Simulation": "simulation.simulation",
+    "run_case": "app.runner",
+    "run_study": "app.study",
+    "read_timeseries": "io.timeseries",
 }
 
-__all__ = [
-    "Case",
-    "Simulation",
-    "__version__",
-    "load",
-    "read_timeseries",
-    "run_case",
-    "run_study",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(home), name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__ = ["Case", "Simulation", "__version__", "load", "read_timeseries", "run_case",
+           "run_study"]
+_, __getattr__, __dir__ = exports(__name__, _HOME)

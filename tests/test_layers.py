@@ -13,6 +13,7 @@ ROOT = Path(__file__).parents[1]
 
 # lowest first: a module may import from its own layer and those before it
 LAYERS = [
+    "fsi.lazy",  # the packages' lazy exports (importlib only)
     "fsi.geometry",  # kinematics, polygons, the layout checks, point matching (numpy)
     "fsi.physics",  # the undisturbed flows, Jeffery's theory
     "geometries",  # the particle shapes

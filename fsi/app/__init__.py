@@ -1,13 +1,9 @@
 """The application (the top layer): run a case into a results directory, run a parameter study
 of many cases (locally or with Dask), and the ``fsi`` command line."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "runner": "runner",
     "run_case": "runner",
@@ -20,26 +16,4 @@ _HOME = {
     "main": "cli",
 }
 
-__all__ = [
-    "runner",
-    "run_case",
-    "RunSummary",
-    "study",
-    "run_study",
-    "load_study",
-    "StudyError",
-    "cli",
-    "main",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -2,33 +2,28 @@
 scheme and its stable time step, the strong load and motion splits, and the IQN-ILS
 acceleration of their fixed point."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
-    "schemes": "schemes",
+    "contracts": "contracts",
+    "CouplingScheme": "contracts",
+    "StepInput": "contracts",
+    "CouplingResult": "contracts",
+    "CouplingDiverged": "contracts",
+    "explicit": "explicit",
+    "Explicit": "explicit",
+    "strong": "strong",
+    "StrongScheme": "strong",
+    "load_split": "load_split",
+    "LoadSplit": "load_split",
+    "motion_split": "motion_split",
+    "MotionSplit": "motion_split",
+    "transfer": "transfer",
+    "rigid_modes": "rigid_modes",
     "stability": "stability",
     "iqn": "iqn",
+    "IQNILS": "iqn",
 }
 
-__all__ = [
-    "schemes",
-    "stability",
-    "iqn",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)

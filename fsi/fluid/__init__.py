@@ -2,31 +2,15 @@
 factorisation per mesh and many right-hand sides, and the loads it puts on each particle
 boundary."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "stokes": "stokes",
     "StokesSolver": "stokes",
+    "interface": "interface",
+    "loop_flux": "interface",
+    "loop_length": "interface",
 }
 
-__all__ = [
-    "stokes",
-    "StokesSolver",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)

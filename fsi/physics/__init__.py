@@ -2,13 +2,9 @@
 Poiseuille) that set the channel's boundary data, and Jeffery's theory of an ellipse turning
 in shear, the reference for demos, figures and tests."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "flows": "flows",
     "DoubleCouette": "flows",
@@ -19,24 +15,4 @@ _HOME = {
     "jeffery_angle": "theory",
 }
 
-__all__ = [
-    "flows",
-    "DoubleCouette",
-    "Poiseuille",
-    "theory",
-    "jeffery_rate",
-    "jeffery_half_period",
-    "jeffery_angle",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -1,31 +1,24 @@
 """The time loop of one case (paper Fig. 3.2): remesh, fluid, transfer, particles, output, one
 step after another; and the checkpoints a run continues from exactly."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "simulation": "simulation",
+    "Simulation": "simulation",
+    "StepRecord": "simulation",
+    "stepper": "stepper",
+    "TimeStepper": "stepper",
+    "domain": "domain",
+    "loads": "loads",
+    "diagnostics": "diagnostics",
+    "SimulationStopped": "diagnostics",
+    "scales": "scales",
+    "choice": "choice",
+    "stable_step": "stable_step",
+    "state": "state",
     "checkpoint": "checkpoint",
 }
 
-__all__ = [
-    "simulation",
-    "checkpoint",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -2,31 +2,12 @@
 Total-Lagrangian solid advanced by the Bathe two-substep scheme (Eq. 3.15) with PETSc SNES.
 It knows nothing of fluids: its inputs per step are loads or prescribed motion."""
 
-from __future__ import annotations
+from fsi.lazy import exports
 
-import importlib
-from typing import Any
-
-# public name -> the module of this package that defines it (a module names itself);
-# imported on first use (PEP 562), so importing the package imports none of its modules
+# public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "materials": "materials",
     "solid": "solid",
 }
 
-__all__ = [
-    "materials",
-    "solid",
-]
-
-
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    module = importlib.import_module(f"{__name__}.{home}")
-    return module if home == name else getattr(module, name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])
+__all__, __getattr__, __dir__ = exports(__name__, _HOME)
