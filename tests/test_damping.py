@@ -14,8 +14,11 @@ import pytest
 
 import geometries
 from fsi.particles.deformable import DeformableParticle
+from fsi.solid import bathe
 from fsi.solid.materials import make_law
-from fsi.solid.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads, _Call
+from fsi.solid.newton import SubstepProblem
+from fsi.solid.rigid_fit import FitDamping
+from fsi.solid.solid import LowRankLoad, PrescribedMotion, Solid, SubstepLoads
 
 SHAPE = geometries.make("ellipse", 0.009, 3.0)
 
@@ -100,7 +103,7 @@ def test_deformation_mode_decays_at_the_rayleigh_rate(kind: str):
         alpha, beta = float(s.alpha.value), float(s.beta.value)
         amp = 1e-4 * SHAPE.length / np.abs(phi).max()
         s.u.x.array[:] = amp * phi
-        Mphi = s._mult(phi)
+        Mphi = s.modes.mult(phi)
         dt = 2.0 * np.pi / w1 / 40
         q = [1.0]
         for _ in range(400):
@@ -126,16 +129,16 @@ def test_deformation_mode_decays_at_the_rayleigh_rate(kind: str):
 
 def substep(s: Solid, u0: np.ndarray, v0: np.ndarray, dt: float,
             loads: SubstepLoads | None = None,
-            prescribed: PrescribedMotion | None = None) -> None:
-    """The solid set up for Bathe's first substep from (u0, v0, a = 0), as _bathe does."""
+            prescribed: PrescribedMotion | None = None) -> SubstepProblem:
+    """The solid set up for Bathe's first substep from (u0, v0, a = 0), as _bathe does;
+    its problem, the one the Newton callbacks now see."""
     s.u.x.array[:], s.v.x.array[:] = u0, v0
     s.a.x.array[:] = 0.0
     s.inertia_on.value = np.asarray(1.0)
-    s._call = _Call(loads, prescribed)
-    s.A0.value, s.B0.value = np.asarray(16.0 / dt**2), np.asarray(4.0 / dt)
-    s._use_substep(0)
-    s.v_known.x.array[:] = -4.0 / dt * u0 - v0
-    s.a_known.x.array[:] = -16.0 / dt**2 * u0 - 8.0 / dt * v0
+    s._set_substep(bathe.first_substep(dt, u0, v0, np.zeros_like(u0)), 0.5 * dt)
+    problem = s._problem(0, loads, prescribed, s._bcs(prescribed))
+    s.newton.use(problem)
+    return problem
 
 
 @pytest.mark.parametrize("case", ["free", "fluid_load", "prescribed"])
@@ -171,8 +174,8 @@ def test_newton_matrix_is_the_exact_derivative(case: str):
         if case == "prescribed":
             target = x[nodes] - X[nodes] + 0.01
             prescribed = PrescribedMotion(nodes, target, target)
-        substep(s, u0, v0, dt, loads, prescribed)
-        assert s._fit_damped()
+        problem = substep(s, u0, v0, dt, loads, prescribed)
+        assert problem.fit is not None
         u = u0 + 0.5 * dt * v0 + 0.01 * rng.standard_normal(u0.size)
         if prescribed is not None:
             u.reshape(-1, 2)[nodes] = prescribed.u_half
@@ -180,7 +183,7 @@ def test_newton_matrix_is_the_exact_derivative(case: str):
 
         def residual(uu: np.ndarray) -> np.ndarray:
             xv.array[:] = uu
-            s._residual(s.snes, xv, b)
+            s.newton._residual(s.snes, xv, b)
             return b.array.copy()
 
         d = rng.standard_normal(u0.size)
@@ -192,15 +195,15 @@ def test_newton_matrix_is_the_exact_derivative(case: str):
             """|(J - U V^T)^-1 J_fd d - d| / |d| with the Newton matrix at u, or with a
             frozen fit (its geometric terms, gyro M J and their part of V^T, left out)."""
             residual(u)
-            s._jacobian(s.snes, xv, s.J, s.J)
-            assert s._fit_lr[0] is not None and float(s.gyro.value) != 0.0
+            s.newton._jacobian(s.snes, xv, s.J, s.J)
+            assert s.newton.fit_lr[0] is not None and float(s.gyro.value) != 0.0
             if not geometric:
                 fit = s.rigid_fit(u)
-                U = s._fit_lr[0][0]
-                s._fit_lr[0] = (U, float(s.B0.value) * fit.MPhi.T / fit.G[:, None])
+                U = s.newton.fit_lr[0][0]
+                s.newton.fit_lr[0] = (U, float(s.B0.value) * fit.MPhi.T / fit.G[:, None])
                 s.gyro.value = np.asarray(0.0)
                 s.J.zeroEntries()
-                dolfinx.fem.petsc.assemble_matrix(s.J, s.J_form, bcs=s._active_bcs)
+                dolfinx.fem.petsc.assemble_matrix(s.J, s.J_form, bcs=problem.bcs)
                 s.J.assemble()
             ksp = s.snes.getKSP()
             ksp.setOperators(s.J)
@@ -232,10 +235,10 @@ def test_fit_force_has_no_net_force_or_torque():
         alpha = float(s.alpha.value)
         fit = s.rigid_fit(u)
         rigid = fit.Phi @ np.array([1e-3, -2e-3, 2.0])
-        total = alpha * s._mult(rigid) + s._fit_force(u, rigid)
-        scale = alpha * np.abs(s._mult(rigid)).max()
+        total = alpha * s.modes.mult(rigid) + FitDamping(s.modes, alpha).force(u, rigid)
+        scale = alpha * np.abs(s.modes.mult(rigid)).max()
         v = rigid + 1e-3 * rng.standard_normal(s.X.size)
-        f = alpha * s._mult(v) + s._fit_force(u, v)
+        f = alpha * s.modes.mult(v) + FitDamping(s.modes, alpha).force(u, v)
         net = fit.Phi.T @ f / (np.abs(f).max() * np.abs(fit.Phi).max(axis=0))
         print("rigid v: |damping| / scale", np.abs(total).max() / scale,
               "; any v: net force, torque / scale", net)
@@ -265,11 +268,11 @@ def test_clamped_solid_damps_the_absolute_velocity():
             s.set_damping(alpha, 0.0)
             substep(s, np.zeros_like(v0), v0, dt)
             xv.array[:] = u
-            s._residual(s.snes, xv, b)
+            s.newton._residual(s.snes, xv, b)
             res.append(b.array.copy())
-        assert not s.free and not s._fit_damped()
+        assert not s.free and s.fit_damping() is None
         free = np.repeat(s.X[0::2] > X0 + 1e-9, 2)
-        expected = 2.0 * s._mult(s.B0.value * u + s.v_known.x.array)
+        expected = 2.0 * s.modes.mult(s.B0.value * u + s.v_known.x.array)
         err = np.abs((res[1] - res[0] - expected)[free]).max() / np.abs(expected).max()
         print("clamped: residual change vs alpha M v", err)
         assert err < 1e-12

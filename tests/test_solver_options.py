@@ -38,7 +38,7 @@ def test_case_options_reach_the_solvers_and_petsc_options_win(tmp_path: Path, mo
             assert solid.snes.getTolerances()[3] == 17
             assert solid.snes.getLineSearch().getType() == "basic"  # a default
             sim.advance(sim.prepare())
-            lu = solid._lus[0].getPC().getFactorMatrix()
+            lu = solid.newton.lus[0].getPC().getFactorMatrix()
             assert lu.getMumpsIcntl(14) == 45
         finally:
             sim.close()
