@@ -238,23 +238,29 @@ class Solid:
         bcs = self._bcs(pm)
         un, vn, an = self.u.x.array.copy(), self.v.x.array.copy(), self.a.x.array.copy()
         # substep 1: trapezoidal rule over dt/2
-        self._set_substep(bathe.first_substep(dt, un, vn, an), self.t + 0.5 * dt)
-        problem = self._problem(0, loads, pm, bcs)
-        self.newton.solve(problem, self._start(un, vn, 0, dt, pm), "first Bathe substep")
-        r_half = self._react(problem, pm)
-        uh = self.uk.x.array.copy()
+        first = bathe.first_substep(dt, un, vn, an)
+        uh, r_half = self._substep(0, first, self.t + 0.5 * dt, loads, pm, bcs, un, vn, dt)
         vh = bathe.half_velocity(dt, un, vn, uh)
         self.v_half = vh
         # substep 2: three-point backward Euler
-        self._set_substep(bathe.second_substep(dt, un, vn, uh, vh), self.t + dt)
-        problem = self._problem(1, loads, pm, bcs)
-        self.newton.solve(problem, self._start(uh, vh, 1, dt, pm), "second Bathe substep")
-        r_full = self._react(problem, pm)
-        u1 = self.uk.x.array.copy()
+        second = bathe.second_substep(dt, un, vn, uh, vh)
+        u1, r_full = self._substep(1, second, self.t + dt, loads, pm, bcs, uh, vh, dt)
         v1, a1 = bathe.end_rates(dt, un, vn, uh, vh, u1)
         self.u.x.array[:], self.v.x.array[:], self.a.x.array[:] = u1, v1, a1
         self.t += dt
         return None if r_half is None or r_full is None else (r_half, r_full)
+
+    def _substep(self, i: int, sub: bathe.Substep, t: float, loads: SubstepLoads | None,
+                 pm: PrescribedMotion | None, bcs: list, u: np.ndarray, v: np.ndarray,
+                 dt: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Substep i of the step, ending at time t, from its start state (u, v): its
+        displacement and, with prescribed motion, the reactions there."""
+        self._set_substep(sub, t)
+        problem = self._problem(i, loads, pm, bcs)
+        what = ("first", "second")[i] + " Bathe substep"
+        self.newton.solve(problem, self._start(u, v, i, dt, pm), what)
+        reactions = self._react(problem, pm)
+        return self.uk.x.array.copy(), reactions
 
     def _bcs(self, pm: PrescribedMotion | None) -> list:
         """The step's Dirichlet conditions: the clamp's, and the prescribed nodes' on the
