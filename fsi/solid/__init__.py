@@ -6,8 +6,20 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
-    "materials": "materials",
     "solid": "solid",
+    "Solid": "solid",
+    "materials": "materials",
+    "forms": "forms",
+    "bathe": "bathe",
+    "newton": "newton",
+    "rigid_fit": "rigid_fit",
+    "interface_maps": "interface_maps",
+    "modes": "modes",
+    "extension": "extension",
+    "loads": "loads",
+    "SubstepLoads": "loads",
+    "PrescribedMotion": "loads",
+    "SolidStep": "loads",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)
