@@ -2,7 +2,9 @@
 
 - ``case.toml``: the case as run (defaults filled in), the software versions in a
   comment block at the top (:func:`case_toml`); ``fsi run`` runs it again as it is;
-- ``timeseries.csv``: one row per step and particle (SI units; angle unwrapped, rad);
+- ``timeseries.csv``: one row per step and particle, the columns of
+  :data:`fsi.io.columns.TIMESERIES` (SI units; angle unwrapped, rad);
+- ``coupling.csv``: strong coupling, one row per step (:data:`fsi.io.columns.COUPLING`);
 - ``fields/``: fluid velocity and pressure per output step (one VTK writer per mesh
   lifetime) and ``fields/fluid.pvd``, the index ParaView opens as one time series;
   ``fields/solid.pvd`` for svk particles (their reference mesh never changes);
@@ -12,8 +14,6 @@
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 import os
 import platform
 import re
@@ -31,16 +31,18 @@ import numpy as np
 
 from fsi.config.case import Case, to_toml
 from fsi.config.schema import toml_value
+from fsi.io.columns import (
+    COUPLING,
+    TIMESERIES,
+    CouplingRecord,
+    coupling_row,
+    names,
+    timeseries_rows,
+)
 from fsi.io.timeseries import read_timeseries  # noqa: F401 (fsi.io.output.read_timeseries)
-from fsi.simulation.simulation import StepRecord
+from fsi.simulation.record import StepRecord
 
-COLUMNS = [
-    "time", "particle", "x", "y", "angle", "angular_velocity", "angular_acceleration",
-    "vx", "vy", "ax", "ay", "fx", "fy", "torque", "deformation",
-    "end_to_end_x", "end_to_end_y", "end_to_end_ratio",
-    "elastic_energy", "kinetic_energy", "fluid_work", "dissipation", "interface_flux",
-    "dt",
-]
+COLUMNS = names(TIMESERIES)  # timeseries.csv's header (the columns: fsi.io.columns)
 
 
 def _upgrade_columns(ts: Path) -> None:
@@ -112,7 +114,6 @@ class ResultWriter:
         self.comm = comm
         self.root = comm.rank == 0
         self.fields_dir = self.dir / "fields"
-        self.lengths = [p.length for p in case.particles]
         self.index: list[tuple[float, str, int]] = []
         self.solid_index: dict[int, list[tuple[float, str, int]]] = {}
         self._on_root(lambda: self._prepare(case, resume_at))
@@ -159,31 +160,19 @@ class ResultWriter:
                         self.fields_dir / f"solid_{k}.pvd", before)
 
     def row(self, rec: StepRecord) -> None:
-        """The step's rows (one per particle), written whole or not at all: a failed
-        write (a full disk) is cut back to the last complete row, then raised."""
-        buf = io.StringIO()
-        out = csv.writer(buf)
-        for k in range(len(rec.center)):
-            v, a, f = rec.velocity[k], rec.acceleration[k], rec.force[k]
-            out.writerow([
-                f"{rec.time:.10g}", k, f"{rec.center[k][0]:.12g}", f"{rec.center[k][1]:.12g}",
-                f"{rec.angle[k]:.12g}", f"{v[2]:.10g}", f"{a[2]:.10g}",
-                f"{v[0]:.10g}", f"{v[1]:.10g}", f"{a[0]:.10g}", f"{a[1]:.10g}",
-                f"{f[0]:.10g}", f"{f[1]:.10g}", f"{f[2]:.10g}", f"{rec.deformation[k]:.10g}",
-                f"{rec.end_to_end[k][0]:.10g}", f"{rec.end_to_end[k][1]:.10g}",
-                f"{np.linalg.norm(rec.end_to_end[k]) / self.lengths[k]:.10g}",
-                f"{rec.elastic_energy[k]:.10g}", f"{rec.kinetic_energy[k]:.10g}",
-                f"{rec.fluid_work[k]:.10g}", f"{rec.dissipation:.10g}",
-                f"{rec.interface_flux[k]:.10g}", f"{rec.dt:.10g}",
-            ])
-        self._on_root(lambda: _append_whole(self.dir / "timeseries.csv", buf.getvalue()))
+        """The step's rows (one per particle, :data:`fsi.io.columns.TIMESERIES`), written
+        whole or not at all: a failed write (a full disk) is cut back to the last complete
+        row, then raised."""
+        text = timeseries_rows(rec)
+        self._on_root(lambda: _append_whole(self.dir / "timeseries.csv", text))
 
     def coupling_row(self, t: float, iterations: int, residual: float) -> None:
-        """Strong coupling: iterations and final residual of the step ending at t."""
+        """Strong coupling: iterations and final residual of the step ending at t
+        (:data:`fsi.io.columns.COUPLING`)."""
         path = self.dir / "coupling.csv"
         new = not path.exists()
-        text = ("time,iterations,residual\n" if new else "") + \
-            f"{t:.10g},{iterations},{residual:.6g}\n"
+        text = (",".join(names(COUPLING)) + "\n" if new else "") + \
+            coupling_row(CouplingRecord(t, iterations, residual))
         self._on_root(lambda: _append_whole(path, text))
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, overload
 
 from mpi4py import MPI
@@ -51,33 +51,12 @@ from fsi.physics import flows
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
 from fsi.runtime.petsc_options import merged
+from fsi.simulation.record import StepRecord
 from fsi.solid.solid import Solid
 
 
 class SimulationStopped(RuntimeError):
     """The run cannot continue (results so far are kept)."""
-
-
-@dataclass
-class StepRecord:
-    """What one step measured, per particle (SI)."""
-
-    time: float
-    center: list[np.ndarray]
-    angle: list[float]
-    velocity: list[np.ndarray]  # (vx, vy, omega)
-    acceleration: list[np.ndarray]  # (ax, ay, alpha)
-    force: list[np.ndarray]  # (fx, fy, torque), hydrodynamic, per unit depth
-    deformation: list[float]
-    end_to_end: list[np.ndarray]  # tip-to-tip vector of the long axis [m]
-    elastic_energy: list[float]  # J/m
-    kinetic_energy: list[float]  # J/m
-    fluid_work: list[float]  # work of the fluid on the particle over the last step [J/m]
-    dissipation: float  # viscous dissipation rate of the whole fluid at this time [W/m]
-    # net outward flux int v . n ds of the particle's fluid Dirichlet data [m^2/s]: the
-    # rate its area changes (loop_flux)
-    interface_flux: list[float] = field(default_factory=list)
-    dt: float = 0.0  # the step that ended at this time [s] (0: the first row)
 
 
 @dataclass
@@ -425,19 +404,13 @@ class Simulation:
                 work[k] = self.last_coupling.work[j]
         return StepRecord(
             time=self.t,
-            center=[r.center for r in rows],
-            angle=[r.angle for r in rows],
-            velocity=[r.velocity for r in rows],
-            acceleration=[r.acceleration for r in rows],
+            rows=rows,
             force=wrenches,
-            deformation=[r.deformation for r in rows],
-            end_to_end=[r.end_to_end for r in rows],
-            elastic_energy=[r.elastic_energy for r in rows],
-            kinetic_energy=[r.kinetic_energy for r in rows],
             fluid_work=work,
             dissipation=self.fluid.dissipation(),
             interface_flux=[loop_flux(self.loops_now[k], self._dirichlet(k))
                             for k in range(len(self.particles))],
+            length=[p.length for p in self.case.particles],
             dt=self.dt_prev or 0.0,
         )
 
