@@ -23,12 +23,8 @@ from fsi.io.output import ResultWriter, versions
 from fsi.io.progress import Progress, StepWatch
 from fsi.runtime.guard import Guard
 from fsi.simulation import checkpoint
-from fsi.simulation.simulation import (
-    Simulation,
-    SimulationStopped,
-    StepRecord,
-    with_solver_defaults,
-)
+from fsi.simulation.record import StepRecord
+from fsi.simulation.simulation import Simulation, SimulationStopped, with_solver_defaults
 
 
 @dataclass
@@ -85,17 +81,52 @@ class _Turn:
     turn_last: float | None = None
     turn_total: float = 0.0
 
+    def turned(self, a: float) -> float:
+        """Particle 0's turn_angle is now ``a`` [rad]: how far it has turned [deg]."""
+        if self.turn_last is not None:
+            self.turn_total += (a - self.turn_last + np.pi) % (2 * np.pi) - np.pi
+        self.turn_last = a
+        return abs(np.degrees(self.turn_total))
+
 
 @dataclass
 class _Checkpoints:
     """The runner's checkpoint bookkeeping: the state at the current step's start, the
     last one written, what writing it cost [s], when [s], steps since."""
 
+    path: Path
+    comm: MPI.Intracomm
     since: float
     state: dict[str, Any] | None = None
     written: dict[str, Any] | None = None
     cost: float = 0.0
     steps: int = 0
+
+    def take(self, state: dict[str, Any], every: int) -> bool:
+        """``state`` is the one at the start of this step: whether a checkpoint is due
+        (every ``every`` steps; 0: when 50 x its write time has passed)."""
+        self.state = state
+        self.steps += 1
+        due = (self.steps >= every) if every > 0 else \
+            time.perf_counter() - self.since >= 50.0 * self.cost
+        # rank 0 (which writes, and times the writing) decides for every rank: the
+        # write is followed by a broadcast all ranks must reach together
+        return bool(self.comm.bcast(due, root=0))
+
+    def save(self) -> None:
+        """Write the state taken at the start of the current step (rank 0)."""
+        if self.state is None or self.written is self.state:
+            return
+        error = None
+        if self.comm.rank == 0:
+            try:
+                self.cost = checkpoint.write(self.path, self.state)
+            except OSError as err:
+                error = str(err)
+        error = self.comm.bcast(error, root=0)  # every rank stops, not rank 0 alone
+        if error is not None:
+            raise OSError(error)
+        self.written, self.since, self.steps = self.state, time.perf_counter(), 0
 
 
 def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
@@ -127,194 +158,196 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
     ``resume``: continue from ``outdir``'s checkpoint. ``max_wall`` [s, 0: none]: stop
     cleanly past this wall time. ``signals``: SIGINT and SIGTERM stop the run at the
     next safe point with a checkpoint (main thread only)."""
-    outdir = Path(outdir)
-    show = case.output.progress if progress is None else progress
-    # the case as run (written to outdir, checked on resume): solver defaults and mesh
-    # sizes filled in
-    case = with_mesh_sizes(with_solver_defaults(case))
-    state = _resumable(case, outdir) if resume else None
-    guard = Guard(comm, case.time.max_wall_per_step, max_wall)
-    sim = Simulation(case, comm, guard=guard)
-    if state is not None:
-        sim.restore(state["simulation"])
-    writer = ResultWriter(outdir, case, comm, resume_at=sim.t if state is not None else None)
-    bar = Progress(case.time.end, enabled=show and comm.rank == 0)
-    every = case.output.every
-    start = time.perf_counter()
-    stopped: str | None = None
+    return CaseRun(case, Path(outdir), comm, progress, slow_step, resume, max_wall).run(signals)
 
-    turn = _Turn(**state["runner"]) if state is not None else _Turn()
 
-    def turned() -> float:
-        """How far particle 0 has turned [deg] (its turn_angle, unwrapped)."""
-        a = sim.particles[0].turn_angle()
-        if turn.turn_last is not None:
-            turn.turn_total += (a - turn.turn_last + np.pi) % (2 * np.pi) - np.pi
-        turn.turn_last = a
-        return abs(np.degrees(turn.turn_total))
+class CaseRun:
+    """One run of a case into its results directory: the observer of
+    :meth:`fsi.simulation.simulation.Simulation.run` (:meth:`at_step_start`,
+    :meth:`on_step`, :meth:`on_iteration`) and what the run does at its end
+    (:meth:`run`)."""
 
-    fields_time: dict[str, float | None] = {"t": None}
+    def __init__(self, case: Case, outdir: Path, comm: MPI.Intracomm,
+                 progress: bool | None, slow_step: float, resume: bool,
+                 max_wall: float) -> None:
+        self.outdir, self.comm = outdir, comm
+        show = case.output.progress if progress is None else progress
+        # the case as run (written to outdir, checked on resume): solver defaults and mesh
+        # sizes filled in
+        self.case = case = with_mesh_sizes(with_solver_defaults(case))
+        state = _resumable(case, outdir) if resume else None
+        self.guard = Guard(comm, case.time.max_wall_per_step, max_wall)
+        self.sim = sim = Simulation(case, comm, guard=self.guard)
+        if state is not None:
+            sim.restore(state["simulation"])
+        self.writer = ResultWriter(outdir, case, comm,
+                                   resume_at=sim.t if state is not None else None)
+        self.bar = Progress(case.time.end, enabled=show and comm.rank == 0)
+        self.start = time.perf_counter()
+        self.turn = _Turn(**state["runner"]) if state is not None else _Turn()
+        self.fields_time: float | None = None  # when the solids were last written
+        self.as_run, self.stack = case.to_dict(), versions()
+        self.ckpt = _Checkpoints(outdir / checkpoint.NAME, comm, since=time.perf_counter())
+        self.watch = StepWatch(after=slow_step, every=slow_step)
+        # the solids' Newton iterations and retries when this step began
+        self.newton, self.retries = 0, 0
+        sim.on_iteration = self.on_iteration
+        self.last_row: float | None = None  # the time of the last row written
+        self.fields_bytes = 0  # what the last field output took on disk
 
-    def write_solids(t: float) -> None:
-        for k, part in enumerate(sim.particles):
+    def say(self, text: str) -> None:
+        say(self.comm, text)
+
+    def write_solids(self, t: float) -> None:
+        for k, part in enumerate(self.sim.particles):
             if (u := part.displacement()) is not None:
-                writer.solid_fields(k, t, u)
-        fields_time["t"] = t
+                self.writer.solid_fields(k, t, u)
+        self.fields_time = t
 
-    as_run, stack = case.to_dict(), versions()
-    ckpt = _Checkpoints(since=time.perf_counter())
-
-    def save_checkpoint() -> None:
-        """Write the state taken at the start of the current step (rank 0)."""
-        if ckpt.state is None or ckpt.written is ckpt.state:
-            return
-        error = None
-        if comm.rank == 0:
-            try:
-                ckpt.cost = checkpoint.write(outdir / checkpoint.NAME, ckpt.state)
-            except OSError as err:
-                error = str(err)
-        error = comm.bcast(error, root=0)  # every rank stops, not rank 0 alone
-        if error is not None:
-            raise OSError(error)
-        ckpt.written, ckpt.since, ckpt.steps = ckpt.state, time.perf_counter(), 0
-
-    def at_step_start(s: Simulation) -> None:
-        """A checkpoint of the state at t_n when due; a stop request honoured here."""
-        ckpt.state = {"simulation": s.checkpoint(), "runner": asdict(turn),
-                      "case": as_run, "versions": stack}
-        n = case.output.checkpoint_every
-        ckpt.steps += 1
-        due = (ckpt.steps >= n) if n > 0 else \
-            time.perf_counter() - ckpt.since >= 50.0 * ckpt.cost
-        # rank 0 (which writes, and times the writing) decides for every rank: the
-        # write is followed by a broadcast all ranks must reach together
-        due = comm.bcast(due, root=0)
-        if due or s.step_index == 0:
-            save_checkpoint()
-        if guard.expired(step=False):
-            save_checkpoint()
-            raise SimulationStopped(f"t = {s.t:g} s: {guard.reason()}")
-        guard.start_step()
-
-    watch = StepWatch(after=slow_step, every=slow_step)
-    counts = {"newton": 0, "retries": 0}
-
-    def solid_counts() -> tuple[int, int]:
-        work = [p.solver_work() for p in sim.particles]
+    def solid_counts(self) -> tuple[int, int]:
+        work = [p.solver_work() for p in self.sim.particles]
         return sum(w[0] for w in work), sum(w[1] for w in work)
 
-    def on_iteration(it: int, resid: float) -> None:
+    def at_step_start(self, s: Simulation) -> None:
+        """A checkpoint of the state at t_n when due; a stop request honoured here."""
+        state = {"simulation": s.checkpoint(), "runner": asdict(self.turn),
+                 "case": self.as_run, "versions": self.stack}
+        due = self.ckpt.take(state, self.case.output.checkpoint_every)
+        if due or s.step_index == 0:
+            self.ckpt.save()
+        if self.guard.expired(step=False):
+            self.ckpt.save()
+            raise SimulationStopped(f"t = {s.t:g} s: {self.guard.reason()}")
+        self.guard.start_step()
+
+    def on_iteration(self, it: int, resid: float) -> None:
         """A slow step says where it is."""
-        if (wall := watch.due()) is None:
+        if (wall := self.watch.due()) is None:
             return
-        newton, retries = solid_counts()
-        if bar.enabled and bar.tty:
-            print(file=bar.stream)
-        say(comm, f"t = {sim.t:g} s: this step has run {wall:.0f} s: coupling iteration "
-                  f"{it} (max {case.coupling.max_iterations}), residual {resid:.2e} "
-                  f"(tolerance {case.coupling.tolerance:g}); the solid's Newton took "
-                  f"{newton - counts['newton']} iterations, {retries - counts['retries']} "
-                  "solves needed the line-search retry")
+        newton, retries = self.solid_counts()
+        if self.bar.enabled and self.bar.tty:
+            print(file=self.bar.stream)
+        cp = self.case.coupling
+        self.say(f"t = {self.sim.t:g} s: this step has run {wall:.0f} s: coupling iteration "
+                 f"{it} (max {cp.max_iterations}), residual {resid:.2e} "
+                 f"(tolerance {cp.tolerance:g}); the solid's Newton took "
+                 f"{newton - self.newton} iterations, {retries - self.retries} "
+                 "solves needed the line-search retry")
 
-    sim.on_iteration = on_iteration
-    last_row: dict[str, float | None] = {"t": None}
-    fields_bytes = {"last": 0}
-
-    def on_step(rec: StepRecord, s: Simulation) -> None:
-        if s.step_index == 0 and s.flexible and s.strong:
-            say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
-                      f"estimated stable time step {s.dt_stable:.4g} s; "
-                      f"dt = {case.time.dt:g} s)")
-        elif s.step_index == 0 and s.flexible:
-            assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
-            say(comm, f"explicit coupling: estimated stable time step {s.dt_stable:.4g} s "
-                      f"(interface modes; 3 m/R of the rigid modes alone "
-                      f"{3.0 * s.inertia_time:.4g} s; dt = {case.time.dt:g} s)")
-            if s.dt_stable_at_dt is False:
-                say(comm, f"WARNING: dt = {case.time.dt:g} s is above the explicit "
-                          f"scheme's estimated stable step {s.dt_stable:.4g} s, and the "
-                          "estimate finds it unstable too: expect oscillation or blow-up. Use "
-                          "coupling.scheme = \"strong\" (its split \"auto\" takes "
-                          "\"motion\" for a soft particle), or time.dt below "
-                          f"{s.dt_stable:.4g} s")
-            elif s.dt_stable_at_dt:
-                say(comm, f"dt = {case.time.dt:g} s is above the estimated stable step, "
-                          "but the estimate finds dt itself stable (its stable steps are "
-                          "not one interval)")
+    def on_step(self, rec: StepRecord, s: Simulation) -> None:
+        """The state at t_n recorded: its rows and fields written, the run checked."""
+        case = self.case
+        if s.step_index == 0:
+            for line in _coupling_notes(s, case.time.dt):
+                self.say(line)
         if (warning := s.flux_warning(rec)) is not None:
-            say(comm, f"WARNING: {warning}")
+            self.say(f"WARNING: {warning}")
         t0 = time.perf_counter()
-        writer.row(rec)
-        last_row["t"] = rec.time
+        self.writer.row(rec)
+        self.last_row = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
-        if case.output.fields and every > 0 and (s.fields_due() or last):
-            _room_for_fields(outdir, fields_bytes["last"], rec.time, comm)
-            size0 = _size(outdir / "fields")
+        if case.output.fields and case.output.every > 0 and (s.fields_due() or last):
+            _room_for_fields(self.outdir, self.fields_bytes, rec.time, self.comm)
+            size0 = _size(self.outdir / "fields")
             u, p = s.fluid.velocity_pressure()
-            writer.fluid_fields(s.step_index, rec.time, u, p)
-            write_solids(rec.time)
-            fields_bytes["last"] = _size(outdir / "fields") - size0
+            self.writer.fluid_fields(s.step_index, rec.time, u, p)
+            self.write_solids(rec.time)
+            self.fields_bytes = _size(self.outdir / "fields") - size0
         s.timings.add("output", time.perf_counter() - t0)
         if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in rec.velocity]))):
             raise SimulationStopped(f"t = {rec.time:g} s: the particle velocity is not finite")
         extra = f"angle {np.degrees(rec.angle[0]):.1f} deg"
         if s.coupling_log:
             its, res = s.coupling_log[-1]
-            writer.coupling_row(rec.time, its, res)
+            self.writer.coupling_row(rec.time, its, res)
             extra += f"  coupling {its} it, residual {res:.1e}"
-        bar.update(s.step_index, rec.time, extra)
+        self.bar.update(s.step_index, rec.time, extra)
         limit = case.time.stop_after_turn
-        if limit > 0 and (deg := turned()) >= limit:
+        if limit > 0 and (deg := self.turn.turned(s.particles[0].turn_angle())) >= limit:
             raise RunComplete(f"particle 0 has turned by {deg:.1f} degrees "
                               f"(time.stop_after_turn = {limit:g}) at t = {rec.time:g} s")
-        watch.start()
-        counts["newton"], counts["retries"] = solid_counts()
+        self.watch.start()
+        self.newton, self.retries = self.solid_counts()
 
-    done: str | None = None
-    with _stop_on_signals(guard, comm, enabled=signals):
-        try:
-            sim.run(on_step, at_step_start=at_step_start)
-        except RunComplete as msg:
-            done = str(msg)
-        except KeyboardInterrupt:  # a Ctrl-C that reached Python outside the handler
-            stopped = f"t = {sim.t:g} s: interrupted (Ctrl-C)"
-        except SimulationStopped as err:
-            stopped = str(err)
-            # the solids as they were when the run stopped (a fold, say), for a look
-            # (not onto a full disk)
-            if case.output.fields and fields_time["t"] != sim.t and "MB free" not in stopped:
-                try:
-                    write_solids(sim.t)
-                except OSError as err2:
-                    say(comm, f"fsi: could not write the solids at the stop: {err2}")
-        except OSError as err:  # a full disk, say: the rows so far are whole
-            stopped = f"t = {sim.t:g} s: could not write the results: {err}"
-        finally:
-            bar.done()
+    def run(self, signals: bool = True) -> RunSummary:
+        """Step to the end (or a stop), then :meth:`finish`; what the run did."""
+        sim, case = self.sim, self.case
+        stopped: str | None = None
+        done: str | None = None
+        with _stop_on_signals(self.guard, self.comm, enabled=signals):
             try:
-                save_checkpoint()  # the state at the start of the last step taken
-            except OSError as err:
-                say(comm, f"fsi: could not write the checkpoint: {err}")
-            writer.close()
-            sim.close()
+                sim.run(self.on_step, at_step_start=self.at_step_start)
+            except RunComplete as msg:
+                done = str(msg)
+            except KeyboardInterrupt:  # a Ctrl-C that reached Python outside the handler
+                stopped = f"t = {sim.t:g} s: interrupted (Ctrl-C)"
+            except SimulationStopped as err:
+                stopped = str(err)
+                # the solids as they were when the run stopped (a fold, say), for a look
+                # (not onto a full disk)
+                if case.output.fields and self.fields_time != sim.t and "MB free" not in stopped:
+                    try:
+                        self.write_solids(sim.t)
+                    except OSError as err2:
+                        self.say(f"fsi: could not write the solids at the stop: {err2}")
+            except OSError as err:  # a full disk, say: the rows so far are whole
+                stopped = f"t = {sim.t:g} s: could not write the results: {err}"
+            finally:
+                self.bar.done()
+                try:
+                    self.ckpt.save()  # the state at the start of the last step taken
+                except OSError as err:
+                    self.say(f"fsi: could not write the checkpoint: {err}")
+                self.writer.close()
+                sim.close()
+            self.finish(stopped, done)
+        return RunSummary(sim.step_index, sim.t, time.perf_counter() - self.start, stopped,
+                          sim.dt_stable, dict(sim.timings.values), len(sim.rejected))
+
+    def finish(self, stopped: str | None, done: str | None) -> None:
+        """Why the run ended, then the figures (rank 0; a failed figure loses nothing)."""
         if stopped:
-            if last_row["t"] is not None and abs(last_row["t"] - sim.t) > 1e-9 * case.time.dt:
-                stopped += f"; the last row written is t = {last_row['t']:g} s"
-            say(comm, f"stopped: {stopped} (results so far are in {outdir}; "
-                      f"continue with fsi run ... --resume)")
+            if self.last_row is not None and \
+                    abs(self.last_row - self.sim.t) > 1e-9 * self.case.time.dt:
+                stopped += f"; the last row written is t = {self.last_row:g} s"
+            self.say(f"stopped: {stopped} (results so far are in {self.outdir}; "
+                     f"continue with fsi run ... --resume)")
         if done:
-            say(comm, f"done: {done}")
-        if case.output.figures and comm.rank == 0:
+            self.say(f"done: {done}")
+        if self.case.output.figures and self.comm.rank == 0:
             from fsi.io import plots
 
             try:
-                plots.draw(outdir)
+                plots.draw(self.outdir)
             except Exception as err:  # a figure must never lose the results
                 print(f"fsi: figures failed: {err}", file=sys.stderr)
-        comm.barrier()
-    return RunSummary(sim.step_index, sim.t, time.perf_counter() - start, stopped,
-                      sim.dt_stable, dict(sim.timings.values), len(sim.rejected))
+        self.comm.barrier()
+
+
+def _coupling_notes(s: Simulation, dt: float) -> list[str]:
+    """What the coupling of deformable particles chose at the first step, and whether
+    ``dt`` is stable (nothing without deformable particles)."""
+    if s.flexible and s.strong:
+        return [f"strong coupling, split {s.split!r} (the explicit scheme's "
+                f"estimated stable time step {s.dt_stable:.4g} s; dt = {dt:g} s)"]
+    if not s.flexible:
+        return []
+    assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
+    notes = [f"explicit coupling: estimated stable time step {s.dt_stable:.4g} s "
+             f"(interface modes; 3 m/R of the rigid modes alone "
+             f"{3.0 * s.inertia_time:.4g} s; dt = {dt:g} s)"]
+    if s.dt_stable_at_dt is False:
+        notes.append(f"WARNING: dt = {dt:g} s is above the explicit scheme's estimated "
+                     f"stable step {s.dt_stable:.4g} s, and the estimate finds it "
+                     "unstable too: expect oscillation or blow-up. Use "
+                     "coupling.scheme = \"strong\" (its split \"auto\" takes "
+                     "\"motion\" for a soft particle), or time.dt below "
+                     f"{s.dt_stable:.4g} s")
+    elif s.dt_stable_at_dt:
+        notes.append(f"dt = {dt:g} s is above the estimated stable step, but the "
+                     "estimate finds dt itself stable (its stable steps are not one "
+                     "interval)")
+    return notes
 
 
 def _size(d: Path) -> int:
@@ -347,27 +380,34 @@ def _stop_on_signals(guard: Guard, comm: MPI.Comm, enabled: bool = True) -> Iter
     if not enabled or threading.current_thread() is not threading.main_thread():
         yield
         return
-
-    count = {"n": 0}
-
-    def handler(signum: int, frame: object) -> None:
-        name = signal.Signals(signum).name
-        count["n"] += 1
-        if guard.request is None:
-            guard.request = "Ctrl-C" if name == "SIGINT" else name
-            print(f"fsi: {name}: stopping after this step (a checkpoint is kept)",
-                  file=sys.stderr, flush=True)
-        elif count["n"] == 2:
-            print(f"fsi: {name}: already stopping (a third one ends the process at once)",
-                  file=sys.stderr, flush=True)
-        else:  # a solver that never returns (or ranks waiting on each other)
-            print(f"fsi: {name}: ending now; the last checkpoint is kept", file=sys.stderr,
-                  flush=True)
-            os._exit(128 + signum)
-
+    handler = _SignalStop(guard)
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+@dataclass
+class _SignalStop:
+    """The handler of SIGINT and SIGTERM: the first asks ``guard`` to stop, the second
+    says it is stopping, the third ends the process."""
+
+    guard: Guard
+    count: int = 0
+
+    def __call__(self, signum: int, frame: object) -> None:
+        name = signal.Signals(signum).name
+        self.count += 1
+        if self.guard.request is None:
+            self.guard.request = "Ctrl-C" if name == "SIGINT" else name
+            print(f"fsi: {name}: stopping after this step (a checkpoint is kept)",
+                  file=sys.stderr, flush=True)
+        elif self.count == 2:
+            print(f"fsi: {name}: already stopping (a third one ends the process at once)",
+                  file=sys.stderr, flush=True)
+        else:  # a solver that never returns (or ranks waiting on each other)
+            print(f"fsi: {name}: ending now; the last checkpoint is kept", file=sys.stderr,
+                  flush=True)
+            os._exit(128 + signum)
