@@ -17,6 +17,8 @@ _HOME = {
     "study_results": "study_results",
     "is_study": "study_results",
     "read_summary": "study_results",
+    "columns": "columns",
+    "Column": "columns",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

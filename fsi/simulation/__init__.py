@@ -19,6 +19,7 @@ _HOME = {
     "stable_step": "stable_step",
     "state": "state",
     "checkpoint": "checkpoint",
+    "record": "record",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)
