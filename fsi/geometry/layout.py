@@ -1,4 +1,4 @@
-"""Where particles may be: one geometry check for the case file and the running coupler.
+"""Where particles may be: one geometry check for the case file and the running simulation.
 
 :func:`problems` lists what makes a layout of particle boundaries unmeshable: a
 boundary crossing itself, two particles closer than a gap, a particle within the gap
