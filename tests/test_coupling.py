@@ -17,7 +17,6 @@ from fsi.geometry.kinematics import rotation, wrench
 from fsi.io import plots
 from fsi.mesh.remesh import MeshSizes, Remesher
 from fsi.particles.protocols import InterfaceLoads
-from fsi.physics import flows
 from fsi.simulation.simulation import Simulation
 
 from conftest import BOUNDED_COUETTE, COUETTE_CHANNEL, DEMOS, QUIET_OUTPUT, load_case, run_to_end
@@ -33,8 +32,7 @@ def held_still_reference(case: case_mod.Case, center: np.ndarray, angle: float,
     R = rotation(angle)
     loop = np.empty((2 * len(v), 2))
     loop[0::2], loop[1::2] = v @ R.T + center, m @ R.T + center
-    fl = case.flow
-    flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed, fl.max_speed)
+    flow = case.background_flow()
     half, h = 0.5 * case.channel.length, 0.5 * case.channel.height
     st = StokesSolver(MPI.COMM_WORLD, flow)
     try:

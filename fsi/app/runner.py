@@ -227,10 +227,10 @@ class CaseRun:
         newton, retries = self.solid_counts()
         if self.bar.enabled and self.bar.tty:
             print(file=self.bar.stream)
-        cp = self.case.coupling
+        coupling = self.case.coupling
         self.say(f"t = {self.sim.t:g} s: this step has run {wall:.0f} s: coupling iteration "
-                 f"{it} (max {cp.max_iterations}), residual {resid:.2e} "
-                 f"(tolerance {cp.tolerance:g}); the solid's Newton took "
+                 f"{it} (max {coupling.max_iterations}), residual {resid:.2e} "
+                 f"(tolerance {coupling.tolerance:g}); the solid's Newton took "
                  f"{newton - self.newton} iterations, {retries - self.retries} "
                  "solves needed the line-search retry")
 

@@ -329,6 +329,11 @@ class Case:
         """Couette shear rate wall_speed / h [1/s]."""
         return flows.couette_shear_rate(self.flow.wall_speed, self.channel.height)
 
+    def background_flow(self) -> flows.BackgroundFlow:
+        """The undisturbed flow of ``[flow]`` in this channel (:func:`fsi.physics.flows.make`)."""
+        f = self.flow
+        return flows.make(f.kind, f.viscosity, self.channel.height, f.wall_speed, f.max_speed)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("source")
@@ -414,10 +419,10 @@ def _check_contact(case: Case) -> None:
 def _check_case(case: Case) -> None:
     """Checks that involve several sections: particle size and initial placement."""
     src = case.source
-    tm = case.time
-    if tm.dt_max and tm.dt_min > tm.dt_max:
-        raise fail(src, "time.dt_min", tm.dt_min,
-                   f"must be <= time.dt_max = {tm.dt_max:g} s")
+    timing = case.time
+    if timing.dt_max and timing.dt_min > timing.dt_max:
+        raise fail(src, "time.dt_min", timing.dt_min,
+                   f"must be <= time.dt_max = {timing.dt_max:g} s")
     h = 0.5 * case.channel.height
     half = 0.5 * case.channel.length
     gap = case.mesh.size_near

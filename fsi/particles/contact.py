@@ -304,11 +304,11 @@ def from_case(case: Case, masses: Sequence[float]) -> ContactModel | None:
     c = case.contact
     if c.model == "none":
         return None
-    fl = case.flow
+    flow = case.flow
     length = max(p.length for p in case.particles)
-    speed = case.shear_rate * length if fl.kind == "double_couette" else fl.max_speed
+    speed = case.shear_rate * length if flow.kind == "double_couette" else flow.max_speed
     speed = max([speed] + [float(np.linalg.norm(p.velocity)) for p in case.particles])
-    rng, gmin, k = defaults(case.mesh.size_near, fl.viscosity, speed, max(masses),
+    rng, gmin, k = defaults(case.mesh.size_near, flow.viscosity, speed, max(masses),
                             case.time.dt)
     law = RepulsiveLaw(c.range or rng, c.min_gap or gmin, c.stiffness or k)
     return ContactModel(law, 0.5 * case.channel.height)

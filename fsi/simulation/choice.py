@@ -37,14 +37,13 @@ def make_scheme(coupling: Coupling, fluid: StokesSolver, flexible: list[Deformab
     (``on_iteration`` called after each coupling iteration, ``expired`` its wall-clock
     guard); coupling.reuse < 0: 2 for the load split, 4 for the motion split with
     coupling.impedance_every > 1, else 0."""
-    cp = coupling
-    if cp.scheme == "explicit":
+    if coupling.scheme == "explicit":
         return Explicit(fluid, flexible, flexible_idx)
-    name = split(cp, softness)
-    reuse = cp.reuse if cp.reuse >= 0 else (
-        2 if name == "load" else 4 if cp.impedance_every > 1 else 0)
-    args = (fluid, flexible, flexible_idx, cp.tolerance, cp.max_iterations, reuse,
+    name = split(coupling, softness)
+    reuse = coupling.reuse if coupling.reuse >= 0 else (
+        2 if name == "load" else 4 if coupling.impedance_every > 1 else 0)
+    args = (fluid, flexible, flexible_idx, coupling.tolerance, coupling.max_iterations, reuse,
             velocity_scale, on_iteration, expired)
     if name == "motion":
-        return MotionSplit(*args, refresh=cp.impedance_every)
+        return MotionSplit(*args, refresh=coupling.impedance_every)
     return LoadSplit(*args)

@@ -37,7 +37,6 @@ from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings
 from fsi.particles import contact, models
 from fsi.particles.protocols import Deformable, Particle, RigidBody
 from fsi.particles.rigid import RigidIntegrator
-from fsi.physics import flows
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
 from fsi.runtime.petsc_options import merged
@@ -83,13 +82,12 @@ class _Part[T]:
 def with_solver_defaults(case: Case) -> Case:
     """The case with its [solver] tables completed by the solvers' defaults (what a run
     uses, written to the results' case.toml; PETSC_OPTIONS still wins over both)."""
-    sv = case.solver
-    fl = case.flow
-    flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed, fl.max_speed)
+    tables = case.solver
+    flow = case.background_flow()
     stokes = StokesSolver.default_petsc_options(flow.dirichlet_outlet)
-    solver = replace(sv, stokes=merged(stokes, sv.stokes),
-                     stokes_free=merged(stokes, sv.stokes_free),
-                     svk=merged(Solid.default_petsc_options(), sv.svk))
+    solver = replace(tables, stokes=merged(stokes, tables.stokes),
+                     stokes_free=merged(stokes, tables.stokes_free),
+                     svk=merged(Solid.default_petsc_options(), tables.svk))
     return replace(case, solver=solver)
 
 
@@ -116,9 +114,7 @@ class Simulation:
         self.comm = comm
         self.guard = guard if guard is not None else Guard(comm, case.time.max_wall_per_step)
         self.timings = Timings()
-        fl = case.flow
-        self.flow = flows.make(fl.kind, fl.viscosity, case.channel.height, fl.wall_speed,
-                               fl.max_speed)
+        self.flow = case.background_flow()
         m = case.mesh
         # mesh.curved = false is handled by straightening the loops (Domain.loops)
         self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))

@@ -111,8 +111,8 @@ class TimeStepper:
         """time.dt (adaptive: the controller's next step, landing on the field output
         times), but the last step lands on the end time exactly (shorter if dt does not
         divide it)."""
-        tm = self.time
-        dt = min(self.dt_next, tm.dt_max or np.inf) if tm.adaptive else tm.dt
+        timing = self.time
+        dt = min(self.dt_next, timing.dt_max or np.inf) if timing.adaptive else timing.dt
         interval = self.output_interval()
         if interval > 0.0:
             to = (np.floor(self.t / interval + 1e-9) + 1.0) * interval - self.t
@@ -124,8 +124,8 @@ class TimeStepper:
     def output_interval(self) -> float:
         """Adaptive steps with field output: the field output times' spacing,
         output.every x time.dt (what fixed steps of time.dt would give); else 0."""
-        out, tm = self.output, self.time
-        return out.every * tm.dt if tm.adaptive and out.fields and out.every > 0 else 0.0
+        out, timing = self.output, self.time
+        return out.every * timing.dt if timing.adaptive and out.fields and out.every > 0 else 0.0
 
     def fields_due(self) -> bool:
         """Whether the state at t_n is one the fields are written at (every
@@ -149,8 +149,8 @@ class TimeStepper:
         0.2-2, not growing right after a retake, at most time.dt_max. A step at the
         shortest one (:attr:`dt_min`) is accepted whatever its estimate, and its
         failure is final."""
-        tm = self.time
-        if not tm.adaptive:
+        timing = self.time
+        if not timing.adaptive:
             self._take(step, self.next_dt())
             return
         dt_min = self.dt_min
@@ -168,15 +168,15 @@ class TimeStepper:
                 self._retried(step, f"failed ({failed.cause})")
                 continue
             err = step.error(dt)
-            ratio = tm.tolerance / max(err, 1e-300)
-            if err <= tm.tolerance or dt <= dt_min * (1.0 + 1e-9):
+            ratio = timing.tolerance / max(err, 1e-300)
+            if err <= timing.tolerance or dt <= dt_min * (1.0 + 1e-9):
                 landed = dt < self.dt_next * (1.0 - 1e-9)  # shortened to land on a time
                 # the estimate's dt^3 for growth; none right after a retaken step
                 grow = 1.0 if retaken else 2.0
                 new = dt * min(grow, max(0.2, 0.8 * ratio ** (1.0 / 3.0)))
                 if landed:
                     new = max(new, self.dt_next)
-                self.dt_next = min(max(new, dt_min), tm.dt_max or np.inf)
+                self.dt_next = min(max(new, dt_min), timing.dt_max or np.inf)
                 self.local_errors.append(err)
                 return
             step.undo()
@@ -188,7 +188,7 @@ class TimeStepper:
             # a string of them
             self.dt_next = max(dt * min(0.9, max(0.1, 0.9 * ratio)), dt_min)
             retaken = True
-            self._retried(step, f"error estimate {err:.3g} > {tm.tolerance:g}")
+            self._retried(step, f"error estimate {err:.3g} > {timing.tolerance:g}")
 
     def _take(self, step: Step, dt: float) -> float | None:
         """One step of dt; the clock moved on. The step before it (for an undo)."""
