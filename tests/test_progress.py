@@ -54,3 +54,30 @@ def test_step_watch_speaks_after_a_minute_then_every_minute():
     assert w.due() is None
     clock.t += 30.0
     assert w.due() == 60.0
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_terminal_gets_one_redrawn_tqdm_bar():
+    out = Terminal()
+    bar = Progress(100.0, stream=out, interval=0.0)
+    for step in range(1, 11):
+        bar.update(step, 10.0 * step, f"angle {step:.1f} deg")
+    bar.done()
+    text = out.getvalue()
+    assert "\n" not in text.rstrip("\n")  # redrawn in place (carriage returns), one line
+    last = text.rstrip("\n").split("\r")[-1]
+    assert "step 10" in last and "100%" in last and "t = 100/100 s" in last
+    assert "angle 10.0 deg" in last
+    assert text.count("\r") >= 10  # each update redrew it
+
+
+def test_disabled_bar_writes_nothing():
+    out = Terminal()
+    bar = Progress(100.0, enabled=False, stream=out)
+    bar.update(1, 50.0, force=True)
+    bar.done()
+    assert out.getvalue() == ""
