@@ -6,6 +6,7 @@ run."""
 
 from __future__ import annotations
 
+import importlib.util
 import sys
 import time
 from collections.abc import Callable
@@ -20,11 +21,7 @@ def in_notebook() -> bool:
 
 
 def _widgets() -> bool:
-    try:
-        import ipywidgets  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return importlib.util.find_spec("ipywidgets") is not None
 
 
 BAR_FORMAT = ("{desc} {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} s  "

@@ -9,6 +9,8 @@ _HOME = {
     "Remesher": "remesh",
     "MeshSizes": "remesh",
     "MeshingError": "remesh",
+    "grid": "grid",
+    "quadratic_grid": "grid",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -18,6 +18,8 @@ _HOME = {
     "choice": "choice",
     "stable_step": "stable_step",
     "state": "state",
+    "snapshot": "snapshot",
+    "SimulationState": "snapshot",
     "checkpoint": "checkpoint",
 }
 

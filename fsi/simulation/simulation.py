@@ -41,17 +41,18 @@ from fsi.physics import flows
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
 from fsi.runtime.petsc_options import merged
-from fsi.simulation import choice, diagnostics, scales, state
+from fsi.simulation import choice, diagnostics, scales, snapshot, state
 from fsi.simulation import loads as fluid_loads
 from fsi.simulation.diagnostics import ClosedChannelFlux, SimulationStopped
 from fsi.simulation.domain import Domain
 from fsi.simulation.loads import FluidLoads
+from fsi.simulation.snapshot import SimulationState
 from fsi.simulation.stable_step import stable_dt
 from fsi.simulation.stepper import Configuration, StepFailed, TimeStepper, local_error
 from fsi.solid.solid import Solid
 
-__all__ = ["ClosedChannelFlux", "FluidLoads", "Simulation", "SimulationStopped", "StepRecord",
-           "with_solver_defaults"]
+__all__ = ["ClosedChannelFlux", "FluidLoads", "Simulation", "SimulationState",
+           "SimulationStopped", "StepRecord", "with_solver_defaults"]
 
 class _Part[T]:
     """An attribute of one of the simulation's parts, read and set through it (the
@@ -177,6 +178,7 @@ class Simulation:
         # explicit, time.dt above dt_stable: whether time.dt's own modes are stable
         self.dt_stable_at_dt: bool | None = None
         self.loops_now: list[np.ndarray] = []
+        self.last_record: StepRecord | None = None  # the last state run() recorded
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
@@ -388,11 +390,52 @@ class Simulation:
                                                      self._contact_wrench())
             first = False
             rec = self.record(loads)  # the state at t_n
+            self.last_record = rec
             if on_step is not None:
                 on_step(rec, self)
             if self.t >= end - 1e-9 * dt:
                 break
             self.advance(loads)  # bodies implicit, deformables by the coupling scheme
+
+    # ------------------------------------------------------------------ driven from Python
+    @property
+    def state(self) -> SimulationState:
+        """The run now: t, steps taken, each particle's center, angle, velocity, the
+        fluid's force on it (when run() solved the fluid at this time) and deformation."""
+        rec = self.last_record
+        forces = rec.force if rec is not None and rec.time == self.t else None
+        return snapshot.take(self.t, self.step_index, [p.row() for p in self.particles],
+                             forces)
+
+    def fields(self) -> Any:
+        """The fluid now, as a ``pyvista.UnstructuredGrid`` (quadratic triangles, this
+        rank's cells) with point data ``velocity`` (3 components, z = 0) and
+        ``pressure``: the solution run() computed last, at :attr:`state`'s time."""
+        from fsi.mesh.grid import quadratic_grid
+
+        if self.last_record is None:
+            raise RuntimeError("no fluid yet: call run() first (run(end=0) solves t = 0)")
+        u, p = self.fluid.velocity_pressure()
+        return quadratic_grid(u, {"pressure": p}, "velocity")
+
+    def set_flow(self, wall_speed: float | None = None, max_speed: float | None = None,
+                 ) -> None:
+        """Change the background flow's speed between run() calls: ``wall_speed``
+        (double Couette, top wall +, bottom -) or ``max_speed`` (Poiseuille) [m/s]. The
+        next step's fluid solve uses it (Stokes flow is linear: the forces on particles
+        held still scale with it); ``case.flow`` says the new value. The coupling
+        residuals stay relative to the speed the run started with."""
+        fl = self.case.flow
+        if wall_speed is not None and fl.kind != "double_couette":
+            raise ValueError(f"flow.kind = {fl.kind!r} has no wall speed (max_speed)")
+        if max_speed is not None and fl.kind != "poiseuille":
+            raise ValueError(f"flow.kind = {fl.kind!r} has no max speed (wall_speed)")
+        fl = replace(fl, wall_speed=fl.wall_speed if wall_speed is None else float(wall_speed),
+                     max_speed=fl.max_speed if max_speed is None else float(max_speed))
+        self.flow = flows.make(fl.kind, fl.viscosity, self.case.channel.height,
+                               fl.wall_speed, fl.max_speed)
+        self.fluid.flow = self.flow
+        self.case = replace(self.case, flow=fl)
 
     def solve_actual(self) -> None:
         """Fluid solution for the current velocities of all particles (for output): the
