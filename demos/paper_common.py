@@ -34,18 +34,19 @@ IMAGES = ROOT / "docs" / "images" / "paper"
 
 def start(*names: str, suffix: str = "-coarse") -> tuple[bool, list[Path]]:
     """A demo notebook's set-up: matplotlib draws off screen (Agg: call this before
-    importing pyplot), pyvista renders off screen with static images kept in the
-    notebook; (coarse, the results directory of each of ``names``).
+    importing pyplot), pyvista renders off screen, its scenes shown interactive in
+    JupyterLab where trame is installed (``make lab``), static images elsewhere
+    (:func:`fsi.io.scenes.setup`); (coarse, the results directory of each of ``names``).
 
     ``FSI_DEMO_COARSE=1``: the seconds-long coarse version (the tests), whose results
     directories end in ``suffix``; ``FSI_DEMO_OUTPUT``: where results go (default the
     repository's ``results/``)."""
     import matplotlib
-    import pyvista as pv
+
+    from fsi.io import scenes
 
     matplotlib.use("Agg")
-    pv.set_jupyter_backend("static")
-    pv.OFF_SCREEN = True
+    scenes.setup()
     coarse = os.environ.get("FSI_DEMO_COARSE") == "1"
     root = Path(os.environ.get("FSI_DEMO_OUTPUT", ROOT / "results"))
     return coarse, [root / (f"{name}{suffix}" if coarse else name) for name in names]

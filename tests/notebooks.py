@@ -10,7 +10,9 @@ directory the notebook's folder and, in the kernel's environment:
 
 - ``FSI_DEMO_COARSE=1``: the demo should run its coarse, seconds-long version;
 - ``FSI_DEMO_OUTPUT=output_dir`` (when given): where the demo should write results;
-- ``OMP_NUM_THREADS=1`` and this checkout first on ``PYTHONPATH``.
+- ``OMP_NUM_THREADS=1`` and this checkout first on ``PYTHONPATH``;
+- ``FSI_STATIC_PLOTS=1``: pyvista scenes as static PNG images (fsi.io.scenes), also where
+  the interactive backend is installed.
 
 A first cell is added that sets pyvista's static Jupyter backend and off-screen
 rendering, so that ``Plotter.show()`` leaves a PNG in the executed notebook (demos
@@ -68,7 +70,7 @@ def execute_notebook(path: str | Path, output_dir: str | Path | None = None,
     cell = nbformat.v4.new_code_cell(SETUP)
     cell.metadata["tags"] = ["fsi-test-setup"]
     nb.cells.insert(0, cell)
-    kernel_env = {"FSI_DEMO_COARSE": "1", "OMP_NUM_THREADS": "1",
+    kernel_env = {"FSI_DEMO_COARSE": "1", "OMP_NUM_THREADS": "1", "FSI_STATIC_PLOTS": "1",
                   "PYTHONPATH": os.pathsep.join(
                       [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
     if output_dir is not None:

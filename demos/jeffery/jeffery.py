@@ -19,8 +19,10 @@
 # phi(t) = atan(r tan(gamma t / (r + 1/r))) and a half turn in pi (r + 1/r) / gamma.
 #
 # Runs as a script (`python demos/jeffery/jeffery.py [case.toml]`) or as a notebook
-# (`jupytext --to notebook demos/jeffery/jeffery.py`). With `FSI_DEMO_COARSE=1` it runs
-# a coarse version (dt = 1 s, far mesh size 3 cm: ~10 s, half turn +0.7 %) into
+# (`make lab` opens this file as one). In a notebook the run shows a progress bar and the
+# pressure is a scene you can turn and zoom (where pyvista's trame backend is installed;
+# a static picture elsewhere). With `FSI_DEMO_COARSE=1` it runs a coarse version
+# (dt = 1 s, far mesh size 3 cm: ~10 s, half turn +0.7 %) into
 # `results/jeffery-<case>-coarse-mode` (what tests/test_demos.py runs).
 
 # %%
@@ -40,7 +42,7 @@ from mpi4py import MPI  # noqa: E402
 import pyvista as pv  # noqa: E402
 
 import fsi  # noqa: E402
-from fsi.io import plots  # noqa: E402
+from fsi.io import plots, scenes  # noqa: E402
 
 COARSE = ["time.dt=1.0", "mesh.size_far=0.03"]
 case = fsi.load(case_file, COARSE if coarse else [])
@@ -55,6 +57,7 @@ r, gamma = case.particles[0].aspect_ratio, case.shear_rate
 got, exact, dev = plots.jeffery_comparison(ts["time"], ts["angle"], r, gamma)
 print(f"half turn {got:.4f} s, Jeffery {exact:.4f} s, error {100 * (got / exact - 1):+.3f} %")
 print(f"largest angle deviation from Jeffery's curve: {dev:.3f} deg")
+assert abs(got / exact - 1) < 0.01, "the half turn is over 1 % off Jeffery's"
 
 # %% [markdown]
 # ## Pressure around the particle (pyvista)
@@ -69,6 +72,5 @@ with plots.quiet_vtk():  # no "bad X server connection" warning off screen
     plotter.add_mesh(box, scalars="pressure", cmap="coolwarm", show_edges=False)
     plotter.add_mesh(box.extract_all_edges(), color="k", opacity=0.15)
     plotter.view_xy()
-    plotter.screenshot(str(out / "figures" / "pressure_mesh.png"))
-    plotter.close()
+    scenes.show(plotter, out / "figures" / "pressure_mesh.png")  # saved, and shown
 print("figures in", out / "figures")

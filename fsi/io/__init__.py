@@ -1,5 +1,6 @@
 """Results on disk: the results directory written while a run goes, reading its time series
-back (numpy only), figures, animations, the progress line, and a study's summary table."""
+back (numpy only), figures, pyvista scenes in notebooks, animations, the progress bar, and a
+study's summary table."""
 
 from fsi.lazy import exports
 
@@ -14,6 +15,7 @@ _HOME = {
     "animate_dir": "animate",
     "progress": "progress",
     "Progress": "progress",
+    "scenes": "scenes",
     "study_results": "study_results",
     "is_study": "study_results",
     "read_summary": "study_results",

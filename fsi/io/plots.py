@@ -219,9 +219,8 @@ def _pvd_times(pvd: Path) -> list[float]:
     return seen
 
 
-@quiet_vtk()
-def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
-    """pyvista picture of the last written pressure field, zoomed on the particles."""
+def _pressure_plotter(results: Path, zoom: float) -> Any:
+    """A plotter of the last written pressure field, zoomed on the particles (or None)."""
     import pyvista as pv
 
     fields = sorted((results / "fields").glob("fluid_*_r*.vtu"))
@@ -237,7 +236,28 @@ def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
     _add_pressure(plotter, grid, cx, cy, size, size / 2, {"title": "pressure [Pa]"})
     plotter.view_xy()  # type: ignore[call-arg]  # pyvista's decorator hides self
     plotter.enable_parallel_projection()  # type: ignore[call-arg]
+    return plotter
+
+
+@quiet_vtk()
+def pressure_snapshot(results: Path, zoom: float = 4.0) -> Path | None:
+    """pyvista picture of the last written pressure field, zoomed on the particles."""
+    plotter = _pressure_plotter(results, zoom)
+    if plotter is None:
+        return None
     path = results / "figures" / "pressure.png"
     plotter.screenshot(str(path))
     plotter.close()
     return path
+
+
+@quiet_vtk()
+def show_pressure(results: str | Path, zoom: float = 4.0) -> None:
+    """In a notebook: the last written pressure field around the particles as a pyvista
+    scene, interactive where pyvista's trame backend is installed
+    (:func:`fsi.io.scenes.show`)."""
+    from fsi.io import scenes
+
+    plotter = _pressure_plotter(Path(results), zoom)
+    if plotter is not None:
+        scenes.show(plotter)
