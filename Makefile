@@ -1,10 +1,13 @@
-# fsi: two commands set everything up.  `make demo` runs the main job, `make test` the tests.
+# fsi: two commands set everything up.  `make demo` runs the main job, `make test` the tests;
+# `make lab` opens the demos in JupyterLab.
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.fsi-installed
+LAB_STAMP := $(VENV)/.fsi-notebook
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings
 export OMP_NUM_THREADS := 1
 
-.PHONY: demo test validate lint docs bench clean-venv
+.PHONY: demo test lab validate lint docs bench clean-venv
 
 $(PY):
 	@python=$$(tools/find-python) || exit 1; \
@@ -15,6 +18,18 @@ $(STAMP): $(PY) pyproject.toml requirements.lock
 	$(PY) -m pip install --quiet -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e .
 	@touch $(STAMP)
+
+# the notebook extra (requirements-notebook.lock: JupyterLab, trame, ipywidgets), and the
+# jupytext .py demos opening as notebooks on a click (the venv's JupyterLab settings)
+$(LAB_STAMP): $(STAMP) requirements-notebook.lock tools/jupyterlab/overrides.json
+	$(PY) -m pip install --quiet -r requirements-notebook.lock
+	mkdir -p $(LAB_SETTINGS)
+	cp tools/jupyterlab/overrides.json $(LAB_SETTINGS)/overrides.json
+	@touch $(LAB_STAMP)
+
+lab: $(LAB_STAMP)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=demos \
+	    $$([ "$$(id -u)" = 0 ] && echo --allow-root) $(LAB_ARGS)
 
 demo: $(STAMP)
 	$(VENV)/bin/fsi run demos/jeffery/coarse.toml -o results/jeffery-coarse --force
