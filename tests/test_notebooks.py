@@ -23,3 +23,16 @@ def test_study_example_notebook(tmp_path: Path):
     assert "| aspect_ratio=1 | done | 3 |" in out
     summary = tmp_path / "study_example-coarse" / "summary.csv"
     assert summary.read_text().count(",done,") == 2
+
+
+def test_driven_run_notebook(tmp_path: Path):
+    """fsi.Simulation driven in pieces from a notebook: the wall speed doubled between two
+    run() calls speeds up the turn over the next step (2.5x, asserted in the notebook), a
+    live figure
+    and the fluid's pyvista scene are shown as images."""
+    t0 = time.perf_counter()
+    nb = execute_notebook(DEMOS / "jeffery" / "driven.py", output_dir=tmp_path)
+    print(f"notebook: {time.perf_counter() - t0:.1f} s")
+    out = text(nb)
+    assert "turn over the step x 2.5" in out, out
+    assert len(images(nb)) >= 2  # the live figure and the fluid's scene

@@ -81,3 +81,22 @@ def test_disabled_bar_writes_nothing():
     bar.update(1, 50.0, force=True)
     bar.done()
     assert out.getvalue() == ""
+
+
+def test_live_figure_redraws_every_n_steps_with_each_particles_curve():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from fsi.io.live import LiveFigure
+
+    live = LiveFigure(("angle", "angular_velocity"), every=3)
+    for step in range(7):
+        rec = SimpleNamespace(time=0.5 * step, angle=[0.1 * step, -0.1 * step],
+                              velocity=[np.array([0, 0, 0.2]), np.array([0, 0, -0.2])],
+                              dissipation=1.0)
+        live(rec)
+    assert live.drawn == 3  # steps 0, 3 and 6
+    ax = live.figure.axes[0]
+    assert len(ax.lines) == 2  # one curve per particle
+    np.testing.assert_allclose(ax.lines[1].get_ydata(), np.degrees(-0.1 * np.arange(7)))

@@ -16,6 +16,8 @@ _HOME = {
     "progress": "progress",
     "Progress": "progress",
     "scenes": "scenes",
+    "live": "live",
+    "LiveFigure": "live",
     "study_results": "study_results",
     "is_study": "study_results",
     "read_summary": "study_results",
