@@ -54,3 +54,49 @@ def test_step_watch_speaks_after_a_minute_then_every_minute():
     assert w.due() is None
     clock.t += 30.0
     assert w.due() == 60.0
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_terminal_gets_one_redrawn_tqdm_bar():
+    out = Terminal()
+    bar = Progress(100.0, stream=out, interval=0.0)
+    for step in range(1, 11):
+        bar.update(step, 10.0 * step, f"angle {step:.1f} deg")
+    bar.done()
+    text = out.getvalue()
+    assert "\n" not in text.rstrip("\n")  # redrawn in place (carriage returns), one line
+    last = text.rstrip("\n").split("\r")[-1]
+    assert "step 10" in last and "100%" in last and "t = 100/100 s" in last
+    assert "angle 10.0 deg" in last
+    assert text.count("\r") >= 10  # each update redrew it
+
+
+def test_disabled_bar_writes_nothing():
+    out = Terminal()
+    bar = Progress(100.0, enabled=False, stream=out)
+    bar.update(1, 50.0, force=True)
+    bar.done()
+    assert out.getvalue() == ""
+
+
+def test_live_figure_redraws_every_n_steps_with_each_particles_curve():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from fsi.io.live import LiveFigure
+
+    live = LiveFigure(("angle", "angular_velocity"), every=3)
+    for step in range(7):
+        rec = SimpleNamespace(time=0.5 * step, angle=[0.1 * step, -0.1 * step],
+                              velocity=[np.array([0, 0, 0.2]), np.array([0, 0, -0.2])],
+                              dissipation=1.0)
+        live(rec)
+    assert live.drawn == 3  # steps 0, 3 and 6
+    ax = live.figure.axes[0]
+    assert len(ax.lines) == 2  # one curve per particle
+    np.testing.assert_allclose(ax.lines[1].get_ydata(), np.degrees(-0.1 * np.arange(7)))

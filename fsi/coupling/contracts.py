@@ -162,6 +162,9 @@ class CouplingScheme:
     def advance(self, step: StepInput) -> CouplingResult:
         raise NotImplementedError
 
+    def forget_history(self) -> None:
+        """Drop what the scheme extrapolates from past meshes (the flow itself changed)."""
+
     def checkpoint(self) -> dict[str, Any]:
         """The history the scheme keeps across steps."""
         return {}

@@ -180,6 +180,12 @@ class StrongScheme(CouplingScheme):
         out.velocity, out.fluid_velocity = self.velocities(x, new)
         return out
 
+    def forget_history(self) -> None:
+        """The geometric change is not extrapolated into the next step (its background
+        force from the last mesh is of another flow); IQN-ILS's secants stay (the
+        interface problem's Jacobian does not depend on the flow's speed)."""
+        self._prev = None
+
     def checkpoint(self) -> dict[str, Any]:
         """IQN-ILS's kept secants and the last mesh's background and rigid-mode forces
         (the extrapolated geometric change needs them)."""

@@ -156,6 +156,11 @@ class RigidIntegrator:
             a[free] = np.linalg.solve(self.M[np.ix_(free, free)], F[free])
         self._scatter("a", a)
 
+    def forget_history(self) -> None:
+        """Drop the last mesh's F0, A: the next step holds the current ones (first order
+        once) instead of extrapolating across a change of the flow itself."""
+        self.previous = None
+
     def checkpoint(self) -> dict[str, Any]:
         """The extrapolation history (the last mesh's F0, A)."""
         return {} if self.previous is None else {"F0": self.previous[0].copy(),
