@@ -100,3 +100,22 @@ def test_live_figure_redraws_every_n_steps_with_each_particles_curve():
     ax = live.figure.axes[0]
     assert len(ax.lines) == 2  # one curve per particle
     np.testing.assert_allclose(ax.lines[1].get_ydata(), np.degrees(-0.1 * np.arange(7)))
+
+
+def test_a_study_in_a_notebook_gets_a_widget_bar_over_its_cases(monkeypatch):
+    """In a notebook the study's cases are a widget bar (done of total, the last case as
+    its postfix); elsewhere nothing (the study prints its lines)."""
+    from fsi.io import progress
+
+    assert progress.CaseBar(3).bar is None  # not a notebook
+    monkeypatch.setattr(progress, "in_notebook", lambda: True)
+    assert progress.CaseBar(3, enabled=False).bar is None
+    bar = progress.CaseBar(3, done=1)
+    assert type(bar.bar).__module__ == "tqdm.notebook"
+    bar.finished("a done")
+    bar.finished("b failed")
+    assert (bar.bar.n, bar.bar.total) == (3, 3)
+    assert "b failed" in bar.bar.postfix
+    bar.close()
+    assert bar.bar is None
+

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from fsi.config.case import CaseError, apply_override, from_dict, parse_override, to_toml
+from fsi.io.progress import CaseBar
 from fsi.io.study_results import read_summary
 from fsi.io.timeseries import half_turn_time, read_timeseries
 
@@ -535,6 +536,7 @@ def run_study(path_or_spec: str | Path | dict[str, Any] | StudySpec, outdir: str
     if rows:
         say(f"study: {len(rows)} of {len(cases)} cases already done in {out}")
         flush()
+    bar = CaseBar(len(cases), len(rows), enabled=progress is True)
     client = None
     if scheduler is not None and todo:
         from distributed import Client
@@ -554,10 +556,12 @@ def run_study(path_or_spec: str | Path | dict[str, Any] | StudySpec, outdir: str
             msg = f": {row['message']}" if row["message"] else ""
             wall = f" in {row['wall_s']:.1f} s" if row.get("wall_s") is not None else ""
             say(f"study: {job.name} {row['status']}{wall}{msg}")
+            bar.finished(f"{job.name} {row['status']}")
             say(f"study: {n_ok} done, {min(cap, left)} running, {len(rows) - n_ok} failed "
                 f"or stopped, {max(0, left - cap)} waiting, of {len(cases)}"
                 + (f"; ETA {_fmt_eta(eta)}" if left else ""))
     finally:
+        bar.close()
         if client is not None and isinstance(scheduler, str):
             client.close()
     if any(r.get("status") for r in rows.values()):

@@ -1,4 +1,4 @@
-"""Progress of a run: steps, simulated time, wall time and ETA.
+"""Progress of a run (steps, simulated time, wall time and ETA) and of a study's cases.
 
 On a terminal and in a Jupyter notebook the bar is tqdm's (its widget bar in a notebook,
 when ipywidgets is installed); in a log (not a terminal) it is one line per tenth of the
@@ -88,6 +88,29 @@ class Progress:
         self.stream.flush()
 
     def done(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+class CaseBar:
+    """A study's cases as a notebook's widget bar (done of total, the last case's line as
+    its postfix); nothing outside a notebook, where the study's lines say the same."""
+
+    def __init__(self, total: int, done: int = 0, enabled: bool = True) -> None:
+        self.bar: Any = None
+        if enabled and in_notebook() and _widgets():
+            from tqdm.notebook import tqdm as notebook_tqdm
+
+            self.bar = notebook_tqdm(total=total, initial=done, desc="study", leave=True)
+
+    def finished(self, line: str) -> None:
+        """One more case finished; ``line`` says how."""
+        if self.bar is not None:
+            self.bar.set_postfix_str(line, refresh=False)
+            self.bar.update(1)
+
+    def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
