@@ -119,3 +119,24 @@ def test_a_study_in_a_notebook_gets_a_widget_bar_over_its_cases(monkeypatch):
     bar.close()
     assert bar.bar is None
 
+
+
+def test_scene_backend_is_interactive_only_in_a_notebook_with_trame(monkeypatch):
+    """pyvista's trame backend in a Jupyter kernel where trame is installed; static images
+    outside a kernel, without trame, or with FSI_STATIC_PLOTS=1; PYVISTA_JUPYTER_BACKEND
+    wins."""
+    from fsi.io import scenes
+
+    monkeypatch.delenv("PYVISTA_JUPYTER_BACKEND", raising=False)
+    monkeypatch.delenv(scenes.STATIC, raising=False)
+    for kernel, trame, expected in ((True, True, "trame"), (True, False, "static"),
+                                    (False, True, "static")):
+        monkeypatch.setattr(scenes, "in_notebook", lambda k=kernel: k)
+        monkeypatch.setattr(scenes, "interactive_available", lambda t=trame: t)
+        assert scenes.jupyter_backend() == expected, (kernel, trame)
+    monkeypatch.setattr(scenes, "in_notebook", lambda: True)
+    monkeypatch.setattr(scenes, "interactive_available", lambda: True)
+    monkeypatch.setenv(scenes.STATIC, "1")
+    assert scenes.jupyter_backend() == "static"
+    monkeypatch.setenv("PYVISTA_JUPYTER_BACKEND", "client")
+    assert scenes.jupyter_backend() == "client"
