@@ -62,12 +62,11 @@ def local_error(before: Sequence[Configuration], after: Sequence[Configuration],
     centre). For the Bathe step (Eq. 3.15), q_1 - q_0 = dt/3 (v_0 + v_h + v_1), so e_q
     is dt/6 |2 v_h - v_0 - v_1|, about dt^3/24 times the third derivative of q: the
     size of the step's own second-order error, from its velocities alone (the
-    accelerations carry more of the remeshing's noise). Where the velocities carry
-    mesh-to-mesh noise that does not fall with dt (an inertialess rigid body: v_0 from
-    the last meshes' extrapolated F0, v_h and v_1 from this one's), that noise enters
-    e_q at O(dt) and the estimate is first order (measured against the true local error
-    in docs/verification.md, ``benchmarks/adaptive_estimate.py``). Over the velocity it
-    is the
+    accelerations carry more of the remeshing's noise). Measured against the true local
+    error (docs/verification.md, ``benchmarks/adaptive_estimate.py``): it tracks it by a
+    near-constant ratio for a heavy svk particle and the bending fibre, but for an
+    inertialess rigid body it is first order (v_0 from the last step's meshes) and does
+    not see the rigid model's F0, A extrapolation error. Over the velocity it is the
     time by which the step puts the particle late or early: what an orbit's period
     sums, which an angle error alone would weigh too little where the particle is
     slow.
