@@ -9,9 +9,12 @@ import time
 from mpi4py import MPI
 
 import numpy as np
+import pytest
 
 from fsi.config import case as case_mod
 from fsi.coupling import stability
+from fsi.fluid.stokes import StokesSolver
+from fsi.geometry.kinematics import rigid_modes
 from fsi.simulation.simulation import Simulation
 
 from conftest import DEMOS
@@ -74,3 +77,32 @@ def test_soft_explicit_limit_is_the_printed_step():
     print("growth over 80 steps", growth, f"({time.perf_counter() - t0:.0f} s)")
     assert growth[0.9] < 0.5
     assert growth[1.1] > 2.0
+
+
+def test_strong_run_estimates_only_m_over_R(monkeypatch):
+    """A strong run's first mesh solves the loads' problem and the three rigid modes of
+    its deformable particle, no problem per loop dof, and prints no stable step; its m/R
+    (from the rigid modes' wrenches) is the explicit estimate's (phi^T R_f phi) to
+    round-off (measured relative difference 1.3e-15)."""
+    counts: list[int] = []
+    solve_many = StokesSolver.solve_many
+
+    def counting(self, problems, keep=False):  # type: ignore[no-untyped-def]
+        counts.append(len(problems))
+        return solve_many(self, problems, keep)
+
+    monkeypatch.setattr(StokesSolver, "solve_many", counting)
+    strong = Simulation(case_mod.load(SOFT, ["coupling.scheme=strong", "coupling.split=motion"]),
+                        MPI.COMM_WORLD)
+    try:
+        strong.prepare()
+        assert strong.strong and strong.dt_stable is None
+        assert sum(counts) == 1 + 3 * len(strong.flexible)
+        R = stability.resistance(strong.fluid, strong.flexible_idx, strong.loops_now)
+        p, loop = strong.flexible[0], strong.loops_now[strong.flexible_idx[0]]
+        from_R = stability.inertia_time(R, rigid_modes(loop, p.center), p.mass, p.inertia)
+        print(f"m/R {strong.inertia_time!r}, from R_f {from_R!r}, "
+              f"relative {strong.inertia_time / from_R - 1:.1e}")
+        assert strong.inertia_time == pytest.approx(from_R, rel=1e-12)
+    finally:
+        strong.close()

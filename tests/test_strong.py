@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from mpi4py import MPI
@@ -31,6 +32,19 @@ def load(tmp_path: Path, overrides: list[str]) -> case_mod.Case:
 # like with like (with solid_size 0.8 mm the svk loop has 26 vertices against 50, a
 # +2 % resolution offset that once cancelled a -3.5 % time lag)
 SAME_LOOP = "mesh.solid_size=0.0004"
+
+
+def explicit_stable_step(case: case_mod.Case) -> float:
+    """The explicit scheme's estimated stable step for ``case`` on its first mesh."""
+    explicit = dataclasses.replace(case, coupling=dataclasses.replace(case.coupling,
+                                                                      scheme="explicit"))
+    probe = Simulation(explicit, MPI.COMM_WORLD)
+    try:
+        probe.prepare()
+        assert probe.dt_stable is not None
+        return probe.dt_stable
+    finally:
+        probe.close()
 
 
 def angle_at_end(tmp_path: Path, model: str, dt: float, end: float) -> float:
@@ -91,7 +105,8 @@ def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path, dt: float)
         summary, ts = run_to_end(case, out)
         times[model] = plots.half_turn_time(ts["time"], ts["angle"])
         if model == "svk":
-            assert case.time.dt > 1000 * summary.dt_stable
+            assert summary.dt_stable is None  # a strong run estimates m/R only
+            assert case.time.dt > 1000 * explicit_stable_step(case)
             log = np.loadtxt(out / "coupling.csv", delimiter=",", skiprows=1)
             iters = log[:, 1]
             assert np.all(log[:, 2] <= 1e-6)

@@ -223,9 +223,8 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
 
     def on_step(rec: StepRecord, s: Simulation) -> None:
         if s.step_index == 0 and s.flexible and s.strong:
-            say(comm, f"strong coupling, split {s.split!r} (the explicit scheme's "
-                      f"estimated stable time step {s.dt_stable:.4g} s; "
-                      f"dt = {case.time.dt:g} s)")
+            say(comm, f"strong coupling, split {s.split!r} (rigid-mode inertia time "
+                      f"m/R {s.inertia_time:.4g} s; dt = {case.time.dt:g} s)")
         elif s.step_index == 0 and s.flexible:
             assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
             say(comm, f"explicit coupling: estimated stable time step {s.dt_stable:.4g} s "

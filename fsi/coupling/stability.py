@@ -84,8 +84,13 @@ def resistance(fluid: StokesSolver, idx: list[int], loops: list[np.ndarray]) -> 
 def inertia_time(R: np.ndarray, phi: np.ndarray, mass: float, inertia: float) -> float:
     """m/R: 1 / the largest eigenvalue of M^-1 (phi^T R phi) over the three rigid modes,
     M = diag(m, m, I) (the time the particle's rigid motion takes to follow the flow)."""
+    return rigid_inertia_time(phi.T @ R @ phi, mass, inertia)
+
+
+def rigid_inertia_time(A: np.ndarray, mass: float, inertia: float) -> float:
+    """m/R from the 3 x 3 rigid-mode resistance A = phi^T R phi (minus the wrenches of
+    the unit rigid modes' forces): 1 / the largest eigenvalue of M^-1 A, M = diag(m, m, I)."""
     s = 1.0 / np.sqrt(np.array([mass, mass, inertia]))
-    A = phi.T @ R @ phi
     return 1.0 / float(np.linalg.eigvalsh(0.5 * (A + A.T) * np.outer(s, s)).max())
 
 

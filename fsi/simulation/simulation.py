@@ -172,7 +172,8 @@ class Simulation:
         # strong coupling: called after every coupling iteration with (iteration,
         # residual), e.g. to report a slow step
         self.on_iteration: Callable[[int, float], None] | None = None
-        self.dt_stable: float | None = None  # the explicit scheme's stable step [s]
+        # the explicit scheme's stable step [s] (None in a strong run: not estimated)
+        self.dt_stable: float | None = None
         self.inertia_time = np.inf  # min m/R of the deformable particles' rigid modes [s]
         # explicit, time.dt above dt_stable: whether time.dt's own modes are stable
         self.dt_stable_at_dt: bool | None = None
@@ -216,8 +217,9 @@ class Simulation:
     # ------------------------------------------------------------------ one step
     def prepare(self) -> FluidLoads:
         """Mesh and factorise at t_n; the nodal forces and the rigid bodies' F0, A
-        (:func:`fsi.simulation.loads.fluid_loads`); on the first mesh also the explicit
-        scheme's stable step (:func:`fsi.simulation.stable_step.stable_dt`)."""
+        (:func:`fsi.simulation.loads.fluid_loads`); on the first mesh also the deformable
+        particles' m/R and, explicit scheme only, its stable step
+        (:func:`fsi.simulation.stable_step.stable_dt`)."""
         loops = self.loops()
         x0, x1 = self.domain.window(self.particles)
         self.domain.check(loops, x0, x1, self.t)
@@ -232,7 +234,7 @@ class Simulation:
         self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
         self.loops_now = loops
         loads = fluid_loads.fluid_loads(self.fluid, self.particles, self.rigid_idx, loops)
-        if self.dt_stable is None:
+        if self.dt_stable is None and self.inertia_time == np.inf:  # not yet estimated
             self.dt_stable, self.inertia_time, self.dt_stable_at_dt = stable_dt(
                 self.fluid, self.flexible_idx, self.flexible, loops, self.case.time.dt,
                 self.scheme is not None and not self.strong)
