@@ -20,18 +20,32 @@ DEMO = Path(__file__).parents[1] / "demos" / "jeffery" / "coarse.toml"
 ADAPTIVE = ["time.adaptive=true", "output.figures=false"]
 
 
-def test_adaptive_run_lands_on_the_output_times(tmp_path: Path):
+def test_adaptive_run_lands_on_the_output_times(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch):
     """The coarse Jeffery ellipse to t = 20 s, tolerance 1e-3, fields every 24 x 0.5 s:
     steps land on t = 12 s and on the end; timeseries.csv's dt is each step taken and
-    adds up to the time; every accepted step's estimate is within the tolerance; the
+    adds up to the time; every accepted step's estimate is within the tolerance (the
+    largest 0.92 of it, 28 steps); the
     first step (0.5 s from rest: the release's jump in velocity) is retaken shorter,
     and the steps then grow and vary (measured 0.0068 s first, up to 1.8 s)."""
     case = case_mod.load(DEMO, [*ADAPTIVE, "time.end=20", "time.tolerance=1e-3"])
+    errors: list[float] = []
+    close = Simulation.close
+
+    def keep_errors(sim: Simulation) -> None:  # the run's accepted estimates, at its end
+        errors.extend(sim.local_errors)
+        close(sim)
+
+    monkeypatch.setattr(Simulation, "close", keep_errors)
     summary = run_case(case, tmp_path, MPI.COMM_WORLD, progress=False)
     assert summary.stopped is None
     ts = read_timeseries(tmp_path / "timeseries.csv")
     t, dt = ts["time"], ts["dt"]
     print("steps", len(t) - 1, "retaken", summary.retaken, "dt", np.round(dt, 4))
+    print("accepted estimates / tolerance", np.round(np.array(errors) / 1e-3, 4))
+    assert len(errors) == len(t) - 1
+    assert max(errors) <= 1e-3  # every accepted step within the tolerance
+    assert max(errors) > 0.5e-3  # and chosen to it, not far below (measured 0.92 of it)
     assert dt[0] == 0.0
     assert np.allclose(np.cumsum(dt), t, rtol=0, atol=1e-8)  # as printed, %.10g
     assert np.isclose(t, 12.0, rtol=0, atol=1e-9).sum() == 1

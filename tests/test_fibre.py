@@ -83,30 +83,54 @@ PAPER = textwrap.dedent("""
 """)
 
 
-def balance(ts: dict[str, np.ndarray]) -> tuple[float, float]:
-    """Relative defects of the energy balance: released elastic + kinetic energy against
-    (a) the work the interface forces did, (b) the time integral of the fluid's
-    viscous dissipation int 2 mu eps : eps (trapezoidal on the steps)."""
+def balance(ts: dict[str, np.ndarray], start: int = 0) -> tuple[float, float]:
+    """Relative defects of the energy balance from step ``start`` on: released elastic +
+    kinetic energy against (a) the work the interface forces did, (b) the time integral
+    of the fluid's viscous dissipation int 2 mu eps : eps (trapezoidal on the steps)."""
     e = ts["elastic_energy"] + ts["kinetic_energy"]
-    released = e[0] - e[-1]
-    work = -np.sum(ts["fluid_work"][1:])
-    diss = np.trapezoid(ts["dissipation"], ts["time"])
+    released = e[start] - e[-1]
+    work = -np.sum(ts["fluid_work"][start + 1:])
+    diss = np.trapezoid(ts["dissipation"][start:], ts["time"][start:])
     return work / released - 1.0, diss / released - 1.0
+
+
+LATE = 0.02  # s: past the release transient (step 2 of the coarsest dt, 10 ms)
+
+
+def check_late_balance(series: dict[float, dict[str, np.ndarray]]) -> tuple[np.ndarray, float]:
+    """The balance from t = LATE on at dt = 10, 5, 2.5 ms (``series`` by dt): the work
+    defect at 5 and 2.5 ms below 3e-5 (measured 8.1e-6, 8.5e-6: the coupling's noise),
+    and the dissipation defect converging at second order: its successive differences
+    fall at least 4 times (measured 5.6; order 2.5). The defects and that ratio."""
+    late = np.array([balance(ts, int(round(LATE / dt))) for dt, ts in sorted(
+        series.items(), reverse=True)])
+    assert np.all(np.abs(late[1:, 0]) < 3e-5), late
+    d = np.diff(late[:, 1])
+    ratio = float(d[0] / d[1])
+    assert ratio > 4.0, (late, ratio)
+    return late, ratio
 
 
 @pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_bent_fibre_energy_balance(tmp_path: Path):
     """A fibre released bent in quiescent fluid (zeta = 0, density 1300): the elastic
-    plus kinetic energy it loses equals the viscous dissipation in the fluid; within 1 %
-    at dt = 2.5 ms, and the defect shrinks when dt is halved."""
-    defects = {}
-    for dt in (0.005, 0.0025):
+    plus kinetic energy it loses equals the viscous dissipation in the fluid. From rest,
+    within 1 % at dt = 2.5 ms, the defect shrinking when dt is halved; that start-up
+    (Simpson's work from rest, the dissipation trapezoid across the release) is first
+    order (2.2, 1.1, 0.52 % at 10, 5, 2.5 ms). From t = 20 ms on (:func:`check_late_balance`)
+    the work balance holds to the coupling's noise and the dissipation's converges at
+    second order, to a dt-independent 9e-5 (Richardson; the fluid mesh's part)."""
+    defects, series = {}, {}
+    for dt in (0.01, 0.005, 0.0025):
         _, ts = run_to_end(load_case(tmp_path, BENT, [f"time.dt={dt}"]), tmp_path / f"dt{dt}")
         e = ts["elastic_energy"]
         assert e[-1] < 0.9 * e[0]  # it does relax
         assert np.all(np.diff(e + ts["kinetic_energy"]) < 0)
         defects[dt] = balance(ts)
+        series[dt] = ts
+    late, ratio = check_late_balance(series)
     print("energy balance defects (work, dissipation) per dt:", defects)
+    print(f"from t = {LATE} s:", late, "dissipation's successive differences fall", ratio)
     for m in range(2):
         assert abs(defects[0.0025][m]) < 0.01
         assert abs(defects[0.0025][m]) < 0.7 * abs(defects[0.005][m])

@@ -7,12 +7,17 @@ from pathlib import Path
 
 from notebooks import execute_notebook, images, text
 
+from fsi.app.study import read_summary
+from fsi.config.case import load
+
 DEMOS = Path(__file__).parents[1] / "demos"
+CIRCLE = -0.023684  # the coarse study's circle: mean angular velocity / (-G/2) - 1
 
 
 def test_study_example_notebook(tmp_path: Path):
     """The 2-case study runs from the notebook, its pyvista snapshot and figure are
-    kept as images, and its rotation-rate check (asserted in the notebook) passes."""
+    kept as images, its rotation-rate check (asserted in the notebook) passes, and the
+    circle turns at its measured rate, -G/2 (1 - 0.02368), to 1e-3."""
     t0 = time.perf_counter()
     nb = execute_notebook(DEMOS / "study_example" / "study_example.py", output_dir=tmp_path,
                           save=tmp_path / "study_example.ipynb")
@@ -20,6 +25,14 @@ def test_study_example_notebook(tmp_path: Path):
     assert len(images(nb)) >= 2  # the pyvista snapshot (static backend) and angle.png
     out = text(nb)
     assert "circle -0.0" in out and "ellipse -0.0" in out
+    rows = read_summary(tmp_path / "study_example-coarse" / "summary.csv")
+    rate = {float(r["particles.0.aspect_ratio"]): float(r["mean_angular_velocity"])
+            for r in rows}
+    half = -load(DEMOS / "study_example" / "case.toml").shear_rate / 2
+    print(f"circle {rate[1.0]!r} rad/s, relative to -G/2 {rate[1.0] / half - 1!r}; "
+          f"ellipse {rate[2.0]!r}")
+    # the walls (2h = 5 particle lengths) slow the circle by 2.37 % (three 0.5 s steps)
+    assert abs((rate[1.0] / half - 1) - CIRCLE) < 1e-3
     assert "| aspect_ratio=1 | done | 3 |" in out
     summary = tmp_path / "study_example-coarse" / "summary.csv"
     assert summary.read_text().count(",done,") == 2

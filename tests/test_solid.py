@@ -27,6 +27,9 @@ CSM1 = np.array([-7.187e-3, -66.10e-3])
 CSM3_MEAN = np.array([-14.305e-3, -63.607e-3])
 CSM3_AMP = np.array([14.305e-3, 65.160e-3])
 CSM3_FREQ = 1.0995
+# the frequency's bound: the converged offset is -0.47 % (docs/verification.md: not dt,
+# mesh or window; within the +-0.55 % that one period read on a 5 ms grid resolves)
+CSM3_FREQ_TOL = 0.006
 # CSM3's measures are taken over the full periods of uy inside this window [s], the same
 # physical interval at every resolution
 CSM3_WINDOW = (5.0, 10.0)
@@ -153,12 +156,14 @@ def windowed(t: np.ndarray, uA: np.ndarray, window: tuple[float, float] = CSM3_W
 
 
 def test_csm3_coarse():
-    """20 x 2, dt = 0.005 s: the windowed mean, amplitude and frequency within 3 % of
-    the reference, over the five full periods in [5, 10] s."""
+    """20 x 2, dt = 0.005 s: the windowed mean and amplitude within 3 % of the
+    reference, the frequency within 0.6 % (measured -0.10 %), over the five full periods
+    in [5, 10] s."""
     osc = windowed(*csm3_history(20, 2, 0.005))
     print("CSM3 20x2 dt 0.005:", osc, "errors", osc.errors())
     assert osc.periods == 5
     assert np.all(np.abs(osc.errors()) < 0.03)
+    assert abs(osc.errors()[4]) < CSM3_FREQ_TOL
 
 
 @pytest.mark.validate
@@ -177,7 +182,8 @@ def test_csm3_converges_in_dt():
 @pytest.mark.validate
 def test_csm3_converges_in_h():
     """dt = 0.0025 s, 20 x 2, 40 x 4, 80 x 8: every measure's change falls at least
-    twofold per refinement; the finest within 3 % of the reference."""
+    twofold per refinement; the finest within 3 % of the reference, its frequency within
+    0.6 % (measured -0.44 %)."""
     oscs = [windowed(*csm3_history(nx, ny, 0.0025)) for nx, ny in [(20, 2), (40, 4), (80, 8)]]
     vals = np.array([o.values() for o in oscs])
     d = np.abs(np.diff(vals, axis=0))
@@ -186,6 +192,7 @@ def test_csm3_converges_in_h():
     assert all(o.periods == 5 for o in oscs)
     assert np.all(d[1] < 0.5 * d[0])
     assert np.all(np.abs(oscs[-1].errors()) < 0.03)
+    assert abs(oscs[-1].errors()[4]) < CSM3_FREQ_TOL
 
 
 def test_bathe_second_order_in_time():

@@ -60,7 +60,8 @@ def test_svk_explicit_matches_rigid_unbounded(tmp_path: Path):
 @pytest.mark.parametrize("dt", [0.5, 0.25])
 def test_strong_svk_rigid_limit_unbounded(tmp_path: Path, dt: float):
     """An svk ellipse, E = 37 GPa, density 1300, strongly coupled, in the unbounded case
-    turns by pi within 0.2 % of the rigid model's time (same interface vertices)."""
+    turns by pi within 0.05 % of the rigid model's time (same interface vertices;
+    measured -0.036 % and -0.009 %)."""
     common = [f"time.dt={dt}", "time.end=72.0", "mesh.solid_size=0.0004"]
     t_svk, info = half_turn(tmp_path / "svk", DEMO / "coarse.toml",
                             [*common, "particles.0.model=svk", "coupling.scheme=strong"])
@@ -68,7 +69,7 @@ def test_strong_svk_rigid_limit_unbounded(tmp_path: Path, dt: float):
     exact = theory.jeffery_half_period(3.0, 0.15)
     print(f"dt {dt}: svk strong {t_svk:.4f} s, rigid {t_rigid:.4f} s "
           f"({100 * (t_svk / t_rigid - 1):+.3f} %), Jeffery {exact:.4f} s")
-    assert abs(t_svk / t_rigid - 1) < 0.002
+    assert abs(t_svk / t_rigid - 1) < 0.0005
 
 
 @pytest.mark.validate

@@ -51,9 +51,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from IPython.display import Image, Markdown, display  # noqa: E402
 
-# coarse: the lightest and the heaviest, a 1 mm mesh, three steps of 0.1 s; svk: the
-# two schemes at 1300 kg/m^3, two steps of the paper's 0.03 s
-COARSE = ["mesh.size_near=0.001", "mesh.size_far=0.004", "time.dt=0.1", "time.end=0.3",
+# coarse: the lightest and the heaviest, a 1 mm mesh, the paper's 0-6 s in steps of
+# 0.1 s (2 s a case); svk: the two schemes at 1300 kg/m^3, two steps of the paper's 0.03 s
+COARSE = ["mesh.size_near=0.001", "mesh.size_far=0.004", "time.dt=0.1", "time.end=6.0",
           "time.stop_after_turn=0"]
 COARSE_VARY = {"particles.0.density": [1300.0, 1300000.0]}
 COARSE_SVK = ["mesh.size_near=0.001", "mesh.size_far=0.004", "mesh.solid_size=0.001",
@@ -138,8 +138,9 @@ display(Image(filename=str(pc.save(fig, out, "density_long_svk.png", coarse))))
 #
 # Against the 1300 kg/m^3 particle: the largest difference of the angle over the run,
 # and of the angular velocity after the first second (after the release transient).
-# Coarse: the heaviest particle's angular velocity at the end (t = 0.3 s, 4.6 m/R)
-# equals the lightest's: Stokes flow sets the motion once the particle has relaxed.
+# Coarse: over the paper's 0-6 s the heaviest particle's angle differs from the lightest's
+# by 0.069 degrees, as in the full run, and its angular velocity at the end equals the
+# lightest's: Stokes flow sets the motion once the particle has relaxed (within ~4 m/R).
 
 # %%
 ref = ts[dens[0]]
