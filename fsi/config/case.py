@@ -368,8 +368,10 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
             raise fail(src, f"{label}.velocity", part.velocity,
                        "only a rigid particle can start moving (model = \"rigid\")")
         case.particles.append(part)
-    resolve_mesh(case)
-    _check_case(case)
+    _check_sizes(case)
+    shapes = [p.shape_object() for p in case.particles]  # built once: 5 ms each
+    resolve_mesh(case, shapes)
+    _check_case(case, shapes)
     _check_contact(case)
     return case
 
@@ -385,12 +387,13 @@ def with_mesh_sizes(case: Case) -> Case:
     return out
 
 
-def resolve_mesh(case: Case) -> None:
+def resolve_mesh(case: Case, shapes: list[geometries.Shape] | None = None) -> None:
     """Set the mesh sizes left at 0 from the geometry (:mod:`fsi.config.mesh_sizes`), in
     place; size_far must be >= size_near."""
     m = case.mesh
     near_given = m.size_near > 0.0
-    shapes = [p.shape_object() for p in case.particles]
+    if shapes is None:
+        shapes = [p.shape_object() for p in case.particles]
     m.size_near, m.size_far, m.refine_distance = mesh_sizes.automatic(
         m.size_near, m.size_far, m.refine_distance, m.growth,
         [s.perimeter() for s in shapes], [p.length / p.aspect_ratio for p in case.particles],
@@ -399,6 +402,20 @@ def resolve_mesh(case: Case) -> None:
         given = "given" if near_given else "automatic: min(perimeter / 64, short axis / 4)"
         raise fail(case.source, "mesh.size_far", m.size_far,
                    f"must be >= mesh.size_near = {m.size_near:g} m ({given})")
+
+
+def _check_sizes(case: Case) -> None:
+    """Every particle fits the channel window (before any geometry is built from it: a
+    length off by 1e6 is named, not reported as an overflow or a mesh estimate)."""
+    ch = case.channel
+    for i, p in enumerate(case.particles):
+        if p.length >= ch.length:
+            raise fail(case.source, f"particles[{i}].length", p.length,
+                       f"must be < channel.length = {ch.length:g} m (the window; SI units: m)")
+        if p.length / p.aspect_ratio >= ch.height:
+            raise fail(case.source, f"particles[{i}].length", p.length,
+                       f"short axis length / aspect_ratio = {p.length / p.aspect_ratio:g} m "
+                       f"must be < channel.height = {ch.height:g} m (SI units: m)")
 
 
 def _check_contact(case: Case) -> None:
@@ -411,7 +428,7 @@ def _check_contact(case: Case) -> None:
                    f"contact.range ({rng:g} m) must be > contact.min_gap ({gmin:g} m)")
 
 
-def _check_case(case: Case) -> None:
+def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
     """Checks that involve several sections: particle size and initial placement."""
     src = case.source
     tm = case.time
@@ -428,10 +445,10 @@ def _check_case(case: Case) -> None:
                 src, f"particles[{i}].length", p.length,
                 f"short axis {p.length / p.aspect_ratio:g} m must be >= 2 mesh.size_near",
             )
-        polys.append(p.shape_object().placed(np.array(p.center), math.radians(p.angle)))
+        polys.append(shapes[i].placed(np.array(p.center), math.radians(p.angle)))
     m = case.mesh
     est = layout.estimate_triangles(case.channel.length * case.channel.height,
-                                    [p.shape_object().perimeter() for p in case.particles],
+                                    [s.perimeter() for s in shapes],
                                     m.size_near, m.size_far, m.refine_distance)
     if est > m.max_elements:
         raise fail(src, "mesh.size_near", m.size_near,
@@ -439,12 +456,10 @@ def _check_case(case: Case) -> None:
                    f"{m.size_near:g} m, size_far {m.size_far:g} m, refine_distance "
                    f"{m.refine_distance:g} m), over mesh.max_elements = {m.max_elements}: "
                    "check the sizes (SI units: m), or raise mesh.max_elements")
-    found = layout.problems(polys, h, -half, half, gap)
     # a particle's own placement first (in particle order), then pairs
-    found.sort(key=lambda q: q.kind == "too_close")
-    if not found:
+    q = layout.first_placement_problem(polys, h, -half, half, gap)
+    if q is None:
         return
-    q = found[0]
     i = q.particles[-1]
     label = f"particles[{i}].center"
     center = case.particles[i].center

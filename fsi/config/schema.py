@@ -89,9 +89,22 @@ def keys(cls: type) -> Iterator[tuple[str, Any, Any, Spec]]:
 
 
 # ---------------------------------------------------------------------- validation
+SHOWN = 200  # characters of a value a message shows whole
+
+
+def shown(value: Any) -> str:
+    """``repr(value)``, its middle elided past :data:`SHOWN` characters (a huge list in
+    a case file gives a readable message)."""
+    r = repr(value)
+    if len(r) <= SHOWN:
+        return r
+    items = f", {len(value)} items" if isinstance(value, list | dict | str) else ""
+    return f"{r[:SHOWN - 60]} ... {r[-40:]} ({len(r)} characters{items})"
+
+
 def fail(src: str, key: str, value: Any, allowed: str) -> CaseError:
     """The one form of every case message: file, key, value, what is allowed."""
-    return CaseError(f"{src}: {key} = {value!r}: {allowed}")
+    return CaseError(f"{src}: {key} = {shown(value)}: {allowed}")
 
 
 def _number(v: Any) -> bool:

@@ -11,12 +11,13 @@ The time loop's :meth:`fsi.simulation.domain.Domain.check` calls it with
 midpoints, so the polygon gmsh meshes, ``lp[0::2]``, is checked too) and turns
 ``found[0]`` into its stop message. The list is in the order of those checks: every
 self-crossing, then every pair too close, then each particle's wall and window
-problems.
+problems. The case file takes :func:`first_placement_problem`: each particle's own
+placement first, then the pairs, stopping at the first problem.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -50,41 +51,70 @@ def problems(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: flo
     walls and the other particles: the floor of :mod:`fsi.particles.contact`'s force). With
     ``self_crossing`` each loop (and each ``loop[::s]`` for s in ``strides``) is also
     checked for crossing itself. Empty when the layout is fine."""
-    out: list[LayoutProblem] = []
     near = gap if contact_gap is None else contact_gap
-    if self_crossing:
-        for k, lp in enumerate(loops):
-            for s in strides:
-                pts = lp[::s]
-                if len(hit := polygon.crossings(pts)):
-                    x, y = (float(c) for c in pts[hit[0, 0]])
-                    out.append(LayoutProblem(
-                        "self_crossing", (k,), (x, y),
-                        f"particle {k}'s boundary crosses itself near ({x:.4g}, {y:.4g}) m"))
-                    break
+    out = list(_self_crossings(loops, strides)) if self_crossing else []
+    out += _pairs(loops, near)
+    out += _placements(loops, half_height, x0, x1, gap, near)
+    return out
+
+
+def first_placement_problem(loops: Sequence[np.ndarray], half_height: float, x0: float,
+                            x1: float, gap: float) -> LayoutProblem | None:
+    """The first of :func:`problems` with each particle's own placement (wall, window;
+    in particle order) before the pairs, or None: the pairs are looked at only when
+    every particle is placed, and only up to the first too close (a case file with
+    many overlapping particles is judged at once)."""
+    placed = next(_placements(loops, half_height, x0, x1, gap, gap), None)
+    return placed if placed is not None else next(_pairs(loops, gap), None)
+
+
+def _self_crossings(loops: Sequence[np.ndarray], strides: Sequence[int]
+                    ) -> Iterator[LayoutProblem]:
+    for k, lp in enumerate(loops):
+        for s in strides:
+            pts = lp[::s]
+            if len(hit := polygon.crossings(pts)):
+                x, y = (float(c) for c in pts[hit[0, 0]])
+                yield LayoutProblem(
+                    "self_crossing", (k,), (x, y),
+                    f"particle {k}'s boundary crosses itself near ({x:.4g}, {y:.4g}) m")
+                break
+
+
+def _pairs(loops: Sequence[np.ndarray], near: float) -> Iterator[LayoutProblem]:
+    """Every pair (j < k, in order of k then j) closer than ``near``; a pair whose
+    bounding boxes are further apart than that is not measured."""
+    lo = [lp.min(axis=0) for lp in loops]
+    hi = [lp.max(axis=0) for lp in loops]
     for k in range(len(loops)):
         for j in range(k):
+            box_gap = np.maximum(lo[k] - hi[j], lo[j] - hi[k]).max()
+            if box_gap > 2.0 * near:
+                continue
             d = polygon.distance(loops[k], loops[j])
             if d < near:
-                out.append(LayoutProblem(
+                yield LayoutProblem(
                     "too_close", (j, k), _nearest(loops[k], loops[j]),
-                    f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m"))
+                    f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m")
+
+
+def _placements(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: float,
+                gap: float, near: float) -> Iterator[LayoutProblem]:
     for k, lp in enumerate(loops):
         top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
         if lp[top, 1] > half_height - near or lp[bottom, 1] < -half_height + near:
             i = top if lp[top, 1] - half_height > -half_height - lp[bottom, 1] else bottom
-            out.append(LayoutProblem(
+            yield LayoutProblem(
                 "wall", (k,), _point(lp[i]),
                 f"particle {k} is within {near:g} m of a wall (walls at y = +-{half_height:g}"
-                " m)"))
+                " m)")
         left, right = int(np.argmin(lp[:, 0])), int(np.argmax(lp[:, 0]))
         if lp[left, 0] < x0 + gap or lp[right, 0] > x1 - gap:
             i = left if x0 - lp[left, 0] > lp[right, 0] - x1 else right
-            out.append(LayoutProblem(
+            yield LayoutProblem(
                 "window", (k,), _point(lp[i]),
                 f"particle {k} is within {gap:g} m of the window's ends or outside "
-                f"(x in [{x0:g}, {x1:g}] m)"))
-    return out
+                f"(x in [{x0:g}, {x1:g}] m)")
 
 
 def _point(p: np.ndarray) -> tuple[float, float]:
@@ -105,13 +135,18 @@ def estimate_triangles(window_area: float, perimeters: Sequence[float], near: fl
                        far: float, distance: float) -> float:
     """Triangles gmsh makes for the fluid (measured within ~20 %, under): 2.31 A / h^2
     (equilateral triangles) over the size field, which grows linearly from ``near`` at
-    a particle's boundary (perimeter P) to ``far`` at ``distance`` from it."""
-    r = np.linspace(0.0, distance, 401)
-    h = near + (far - near) * r / max(distance, 1e-300)
-    band = 0.0
-    band_area = 0.0
-    for P in perimeters:
-        ring = P + 2.0 * np.pi * r  # length of the curve at distance r
-        band += float(np.trapezoid(ring / h**2, r)) if distance > 0 else 0.0
-        band_area += P * distance + np.pi * distance**2
-    return 2.31 * (band + max(window_area - band_area, 0.0) / far**2)
+    a particle's boundary (perimeter P) to ``far`` at ``distance`` from it. In float64
+    throughout: sizes off by 1e300 in a case file give inf (h^2 underflowing) or 0 (far^2
+    overflowing), not an exception."""
+    near, far, distance = np.float64(near), np.float64(far), np.float64(distance)
+    with np.errstate(over="ignore", divide="ignore", under="ignore", invalid="ignore"):
+        r = np.linspace(0.0, distance, 401)
+        h = near + (far - near) * r / max(distance, 1e-300)
+        band = 0.0
+        band_area = 0.0
+        for P in perimeters:
+            ring = P + 2.0 * np.pi * r  # length of the curve at distance r
+            band += float(np.trapezoid(ring / h**2, r)) if distance > 0 else 0.0
+            band_area += P * distance + np.pi * distance**2
+        est = 2.31 * (band + max(window_area - band_area, 0.0) / far**2)
+    return float(est) if not np.isnan(est) else float("inf")
