@@ -111,9 +111,9 @@ def test_no_warning_below_the_threshold_or_with_an_outlet(
 
 def test_motion_split_keeps_the_particle_area(tmp_path: Path):
     """In the motion split the fluid solves with the particle's interface free and the
-    pressure unpinned: the velocity it returns has no net flux (round-off), so the
-    closed channel's incompressibility holds the particle's area and there is no
-    warning to give."""
+    pressure unpinned: the velocity it returns has no net flux (round-off), so its
+    problem is consistent and there is no warning to give (the solid's own area over
+    the steps: test_motion_split_particle_area_over_steps)."""
     case = load_case(tmp_path, BOUNDED_COUETTE,
                      [*SOFT, "coupling.scheme=strong", "coupling.split=motion"])
     sim = Simulation(case, MPI.COMM_WORLD)
@@ -130,3 +130,46 @@ def test_motion_split_keeps_the_particle_area(tmp_path: Path):
         assert rel < 1e-12
     finally:
         sim.close()
+
+
+AREA_CHANGE = (1.871e-5, 2.941e-5)  # max |A / A0 - 1| over 3 s at dt = 0.5, 0.25 s
+
+
+def _area_changes(tmp_path: Path, dt: float, end: float = 3.0) -> np.ndarray:
+    """The soft ellipse, motion split, closed channel: its area (the loop's, exact for
+    its quadratic edges) relative to the start, at every step to ``end``."""
+    case = load_case(tmp_path / f"dt{dt}", BOUNDED_COUETTE,
+                     [*SOFT, "coupling.scheme=strong", "coupling.split=motion",
+                      f"time.dt={dt}", f"time.end={end}", "output.every=0"])
+    sim = Simulation(case, MPI.COMM_WORLD)
+    areas: list[float] = []
+
+    def area(rec: object, s: Simulation) -> None:
+        lp = s.flexible[0].loop_points()
+        areas.append(loop_flux(lp, np.column_stack([lp[:, 0], np.zeros(len(lp))])))
+
+    try:
+        sim.run(area)
+    finally:
+        sim.close()
+    a = np.array(areas)
+    return a / a[0] - 1.0
+
+
+def test_motion_split_particle_area_over_steps(tmp_path: Path):
+    """What the motion split holds of the solid's own area over 3 s (the fluid's flux
+    being zero at each solve does not by itself hold it: the solid integrates its
+    motion over the step). Measured max |A / A0 - 1|: 1.87e-5 at dt = 0.5 s, 2.94e-5 at
+    0.25 s (over 5 s: 1.87e-5, 2.99e-5, and 2.48e-5 at 0.125 s): it does not fall with
+    dt, nor with the coupling tolerance (1e-9: the same digits) or the mesh (size_near
+    and solid_size halved: 1.89e-5), so it is a bound, asserted as measured."""
+    (tmp_path / "dt0.5").mkdir()
+    (tmp_path / "dt0.25").mkdir()
+    coarse, fine = _area_changes(tmp_path, 0.5), _area_changes(tmp_path, 0.25)
+    big = np.abs(coarse).max(), np.abs(fine).max()
+    print(f"max |A/A0 - 1| at dt 0.5 s: {big[0]:.4g}, 0.25 s: {big[1]:.4g}; "
+          f"at 3 s {coarse[-1]:+.4g}, {fine[-1]:+.4g}")
+    assert len(coarse) == 7 and len(fine) == 13
+    assert abs(big[0] / AREA_CHANGE[0] - 1) < 0.02  # as measured (it is not noise:
+    assert abs(big[1] / AREA_CHANGE[1] - 1) < 0.02  # the same digits at tolerance 1e-9)
+    assert max(big) < 3.5e-5
