@@ -328,8 +328,8 @@ def _coupling_notes(s: Simulation, dt: float) -> list[str]:
     """What the coupling of deformable particles chose at the first step, and whether
     ``dt`` is stable (nothing without deformable particles)."""
     if s.flexible and s.strong:
-        return [f"strong coupling, split {s.split!r} (the explicit scheme's "
-                f"estimated stable time step {s.dt_stable:.4g} s; dt = {dt:g} s)"]
+        return [f"strong coupling, split {s.split!r} (rigid-mode inertia time "
+                f"m/R {s.inertia_time:.4g} s; dt = {dt:g} s)"]
     if not s.flexible:
         return []
     assert s.dt_stable is not None  # set by the first fluid solve, before step 0's row
