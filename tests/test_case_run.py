@@ -52,3 +52,7 @@ def test_coupling_notes_warn_of_an_unstable_explicit_step():
     assert len(notes) == 2 and notes[1].startswith("WARNING: dt = 1 s is above")
     sim.dt_stable_at_dt = None  # dt below the stable step: no second line
     assert len(_coupling_notes(sim, 1.0)) == 1
+    strong = SimpleNamespace(flexible=[object()], strong=True, split="load",
+                             inertia_time=0.125, dt_stable=None)
+    assert _coupling_notes(strong, 1.0) == [
+        "strong coupling, split 'load' (rigid-mode inertia time m/R 0.125 s; dt = 1 s)"]
