@@ -162,7 +162,8 @@ def test_motion_split_particle_area_over_steps(tmp_path: Path):
     motion over the step). Measured max |A / A0 - 1|: 1.87e-5 at dt = 0.5 s, 2.94e-5 at
     0.25 s (over 5 s: 1.87e-5, 2.99e-5, and 2.48e-5 at 0.125 s): it does not fall with
     dt, nor with the coupling tolerance (1e-9: the same digits) or the mesh (size_near
-    and solid_size halved: 1.89e-5), so it is a bound, asserted as measured."""
+    and solid_size halved: 1.89e-5), so it is a bound, asserted as measured. It is made
+    in the start-up (at density 1300: in the first steps, then < 1e-7 over 4 s)."""
     (tmp_path / "dt0.5").mkdir()
     (tmp_path / "dt0.25").mkdir()
     coarse, fine = _area_changes(tmp_path, 0.5), _area_changes(tmp_path, 0.25)
