@@ -48,7 +48,8 @@ CASE = textwrap.dedent("""
 def test_results_directory(tmp_path: Path, capsys):
     rc, out, printed = run_cli(tmp_path, CASE, capsys)
     assert rc == 0
-    assert "stable time step" in printed
+    # a strong run says its split and the rigid-mode inertia time (no stable-step estimate)
+    assert "strong coupling, split 'load' (rigid-mode inertia time m/R" in printed
     run = tomllib.loads((out / "case.toml").read_text())
     assert run["particles"][0]["poisson_ratio"] == 0.3  # defaults filled in
     assert {"fsi", "dolfinx", "petsc", "gmsh"} <= set(read_header(out / "case.toml")["versions"])
