@@ -31,10 +31,17 @@ from fsi.coupling.contracts import (
 from fsi.coupling.explicit import Explicit
 from fsi.coupling.load_split import LoadSplit
 from fsi.coupling.motion_split import MotionSplit
-from fsi.coupling.rigid_modes import deformable_modes
+from fsi.coupling.rigid_modes import RigidModes, deformable_modes
 from fsi.coupling.strong import StepContext, StrongScheme
 from fsi.coupling.transfer import GeometricChange, Transfer
-from fsi.geometry.kinematics import procrustes, rigid_fit, rigid_modes, rigid_velocity
+from fsi.geometry.kinematics import (
+    perp,
+    procrustes,
+    rigid_fit,
+    rigid_modes,
+    rigid_velocity,
+    rotation,
+)
 from fsi.particles.protocols import InterfaceLoads, InterfaceMotion, InterfaceStep, ParticleRow
 
 M, C, K, U = 2.0, 3.0, 5.0, np.array([0.7, -0.2])  # per node: kg, N s/m, N/m, m/s
@@ -61,13 +68,17 @@ class DragFluid:
         self.robin: list[np.ndarray] | None = None
         self.solves = 0
 
+    def background(self, k: int, walls: bool) -> np.ndarray:
+        """The undisturbed velocity at particle k's loop nodes (here uniform)."""
+        return U if walls else np.zeros(2)
+
     def solve_many(self, problems: list[Problem], keep: bool = False
                    ) -> list[list[np.ndarray]]:
         self.solves += len(problems)
         out = []
         for vel, walls in problems:
-            bg = U if walls else np.zeros(2)
-            out.append([-C * ((np.zeros((NODES, 2)) if v is None else v) - bg) for v in vel])
+            out.append([-C * ((np.zeros((NODES, 2)) if v is None else v)
+                              - self.background(k, walls)) for k, v in enumerate(vel)])
         return out
 
     def factor_free(self, free: list[int], robin: list[np.ndarray] | None = None) -> None:
@@ -80,13 +91,31 @@ class DragFluid:
         assert self.robin is not None and reference is not None
         out = []
         for (_, walls, forces), refs in zip(problems, reference, strict=True):
-            bg = U if walls else np.zeros(2)
             sol = []
-            for f, Z, vstar in zip(forces, self.robin, refs, strict=True):
+            for k, f, Z, vstar in zip(self.free, forces, self.robin, refs, strict=True):
+                bg = self.background(k, walls)
                 rhs = (C * bg - f).ravel() + Z @ vstar.ravel()
                 sol.append(np.linalg.solve(C * np.eye(2 * NODES) + Z, rhs).reshape(-1, 2))
             out.append(sol)
         return out
+
+
+class ShearDragFluid(DragFluid):
+    """The drag towards U + (G y, 0) at the loop nodes of the step's "mesh" (``points``,
+    the loops at t_n): its load changes with the configuration, so the strong splits'
+    geometric change and the frame transfer of a turning ring take part."""
+
+    G = 2.0  # 1/s
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.points: list[np.ndarray] = []
+
+    def background(self, k: int, walls: bool) -> np.ndarray:
+        if not walls:
+            return np.zeros(2)
+        y = self.points[k][:, 1]
+        return U + np.column_stack([self.G * y, np.zeros_like(y)])
 
 
 class SpringRing:
@@ -100,9 +129,9 @@ class SpringRing:
     mass = M * NODES
     inertia = 1.0
 
-    def __init__(self) -> None:
+    def __init__(self, offset: tuple[float, float] = (0.0, 0.0)) -> None:
         phi = 2.0 * np.pi * np.arange(NODES) / NODES
-        self.X = 0.01 * np.column_stack([np.cos(phi), np.sin(phi)])
+        self.X = 0.01 * np.column_stack([np.cos(phi), np.sin(phi)]) + np.asarray(offset)
         # nodal displacement, velocity, acceleration
         self.u, self.vel = np.tile(U0, (NODES, 1)), np.tile(V0, (NODES, 1))
         self.acc = np.zeros((NODES, 2))
@@ -369,3 +398,114 @@ def test_a_particle_without_a_schemes_hooks_is_refused():
         MotionSplit(DragFluid(), [ring], [0], 1e-8, 10, 0, 1.0)
     assert require([ring], LoadCoupled, "load split") == [ring]
     assert isinstance(LoadSplit(DragFluid(), [ring], [0], 1e-8, 10, 0, 1.0), StrongScheme)
+
+
+def advance(scheme: Any, rings: list[SpringRing], fluid: ShearDragFluid, dt: float,
+            first: int, steps: int, base: list[np.ndarray | None] | None = None) -> None:
+    """``steps`` steps of ``scheme`` from step ``first``, each on a fresh "mesh" (the
+    fluid's points are the loops at t_n); ``base`` the fluid's Dirichlet data per
+    particle (default: the rings' slots only)."""
+    for n in range(first, first + steps):
+        loops = [r.loop_points() for r in rings]
+        fluid.points = loops
+        velocities = [r.loop_velocity() for r in rings]
+        [forces] = fluid.solve_many([(list(velocities), True)])
+        step = StepInput(n * dt, dt, n, loops, forces,
+                         base if base is not None else [None] * len(rings), np.inf)
+        scheme.last = scheme.advance(step)
+
+
+def strong(kind: str, fluid: DragFluid, rings: list[SpringRing], idx: list[int]) -> Any:
+    if kind == "load":
+        return LoadSplit(fluid, rings, idx, 1e-11, 50, 2, 1.0)
+    return MotionSplit(fluid, rings, idx, 1e-11, 50, 2, 1.0, refresh=3)
+
+
+@pytest.mark.parametrize("kind", ["load", "motion"])
+def test_a_restored_scheme_takes_the_same_step(kind: str):
+    """In shear the ring turns and its load changes with the configuration: a scheme and
+    ring restored from their checkpoints after two steps take the third step exactly as
+    the ones that went on (IQN-ILS's kept secants, the last mesh's rigid-mode data, the
+    motion split's kept maps, turned with the ring); without the scheme's checkpoint it
+    differs."""
+    dt = 0.1
+    ring, fluid = SpringRing(), ShearDragFluid()
+    scheme = strong(kind, fluid, [ring], [0])
+    advance(scheme, [ring], fluid, dt, 0, 2)
+    saved_scheme, saved_ring = scheme.checkpoint(), ring.checkpoint()
+    advance(scheme, [ring], fluid, dt, 2, 1)
+    assert abs(ring.angle) > 1e-3  # it turned
+    last = scheme.last
+    for restore_scheme in (True, False):
+        again, fluid2 = SpringRing(), ShearDragFluid()
+        other = strong(kind, fluid2, [again], [0])
+        again.restore_checkpoint(saved_ring)
+        if restore_scheme:
+            other.restore_checkpoint(saved_scheme)
+        advance(other, [again], fluid2, dt, 2, 1)
+        same = (np.array_equal(ring.u, again.u) and np.array_equal(ring.vel, again.vel)
+                and (other.last.iterations, other.last.residual)
+                == (last.iterations, last.residual))
+        assert same == restore_scheme
+
+
+@pytest.mark.parametrize("kind", ["load", "motion"])
+def test_two_rings_among_three_particles(kind: str):
+    """Deformable particles 0 and 2 with a rigid body's loop between them (particle 1,
+    at its velocity): each ring ends where it does alone (the fake fluid is local), to
+    the coupling tolerance: loop order j and particle index k are not mixed up."""
+    dt = 0.1
+    rings = [SpringRing(), SpringRing(offset=(0.0, 0.05))]
+    slot = SpringRing(offset=(0.0, -0.05))  # the rigid body's loop, held at its place
+    fluid, three = ShearDragFluid(), ShearDragFluid()
+    scheme = strong(kind, three, rings, [0, 2])
+    moving = np.tile([0.01, 0.0], (NODES, 1))
+    for n in range(3):
+        loops = [rings[0].loop_points(), slot.loop_points(), rings[1].loop_points()]
+        three.points = loops
+        [forces] = three.solve_many([([rings[0].loop_velocity(), moving,
+                                       rings[1].loop_velocity()], True)])
+        scheme.advance(StepInput(n * dt, dt, n, loops, forces, [None, moving, None], np.inf))
+    for r, offset in zip(rings, ((0.0, 0.0), (0.0, 0.05)), strict=True):
+        alone = SpringRing(offset=offset)
+        advance(strong(kind, fluid, [alone], [0]), [alone], fluid, dt, 0, 3)
+        assert np.abs(r.u - alone.u).max() < 1e-9 * np.abs(alone.u).max()
+
+
+def test_transfer_turns_with_a_rigidly_turning_body():
+    """Transfer between the t_n mesh and the solid's substep frames for a loop turning
+    rigidly at Omega: the turns are Omega dt/2 and Omega dt and a rigid rotation on the
+    t_n mesh reaches the solid turned with it (exactly); the solid's substep velocities
+    of the turn reach the fluid as a rigid field to O((Omega dt)^3) (the trapezoidal
+    half-step position of the exact rotation is not itself rigid: measured 3.6e-6 and
+    1.8e-5 of the speed at Omega dt = 0.07, falling 8x per halving) at the rate Omega
+    to O((Omega dt)^2) (2.0e-4, 4.1e-4, falling 4x)."""
+    ring, w = SpringRing(), 0.7
+    points = ring.loop_points()
+    c = points.mean(axis=0)
+    d0 = points - c
+    load = ring.rigid_mode_load(np.zeros((3, NODES, 2)), points)
+    modes = RigidModes([np.zeros((NODES, 2))], [np.zeros((3, NODES, 2))], [load])
+
+    def turned(angle: float) -> np.ndarray:  # the rigid rotation's velocity, turned
+        return w * perp(d0 @ rotation(angle).T)
+
+    errors = []
+    for dt in (0.1, 0.05):
+        transfer = Transfer([ring], modes, [turned(0.0)], dt)
+        dh, d1 = transfer.turns(0, turned(0.0), turned(0.0))
+        assert abs(dh - 0.5 * w * dt) < 1e-14 and abs(d1 - w * dt) < 1e-14
+        sh, s1 = transfer.from_mesh(0, turned(0.0), turned(0.0))
+        assert np.abs(sh - turned(0.5 * w * dt)).max() < 1e-14
+        assert np.abs(s1 - turned(w * dt)).max() < 1e-14
+        x1 = c + d0 @ rotation(w * dt).T
+        row = []
+        for field in transfer.solid_to_mesh(points, turned(0.0), turned(0.5 * w * dt),
+                                            turned(w * dt), x1):
+            U_, rate = rigid_fit(d0, field)
+            row += [np.abs(field - U_ - rate * perp(d0)).max() / np.abs(field).max(),
+                    abs(rate / w - 1.0)]
+        errors.append(np.array(row))
+    falls = errors[0] / errors[1]
+    assert np.all(errors[0] < [5e-6, 3e-4, 2.5e-5, 5e-4]), errors[0]
+    assert np.all(np.abs(falls - [8, 4, 8, 4]) < 0.3), falls

@@ -18,6 +18,7 @@ particle that lacks them (:func:`require`). The fluid side is :class:`FluidSolve
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -106,11 +107,13 @@ def require(solids: Sequence[Deformable], contract: Any, scheme: str) -> list[An
     a TypeError naming what the first particle model that lacks it is missing."""
     for j, p in enumerate(solids):
         if not isinstance(p, contract):
+            # as isinstance looks (statically: no property is evaluated); a method set
+            # to None counts as missing
             missing = sorted(name for name in contract.__protocol_attrs__
-                             if not hasattr(p, name))
+                             if inspect.getattr_static(p, name, None) is None)
             raise TypeError(f"deformable particle {j} ({type(p).__name__}) cannot be run "
                             f"with the {scheme}: it lacks {', '.join(missing)}")
-    return list(solids)  # type: ignore[arg-type]
+    return list(solids)
 
 
 @dataclass
