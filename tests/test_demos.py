@@ -90,6 +90,7 @@ def test_jeffery_demo(tmp_path: Path):
     assert frames == steps >= 3
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_flexible_fibre_demo(tmp_path: Path):
     """bending.toml's first 4 s, coarse (dt = 0.1 s, far mesh 3 mm, ~17 s): the E = 370 Pa
     fibre is compressed by the flow to end-to-end / length 0.9292 and its end-to-end
@@ -110,6 +111,7 @@ def test_flexible_fibre_demo(tmp_path: Path):
     assert (out / "figures" / "snapshots.png").is_file()
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_coupling_stability_demo(tmp_path: Path):
     """Coarse (densities 1300 x {1, 1000} for 1.5 s, bisection at 1300 x 1000, ~35 s):
     explicit unstable at 1300 (stops in the first step), bounded at 1300 x 1000; strong

@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from fsi.io.output import read_timeseries
 
@@ -45,6 +46,7 @@ def run(tmp_path: Path, overrides: list[str]) -> dict[str, np.ndarray]:
     return run_to_end(load_case(tmp_path, CASE, overrides), out)[1]
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_window_length_does_not_change_the_result(tmp_path: Path):
     short = run(tmp_path, ["channel.length=0.04"])
     long = run(tmp_path, ["channel.length=0.08"])

@@ -143,8 +143,10 @@ def test_kill_9_then_resume_soft_fibre(tmp_path: Path):
     same_results(tmp_path / "ref", out)
 
 
-@pytest.mark.parametrize("sig,ranks", [(signal.SIGTERM, 1), (signal.SIGINT, 1),
-                                       (signal.SIGTERM, 2)])
+@pytest.mark.parametrize("sig,ranks", [
+    (signal.SIGTERM, 1),
+    pytest.param(signal.SIGINT, 1, marks=pytest.mark.validate),  # long: make test < 10 min
+    (signal.SIGTERM, 2)])
 def test_signal_stops_cleanly_and_resumes(tmp_path: Path, sig: signal.Signals, ranks: int):
     """SIGTERM (a scheduler's time limit) or SIGINT mid-run: the "stopped" line, exit 1,
     the figures, a checkpoint; resuming gives the uninterrupted time series."""
