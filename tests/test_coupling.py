@@ -164,6 +164,7 @@ def test_two_particles_point_symmetric(tmp_path: Path):
     assert gap[-1] > gap[0]
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_two_svk_particles_converge_to_rigid(tmp_path: Path):
     """The same pair as svk particles (Eq. 3.16; heavy, so the explicit scheme is stable)
     approaches the rigid pair as dt shrinks: the explicit scheme lags the drag by one

@@ -47,6 +47,7 @@ def _number(pattern: str, out: str) -> float:
     return float(m.group(1))
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_boundary_effect_notebook(tmp_path: Path):
     """The walls slow the ellipse: unbounded / bounded angular velocity > 1.2 (at the
     aligned start Jeffery's unbounded rate is G / (r^2 + 1) = 0.015 rad/s)."""

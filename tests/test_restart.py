@@ -88,7 +88,9 @@ def wait_for_rows(proc: subprocess.Popen, d: Path, n: int, timeout: float = 300)
         time.sleep(0.02)
 
 
-@pytest.mark.parametrize("name", list(VARIANTS))
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.validate) if n == "soft" else n  # long: make test < 10 min
+    for n in VARIANTS])
 def test_finished_run_extended_is_the_longer_run(tmp_path: Path, name: str):
     """Run to t = 1 s, then `fsi resume DIR --set time.end=2`: the same files as one
     run to 2 s (rigid; svk explicit; strong load split; soft, motion split)."""
@@ -121,6 +123,7 @@ def test_kill_9_then_resume(tmp_path: Path, name: str):
     same_results(tmp_path / "ref", out)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_kill_9_then_resume_soft_fibre(tmp_path: Path):
     """The bending fibre (demos/flexible_fibre/bending.toml: E = 370 Pa, aspect 18,
     neo-Hookean, motion split), coarse, killed with kill -9 at a random step and
@@ -146,7 +149,7 @@ def test_kill_9_then_resume_soft_fibre(tmp_path: Path):
 @pytest.mark.parametrize("sig,ranks", [
     (signal.SIGTERM, 1),
     pytest.param(signal.SIGINT, 1, marks=pytest.mark.validate),  # long: make test < 10 min
-    (signal.SIGTERM, 2)])
+    pytest.param(signal.SIGTERM, 2, marks=pytest.mark.validate)])
 def test_signal_stops_cleanly_and_resumes(tmp_path: Path, sig: signal.Signals, ranks: int):
     """SIGTERM (a scheduler's time limit) or SIGINT mid-run: the "stopped" line, exit 1,
     the figures, a checkpoint; resuming gives the uninterrupted time series."""

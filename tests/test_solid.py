@@ -155,6 +155,7 @@ def windowed(t: np.ndarray, uA: np.ndarray, window: tuple[float, float] = CSM3_W
                        float((len(tc) - 1) / (tc[-1] - tc[0])), len(up) - 1)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_csm3_coarse():
     """20 x 2, dt = 0.005 s: the windowed mean and amplitude within 3 % of the
     reference, the frequency within 0.6 % (measured -0.10 %), over the five full periods

@@ -60,6 +60,7 @@ def _oscillation(dt: float, steps: int) -> tuple[float, float, np.ndarray]:
     return sim.dt_stable, 3.0 * sim.inertia_time, d2
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_soft_explicit_limit_is_the_printed_step():
     """E = 3.7 Pa: the printed step is set by the loop's mesh-scale modes, not the
     rigid ones (3 m/R is ~1000 times larger). At 0.9 times it the start-up oscillation
