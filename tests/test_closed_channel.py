@@ -132,7 +132,7 @@ def test_motion_split_keeps_the_particle_area(tmp_path: Path):
         sim.close()
 
 
-AREA_CHANGE = (1.871e-5, 2.941e-5)  # max |A / A0 - 1| over 3 s at dt = 0.5, 0.25 s
+AREA_CHANGE = (1.532e-5, 2.858e-5)  # max |A / A0 - 1| over 3 s at dt = 0.5, 0.25 s
 
 
 def _area_changes(tmp_path: Path, dt: float, end: float = 3.0) -> np.ndarray:
@@ -159,11 +159,11 @@ def _area_changes(tmp_path: Path, dt: float, end: float = 3.0) -> np.ndarray:
 def test_motion_split_particle_area_over_steps(tmp_path: Path):
     """What the motion split holds of the solid's own area over 3 s (the fluid's flux
     being zero at each solve does not by itself hold it: the solid integrates its
-    motion over the step). Measured max |A / A0 - 1|: 1.87e-5 at dt = 0.5 s, 2.94e-5 at
-    0.25 s (over 5 s: 1.87e-5, 2.99e-5, and 2.48e-5 at 0.125 s): it does not fall with
-    dt, nor with the coupling tolerance (1e-9: the same digits) or the mesh (size_near
-    and solid_size halved: 1.89e-5), so it is a bound, asserted as measured. It is made
-    in the start-up (at density 1300: in the first steps, then < 1e-7 over 4 s)."""
+    motion over the step). Measured max |A / A0 - 1|: 1.53e-5 at dt = 0.5 s, 2.86e-5 at
+    0.25 s (over 5 s: 1.53e-5, 2.90e-5, and 2.46e-5 at 0.125 s): it does not fall with
+    dt, nor with the coupling tolerance (1e-9: the same digits), so it is a bound,
+    asserted as measured. It is made
+    in the start-up (at density 1300: in the first steps, then ~1e-7 over 4 s)."""
     (tmp_path / "dt0.5").mkdir()
     (tmp_path / "dt0.25").mkdir()
     coarse, fine = _area_changes(tmp_path, 0.5), _area_changes(tmp_path, 0.25)

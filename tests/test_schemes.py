@@ -197,9 +197,13 @@ class SpringRing:
     def initialized(self) -> bool:
         return self._initialized
 
-    def initialize(self, loads: np.ndarray | None) -> None:
+    def initialize(self, loads: np.ndarray | None, rigid: bool = False) -> None:
         self._initialized = True
         self.acc = np.zeros_like(self.u) if loads is None else (loads - K * self.u) / M
+        if rigid:  # equal nodal masses: the M-weighted rigid fit is the plain one
+            d = self.loop_points() - self.center
+            U_, w = rigid_fit(d, self.acc)
+            self.acc = U_ + w * perp(d)
 
     def at_rest(self) -> bool:
         return not np.any(self.vel)

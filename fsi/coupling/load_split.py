@@ -40,7 +40,7 @@ class LoadSplit(StrongScheme):
 
     def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
                  ) -> LoadIterate:
-        step, modes, geometric = context.step, context.modes, context.geometric
+        step, modes = context.step, context.modes
         vel_h, vel_1 = list(step.base), list(step.base)
         for j, k in enumerate(self.idx):
             vel_h[k], vel_1[k] = vh[j], v1[j]
@@ -49,9 +49,8 @@ class LoadSplit(StrongScheme):
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
             c = step.contact_load(j)  # contact, explicit
             # the implicit part acts on the rigid rates only, which the two frames share
-            loads = InterfaceLoads(fh[k] + geometric(j, 0.5, vh[j]) + c,
-                                   f1[k] + geometric(j, 1.0, v1[j]) + c,
-                                   modes.loads[j], (vh[j], v1[j]))
+            half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]))
+            loads = InterfaceLoads(half + c, full + c, modes.loads[j], (vh[j], v1[j]))
             x0, v0 = p.loop_points(), p.loop_velocity()
             res = p.step(step.dt, loads)
             solid_h.append(res.v_half)
@@ -66,16 +65,26 @@ class LoadSplit(StrongScheme):
                  x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         assert isinstance(new, LoadIterate)
-        p, geometric = self.solids[j], context.geometric
+        p, load = self.solids[j], context.modes.loads[j]
         fh, f1 = new.fluid
         vh, v1 = x
-        load = geometric.now.loads[j]
-        applied_1 = f1[k] + geometric(j, 1.0, v1[j]) + p.rigid_mode_force(
-            load, new.full[j] - v1[j])
-        applied_h = fh[k] + geometric(j, 0.5, vh[j]) + p.rigid_mode_force(
-            load, new.half[j] - vh[j])
+        half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]))
+        applied_1 = full + p.rigid_mode_force(load, new.full[j] - v1[j])
+        applied_h = half + p.rigid_mode_force(load, new.half[j] - vh[j])
         solid_h, solid_1 = new.solid
         return applied_h, applied_1, solid_h[j], solid_1[j]
+
+    @staticmethod
+    def turned(context: StepContext, j: int, forces: tuple[np.ndarray, np.ndarray],
+               v: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """The fluid's forces (half, full) on the t_n mesh at the iterate's velocities v
+        as solid j takes them at the substep times: the deformation's part turned with
+        the body (:meth:`Transfer.turn_load`), plus the extrapolated geometric change."""
+        dh, d1 = context.transfer.turns(j, v[0], v[1])
+        return (context.transfer.turn_load(j, forces[0], v[0], dh)
+                + context.geometric(j, 0.5, v[0]),
+                context.transfer.turn_load(j, forces[1], v[1], d1)
+                + context.geometric(j, 1.0, v[1]))
 
     def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:

@@ -18,10 +18,11 @@ from fsi.particles.protocols import Deformable, InterfaceMotion
 
 @dataclass(frozen=True)
 class MotionIterate(Iterate):
-    """A motion-split pass: the load the fluid had to supply at t + dt/2, the solids'
-    reactions at t + dt, and the (half, full) loop velocities each solid took."""
+    """A motion-split pass: the load the solids received at t + dt/2 (their reactions
+    less the contact load), their reactions at t + dt, and the (half, full) loop
+    velocities each solid took."""
 
-    need_half: list[np.ndarray]
+    applied_half: list[np.ndarray]
     reaction_full: list[np.ndarray]
     solid: list[tuple[np.ndarray, np.ndarray]]
 
@@ -98,13 +99,16 @@ class MotionSplit(StrongScheme):
     def initial(self, p: Deformable, forces: np.ndarray) -> None:
         # soft particle: the load's local imbalance at release relaxes on the viscous
         # time mu/E, not through inertia; an a(0) balancing it (M a = imbalance, M tiny)
-        # would hand the whole imbalance to the first substep again: start from a(0) = 0
-        p.initialize(None)
+        # would hand the whole imbalance to the first substep again. Its rigid modes do
+        # take up the flow through their inertia: a(0) is the rigid acceleration of the
+        # net force and torque (from rest, a heavy particle's a(0) = 0 is a first-order
+        # error over the whole run)
+        p.initialize(forces, rigid=True)
 
     def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
                  ) -> MotionIterate:
         step, geometric = context.step, context.geometric
-        need_h, need_1, react, solid = [], [], [], []
+        need_h, need_1, applied_h, react, solid = [], [], [], [], []
         for j, p in enumerate(self.solids):
             sh, s1 = context.transfer.from_mesh(j, vh[j], v1[j])
             solid.append((sh, s1))
@@ -113,24 +117,28 @@ class MotionSplit(StrongScheme):
             rh, r1 = res.reactions
             react.append(r1)
             # the fluid on this mesh must supply the reaction less the extrapolated
-            # geometric change and the contact load (explicit)
+            # geometric change (the deformation's part turned back to the mesh) and the
+            # contact load (explicit, of the t_n configuration)
             c = step.contact_load(j)
-            need_h.append(rh - geometric(j, 0.5, vh[j]) - c)
-            need_1.append(r1 - geometric(j, 1.0, v1[j]) - c)
+            dh, d1 = context.transfer.turns(j, vh[j], v1[j])
+            applied_h.append(rh - c)
+            need_h.append(context.transfer.turn_load(
+                j, rh - geometric(j, 0.5, vh[j]), vh[j], -dh) - c)
+            need_1.append(context.transfer.turn_load(
+                j, r1 - geometric(j, 1.0, v1[j]), v1[j], -d1) - c)
         [new_h] = self.fluid.solve_free([(step.base, True, need_h)], reference=[list(vh)])
         # the second substep's reaction at the fluid's new half-step velocity (block
         # Gauss-Seidel: the half-step error would otherwise come back in it at ~O(1))
         need_1 = [n1 + (z @ (a - b).ravel()).reshape(-1, 2)
                   for n1, z, a, b in zip(need_1, self.cross, new_h, vh, strict=True)]
         [new_1] = self.fluid.solve_free([(step.base, True, need_1)], reference=[list(v1)])
-        return MotionIterate(new_h, new_1, need_h, react, solid)
+        return MotionIterate(new_h, new_1, applied_h, react, solid)
 
     def received(self, context: StepContext, j: int, k: int,
                  x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         assert isinstance(new, MotionIterate)
-        vh = x[0]
-        return (new.need_half[j] + context.geometric(j, 0.5, vh[j]), new.reaction_full[j],
+        return (new.applied_half[j], new.reaction_full[j],
                 new.solid[j][0], new.solid[j][1])
 
     def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate

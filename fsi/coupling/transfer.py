@@ -11,6 +11,7 @@ import numpy as np
 
 from fsi.coupling.contracts import StronglyCoupled
 from fsi.coupling.rigid_modes import RigidModes
+from fsi.fluid.interface import loop_normals
 from fsi.geometry.kinematics import perp, procrustes, rigid_fit, rotation
 
 
@@ -54,7 +55,8 @@ class Transfer:
 
     def __init__(self, solids: Sequence[StronglyCoupled], modes: RigidModes,
                  v_now: list[np.ndarray], dt: float) -> None:
-        self.solids, self.loads, self.dt = solids, modes.loads, dt
+        self.solids, self.modes, self.loads, self.dt = solids, modes, modes.loads, dt
+        self.normals = [loop_normals(p.loop_points()) for p in solids]
         self.omega = [float(p.rigid_rates(ld, v)[2])
                       for p, ld, v in zip(solids, modes.loads, v_now, strict=True)]
 
@@ -104,3 +106,27 @@ class Transfer:
         substep times."""
         dh, d1 = self.turns(j, vh, v1)
         return self._turn(j, vh, dh), self._turn(j, v1, d1)
+
+    def turn_load(self, j: int, load: np.ndarray, v: np.ndarray, delta: float
+                  ) -> np.ndarray:
+        """A load on solid j between the t_n mesh and the body turned by delta (+delta:
+        the mesh's load as the solid at the substep time takes it; -delta: the solid's
+        as the fluid on the t_n mesh must supply it), at the iterate's interface
+        velocity v: its uniform pressure turned with the body, the rest kept.
+
+        The uniform pressure p_c is the projection on the loop's nodal normals g (minus
+        a unit pressure's nodal loads, :func:`fsi.fluid.interface.loop_normals`) of
+        what the mesh's background force and rigid-mode responses do not give at v's
+        rigid rates. In a closed channel the free-interface solve carries a pressure
+        level of its own, set by the solid's area strain, which the pinned background
+        and mode solves do not: on the turned body it pushes along the turned normals
+        R(delta) g, and put on the t_n mesh as it is, p_c (R(delta) g - g) is a
+        tangential load with a torque of order 2 A p_c delta = O(dt) (a first-order
+        error in time). The rest is not turned: the fluid's load on a deforming body is
+        not attached to its material frame (turning it all makes a bending fibre's
+        torque imbalance first order, benchmarks/fibre_time_order.py)."""
+        q = self.solids[j].rigid_rates(self.loads[j], v)
+        rigid = self.modes.background[j] + np.tensordot(q, self.modes.modes[j], axes=1)
+        g = self.normals[j]
+        pc = float(np.sum(g * (load - rigid)) / np.sum(g * g))
+        return load + pc * (g @ rotation(delta).T - g)  # rows turned by +delta

@@ -109,6 +109,22 @@ def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
                for w, dx, v in _edges(points, velocity))
 
 
+def loop_normals(points: np.ndarray) -> np.ndarray:
+    """The nodal loads int phi_i n ds (2n, 2) of a unit outward pressure... of the
+    closed counter-clockwise loop of quadratic edges through ``points``: minus the nodal
+    forces a unit uniform pressure puts on it (sum_i g_i . v_i is :func:`loop_flux`)."""
+    n = len(points) // 2
+    g = np.zeros((2 * n, 2))
+    a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
+    for xi, w in zip(*_GAUSS, strict=True):
+        dx = (4 * xi - 3) * a + (4 - 8 * xi) * m + (4 * xi - 1) * b
+        nds = w * np.column_stack([dx[:, 1], -dx[:, 0]])
+        g[0::2] += (1 - xi) * (1 - 2 * xi) * nds
+        g[1::2] += 4 * xi * (1 - xi) * nds
+        g[0::2] += np.roll(xi * (2 * xi - 1) * nds, 1, axis=0)
+    return g
+
+
 def loop_length(points: np.ndarray) -> float:
     """Length [m] of the closed loop of quadratic edges through ``points``."""
     return sum(w * float(np.linalg.norm(dx, axis=1).sum())

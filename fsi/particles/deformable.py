@@ -349,8 +349,9 @@ class DeformableParticle:
     def initialized(self) -> bool:
         return self.solver.initialized
 
-    def initialize(self, loads: np.ndarray | None) -> None:
-        self.solver.initialize_acceleration(None if loads is None else self.embed(loads))
+    def initialize(self, loads: np.ndarray | None, rigid: bool = False) -> None:
+        self.solver.initialize_acceleration(None if loads is None else self.embed(loads),
+                                            rigid)
 
     def at_rest(self) -> bool:
         return not np.any(self.solver.v.x.array)

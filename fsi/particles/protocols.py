@@ -190,8 +190,9 @@ class Deformable(Particle, Protocol):
         """Whether the initial acceleration is set."""
         ...
 
-    def initialize(self, loads: np.ndarray | None) -> None:
-        """a(0) consistent with interface ``loads`` (2n, 2); None: a(0) = 0."""
+    def initialize(self, loads: np.ndarray | None, rigid: bool = False) -> None:
+        """a(0) consistent with interface ``loads`` (2n, 2); None: a(0) = 0. ``rigid``:
+        only the rigid acceleration the loads' net force and torque give."""
         ...
 
     def at_rest(self) -> bool: ...

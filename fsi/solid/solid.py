@@ -178,10 +178,13 @@ class Solid:
         self.newton.solve(SubstepProblem(0, self.bcs), self.u.x.array.copy(), "static solve")
         self.u.x.array[:] = self.uk.x.array
 
-    def initialize_acceleration(self, loads: np.ndarray | None) -> None:
+    def initialize_acceleration(self, loads: np.ndarray | None, rigid: bool = False
+                                ) -> None:
         """Consistent a(0): M a = f_ext + body force - f_int(u) - C v (Eq. 3.15 at t = 0)
-        under the nodal ``loads``; None: start from a(0) = 0. (The form's mass damping
-        is off with its inertia here, so alpha M (I - P) v is added by hand.)"""
+        under the nodal ``loads``; None: start from a(0) = 0. ``rigid``: its rigid part
+        only, a(0) = Phi G^-1 Phi^T f (the acceleration the net force and torque give the
+        body; the deformation starts from rest). (The form's mass damping is off with
+        its inertia here, so alpha M (I - P) v is added by hand.)"""
         self._initialized = True
         if loads is None:
             self.a.x.array[:] = 0.0
@@ -202,6 +205,12 @@ class Solid:
                 damp += FitDamping(self.modes, alpha).force(self.u.x.array, v)
             b.array[:] -= damp
         dolfinx.fem.petsc.set_bc(b, self.bcs, alpha=0.0)
+        if rigid:
+            fit = self.modes.fit(self.u.x.array)
+            self.a.x.array[:] = fit.Phi @ ((fit.Phi.T @ b.array) / fit.G)
+            self.a.x.scatter_forward()
+            b.destroy()
+            return
         M = dolfinx.fem.petsc.assemble_matrix(self.M_form, bcs=self.bcs)
         M.assemble()
         ksp = mumps_lu(self.mesh.comm, M, self.prefix + "mass_", "solid mass matrix")
