@@ -9,7 +9,7 @@
    up to the time error.
 
 Run: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/fibre_time_order.py
-[--dts 0.2 0.1 0.05] [--paper-dts 0.05 0.025 0.0125] [--tolerance 1e-6]``.
+[--dts 0.2 0.1 0.05] [--paper-dts 0.05 0.025 0.0125] [--tolerance 1e-6] [--set KEY=VALUE ...]``.
 """
 
 from __future__ import annotations
@@ -44,12 +44,12 @@ def orders(values: list[float]) -> str:
             + " ".join(f"{x:.2f}" for x in o))
 
 
-def bending_angle(dt: float, end: float, tolerance: float, since: float
-                  ) -> tuple[float, float]:
+def bending_angle(dt: float, end: float, tolerance: float, since: float,
+                  sets: list[str]) -> tuple[float, float]:
     """(the angle at ``end``, its change from ``since``)."""
     case = case_mod.load(ROOT / "demos" / "flexible_fibre" / "bending.toml", [
         f"time.dt={dt}", f"time.end={end}", f"coupling.tolerance={tolerance}",
-        "output.every=0", "output.figures=false"])
+        "output.every=0", "output.figures=false", *sets])
     with tempfile.TemporaryDirectory() as d:
         summary = run_case(case, Path(d), MPI.COMM_WORLD, progress=False)
         if summary.stopped is not None:
@@ -86,9 +86,12 @@ def main() -> None:
     ap.add_argument("--paper-dts", type=float, nargs="*", default=[0.05, 0.025, 0.0125])
     ap.add_argument("--paper-end", type=float, default=0.25)
     ap.add_argument("--tolerance", type=float, default=1e-6)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="an override of bending.toml (repeatable)")
     args = ap.parse_args()
     if args.dts:
-        got = [bending_angle(dt, args.end, args.tolerance, args.since) for dt in args.dts]
+        got = [bending_angle(dt, args.end, args.tolerance, args.since, args.set)
+               for dt in args.dts]
         for what, col in ((f"angle at {args.end:g} s", 0),
                           (f"angle change from {args.since:g} s", 1)):
             th = [g[col] for g in got]

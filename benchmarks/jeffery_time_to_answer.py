@@ -6,7 +6,8 @@ mesh) in the same code, in one run.
         [--bounded-dt DT]
 
 The paper's settings are timed over N steps (default 40) after a warm-up step and scaled
-to the half turn's number of steps (the issue allows it: every step costs the same).
+to the half turn's number of steps (every step costs the same); so is the paper's dt on
+each row's own mesh (the last column: the speed-up of the time step alone).
 Then the held-out cases: an ellipse of aspect ratio 2 from 30 degrees (against Jeffery)
 and the bounded channel (against a dt = 0.025 s reference, ~4000 steps).
 """
@@ -53,9 +54,11 @@ def half_turn(case_file: Path, sets: list[str], exact: float
     return 100 * (got / exact - 1), wall, summary, ts
 
 
-def paper_step_cost(steps: int) -> float:
-    """Wall seconds per step of demos/jeffery/case.toml at dt = 0.025 s."""
-    case = case_mod.load(DEMO / "case.toml", QUIET)
+def paper_step_cost(steps: int, case_file: Path = DEMO / "case.toml",
+                    sets: tuple[str, ...] = ()) -> float:
+    """Wall seconds per step of ``case_file`` (default demos/jeffery/case.toml) at the
+    paper's dt = 0.025 s."""
+    case = case_mod.load(case_file, [*QUIET, *sets, "time.dt=0.025"])
     sim = Simulation(case, MPI.COMM_WORLD)
     try:
         sim.run(end=case.time.dt)  # warm-up: forms, first factorisation
@@ -103,8 +106,9 @@ def main() -> None:
     paper_wall = per_step * paper_steps
     print(f"paper's settings: {per_step:.3f} s a step x {paper_steps} steps = "
           f"{paper_wall:.0f} s to the half turn (timed over {args.paper_steps} steps)")
-    print("| case | steps | wall [s] | half-turn error | x faster than the paper's settings |")
-    print("|---|---|---|---|---|")
+    print("| case | steps | wall [s] | half-turn error | x faster than the paper's settings "
+          "| x faster than dt = 0.025 s on the same mesh |")
+    print("|---|---|---|---|---|---|")
     for label, f, sets, r in (
             ("unbounded.toml (1.44 m, automatic mesh), dt = 0.5 s", DEMO / "unbounded.toml",
              [], 3.0),
@@ -114,9 +118,14 @@ def main() -> None:
             ("coarse.toml, dt = 1 s", DEMO / "coarse.toml", ["time.dt=1.0"], 3.0),
             ("case.toml's mesh, dt = 0.5 s", DEMO / "case.toml", ["time.dt=0.5"], 3.0),
             ("case.toml's mesh, dt = 0.25 s", DEMO / "case.toml", ["time.dt=0.25"], 3.0)):
-        err, wall, summary, _ = half_turn(f, sets, theory.jeffery_half_period(r, 0.15))
+        period = theory.jeffery_half_period(r, 0.15)
+        err, wall, summary, _ = half_turn(f, sets, period)
+        # the paper's dt on this row's own mesh, timed and scaled as the paper's settings
+        same = paper_step_cost(args.paper_steps, f,
+                               tuple(x for x in sets if not x.startswith("time.dt")))
+        same_wall = same * math.ceil(period / 0.025)
         print(f"| {label} | {summary.steps} | {wall:.1f} | {err:+.3f} % | "
-              f"{paper_wall / wall:.0f} |", flush=True)
+              f"{paper_wall / wall:.0f} | {same_wall / wall:.0f} |", flush=True)
     if args.bounded_dt > 0:
         bounded(args.bounded_dt)
 
