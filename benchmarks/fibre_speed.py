@@ -31,7 +31,9 @@ def run(code: Path, end: float, out: Path, sets: tuple[str, ...] = ()) -> float:
     """Wall seconds of ``fsi run`` of ``code``'s case file to ``end`` with the fsi package
     in ``code`` (and the ``--set`` overrides)."""
     env = dict(os.environ, PYTHONPATH=str(code), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "fsi.app.cli", "run", str(code / CASE), "-o", str(out), "--quiet",
+    # the command-line module of that code's layout (subpackages, or the earlier flat one)
+    cli = "fsi.app.cli" if (code / "fsi" / "app" / "cli.py").exists() else "fsi.cli"
+    cmd = [sys.executable, "-m", cli, "run", str(code / CASE), "-o", str(out), "--quiet",
            "--set", f"time.end={end!r}", "--set", "output.fields=false",
            "--set", "output.figures=false"]
     for x in sets:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import geometries
-from fsi.fluid.interface import loop_flux, loop_length
+from fsi.fluid.interface import loop_flux, loop_length, loop_normals
 from fsi.io.output import read_timeseries
 from fsi.simulation.simulation import Simulation
 
@@ -60,6 +60,13 @@ def test_loop_flux_is_the_rate_of_area_change():
     rigid = np.array([1e-3, 2e-3]) + 0.7 * np.column_stack([-d[:, 1], d[:, 0]])
     assert abs(loop_flux(loop, rigid)) < 1e-15 * np.abs(rigid).max() * loop_length(loop)
     assert loop_length(loop) == pytest.approx(shape.perimeter(), rel=1e-4)  # 6.8e-5
+    # the nodal normals int phi_i n ds: the flux's own weights, no net force, and
+    # int x . n ds = 2 A
+    g = loop_normals(loop)
+    f = np.random.default_rng(1).standard_normal(loop.shape)
+    assert float(np.sum(g * f)) == pytest.approx(loop_flux(loop, f), rel=1e-12)
+    assert np.abs(g.sum(axis=0)).max() < 1e-15
+    assert float(np.sum(g * loop)) == pytest.approx(2 * area, rel=1e-12)
 
 
 def test_soft_compressible_particle_in_a_closed_channel_warns(

@@ -154,10 +154,10 @@ def test_soft_fibre_couples_with_the_motion_split(tmp_path: Path):
     configuration (not the coupling's mesh, factorisation or geometric term), balances
     m a (~0: density 1300 at zero Reynolds number). Scale: the held-still force,
     0.95 N/m (torque: x L/2). Measured: force 1.1e-4, torque 1.5e-5 of the scale at
-    dt = 0.025 s (6.4e-5, 3.1e-5 at 0.0125 s; benchmarks/fibre_time_order.py). Faults: the fluid's velocities taken by
-    the solid without turning them with the particle (before 06265c2) give torque
-    3.2e-4 (first order); no geometric term: force 2.5e-4, torque 3.2e-4; fluid
-    velocities 1 % off: force 1.1e-2."""
+    dt = 0.025 s (6.4e-5, 3.1e-5 at 0.0125 s; benchmarks/fibre_time_order.py).
+    Faults: the fluid's velocities taken by the solid without turning them with the
+    particle (before 06265c2) give torque 3.2e-4 (first order); no geometric term:
+    force 2.5e-4, torque 3.2e-4; fluid velocities 1 % off: force 1.1e-2."""
     case = load_case(tmp_path, PAPER)
     sim = Simulation(case, MPI.COMM_WORLD)
     try:

@@ -34,6 +34,7 @@ from fsi.coupling.motion_split import MotionSplit
 from fsi.coupling.rigid_modes import RigidModes, deformable_modes
 from fsi.coupling.strong import StepContext, StrongScheme
 from fsi.coupling.transfer import GeometricChange, Transfer
+from fsi.fluid.interface import loop_normals
 from fsi.geometry.kinematics import (
     perp,
     procrustes,
@@ -513,3 +514,36 @@ def test_transfer_turns_with_a_rigidly_turning_body():
     falls = errors[0] / errors[1]
     assert np.all(errors[0] < [5e-6, 3e-4, 2.5e-5, 5e-4]), errors[0]
     assert np.all(np.abs(falls - [8, 4, 8, 4]) < 0.3), falls
+
+
+def test_transfer_turns_the_uniform_pressure_with_the_body():
+    """A load on the loop turned by delta: its uniform pressure (the part along the
+    loop's nodal normals beyond the background and rigid-mode forces) reaches the t_n
+    mesh on the mesh's normals, the rest as it is: a pressure on the turned ring (its
+    nodal normals R(delta) g) plus a background force and a load with no uniform
+    pressure comes back as the pressure on g with the rest unchanged, to round-off;
+    and a mesh load goes to the turned body the same way."""
+    ring = SpringRing()
+    points = ring.loop_points()
+    rng = np.random.default_rng(3)
+    bg = rng.standard_normal((NODES, 2))
+    load = ring.rigid_mode_load(np.zeros((3, NODES, 2)), points)
+    modes = RigidModes([bg], [np.zeros((3, NODES, 2))], [load])
+    v = rng.standard_normal((NODES, 2))
+    transfer = Transfer([ring], modes, [v], 0.1)
+    delta, p = 0.3, 2.5
+    c = points.mean(axis=0)
+    g = loop_normals(points)
+    g_turned = loop_normals(c + (points - c) @ rotation(delta).T)
+    assert np.abs(g_turned - g @ rotation(delta).T).max() < 1e-15
+
+    def without_pressure(normals: np.ndarray) -> np.ndarray:
+        rest = rng.standard_normal((NODES, 2))
+        return rest - float(np.sum(normals * rest) / np.sum(normals * normals)) * normals
+
+    rest = without_pressure(g_turned)  # on the turned body
+    back = transfer.turn_load(0, bg + p * g_turned + rest, v, -delta)
+    assert np.abs(back - (bg + p * g + rest)).max() < 1e-12 * p
+    rest = without_pressure(g)  # on the mesh
+    there = transfer.turn_load(0, bg + p * g + rest, v, delta)
+    assert np.abs(there - (bg + p * g_turned + rest)).max() < 1e-12 * p

@@ -78,7 +78,7 @@ class LoadSplit(StrongScheme):
     def turned(context: StepContext, j: int, forces: tuple[np.ndarray, np.ndarray],
                v: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """The fluid's forces (half, full) on the t_n mesh at the iterate's velocities v
-        as solid j takes them at the substep times: the deformation's part turned with
+        as solid j takes them at the substep times: the uniform pressure turned with
         the body (:meth:`Transfer.turn_load`), plus the extrapolated geometric change."""
         dh, d1 = context.transfer.turns(j, v[0], v[1])
         return (context.transfer.turn_load(j, forces[0], v[0], dh)

@@ -117,7 +117,7 @@ class MotionSplit(StrongScheme):
             rh, r1 = res.reactions
             react.append(r1)
             # the fluid on this mesh must supply the reaction less the extrapolated
-            # geometric change (the deformation's part turned back to the mesh) and the
+            # geometric change (its uniform pressure turned back to the mesh) and the
             # contact load (explicit, of the t_n configuration)
             c = step.contact_load(j)
             dh, d1 = context.transfer.turns(j, vh[j], v1[j])

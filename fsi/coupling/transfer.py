@@ -114,12 +114,14 @@ class Transfer:
         as the fluid on the t_n mesh must supply it), at the iterate's interface
         velocity v: its uniform pressure turned with the body, the rest kept.
 
-        The uniform pressure p_c is the projection on the loop's nodal normals g (minus
-        a unit pressure's nodal loads, :func:`fsi.fluid.interface.loop_normals`) of
-        what the mesh's background force and rigid-mode responses do not give at v's
-        rigid rates. In a closed channel the free-interface solve carries a pressure
-        level of its own, set by the solid's area strain, which the pinned background
-        and mode solves do not: on the turned body it pushes along the turned normals
+        The uniform pressure p_c is the projection on the nodal normals g of the frame
+        the load is in (minus a unit pressure's nodal loads,
+        :func:`fsi.fluid.interface.loop_normals`, on the t_n loop, turned with the body
+        for a load from the solid) of what the mesh's background force and rigid-mode
+        responses do not give at v's rigid rates. In a closed channel the
+        free-interface solve carries a pressure level of its own, set by the solid's
+        area strain, which the pinned background and mode solves do not: on the turned
+        body it pushes along the turned normals
         R(delta) g, and put on the t_n mesh as it is, p_c (R(delta) g - g) is a
         tangential load with a torque of order 2 A p_c delta = O(dt) (a first-order
         error in time). The rest is not turned: the fluid's load on a deforming body is
@@ -127,6 +129,7 @@ class Transfer:
         torque imbalance first order, benchmarks/fibre_time_order.py)."""
         q = self.solids[j].rigid_rates(self.loads[j], v)
         rigid = self.modes.background[j] + np.tensordot(q, self.modes.modes[j], axes=1)
-        g = self.normals[j]
+        # the normals of the frame the load is in: the mesh's, or the turned body's
+        g = self.normals[j] if delta >= 0.0 else self.normals[j] @ rotation(-delta).T
         pc = float(np.sum(g * (load - rigid)) / np.sum(g * g))
         return load + pc * (g @ rotation(delta).T - g)  # rows turned by +delta

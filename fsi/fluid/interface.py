@@ -110,9 +110,9 @@ def loop_flux(points: np.ndarray, velocity: np.ndarray) -> float:
 
 
 def loop_normals(points: np.ndarray) -> np.ndarray:
-    """The nodal loads int phi_i n ds (2n, 2) of a unit outward pressure... of the
-    closed counter-clockwise loop of quadratic edges through ``points``: minus the nodal
-    forces a unit uniform pressure puts on it (sum_i g_i . v_i is :func:`loop_flux`)."""
+    """The nodal normals g_i = int phi_i n ds (2n, 2) of the closed counter-clockwise
+    loop of quadratic edges through ``points``: minus the nodal forces a unit uniform
+    pressure puts on it (sum_i g_i . v_i is :func:`loop_flux`)."""
     n = len(points) // 2
     g = np.zeros((2 * n, 2))
     a, m, b = points[0::2], points[1::2], np.roll(points[0::2], -1, axis=0)
