@@ -18,12 +18,12 @@ from fsi.particles.protocols import Deformable, InterfaceMotion
 
 @dataclass(frozen=True)
 class MotionIterate(Iterate):
-    """A motion-split pass: the load the solids received at t + dt/2 (their reactions
-    less the contact load), their reactions at t + dt, and the (half, full) loop
-    velocities each solid took."""
+    """A motion-split pass: the fluid's load on each solid at t + dt/2 and t + dt (its
+    reactions less the contact load), and the (half, full) loop velocities each solid
+    took."""
 
     applied_half: list[np.ndarray]
-    reaction_full: list[np.ndarray]
+    applied_full: list[np.ndarray]
     solid: list[tuple[np.ndarray, np.ndarray]]
 
 
@@ -108,20 +108,20 @@ class MotionSplit(StrongScheme):
     def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
                  ) -> MotionIterate:
         step, geometric = context.step, context.geometric
-        need_h, need_1, applied_h, react, solid = [], [], [], [], []
+        need_h, need_1, applied_h, applied_1, solid = [], [], [], [], []
         for j, p in enumerate(self.solids):
             sh, s1 = context.transfer.from_mesh(j, vh[j], v1[j])
             solid.append((sh, s1))
             res = p.step(step.dt, motion=InterfaceMotion(sh, s1))
             assert res.reactions is not None
             rh, r1 = res.reactions
-            react.append(r1)
             # the fluid on this mesh must supply the reaction less the extrapolated
             # geometric change (its uniform pressure turned back to the mesh) and the
             # contact load (explicit, of the t_n configuration)
             c = step.contact_load(j)
             dh, d1 = context.transfer.turns(j, vh[j], v1[j])
             applied_h.append(rh - c)
+            applied_1.append(r1 - c)
             need_h.append(context.transfer.turn_load(
                 j, rh - geometric(j, 0.5, vh[j]), vh[j], -dh) - c)
             need_1.append(context.transfer.turn_load(
@@ -132,13 +132,13 @@ class MotionSplit(StrongScheme):
         need_1 = [n1 + (z @ (a - b).ravel()).reshape(-1, 2)
                   for n1, z, a, b in zip(need_1, self.cross, new_h, vh, strict=True)]
         [new_1] = self.fluid.solve_free([(step.base, True, need_1)], reference=[list(v1)])
-        return MotionIterate(new_h, new_1, applied_h, react, solid)
+        return MotionIterate(new_h, new_1, applied_h, applied_1, solid)
 
     def received(self, context: StepContext, j: int, k: int,
                  x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         assert isinstance(new, MotionIterate)
-        return (new.applied_half[j], new.reaction_full[j],
+        return (new.applied_half[j], new.applied_full[j],
                 new.solid[j][0], new.solid[j][1])
 
     def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
