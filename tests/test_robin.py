@@ -147,3 +147,40 @@ def test_prescribed_motion_residual_skips_a_zero_lifting(monkeypatch: pytest.Mon
     print("liftings", n_skip, n_lift)
     assert n_skip == 2 and n_lift > 4
     assert np.array_equal(r_skip, r_lift) and np.array_equal(x_skip, x_lift)
+
+
+def test_rigid_initial_acceleration_is_the_net_force_and_torques():
+    """A(0) from interface loads, rigid part only (the motion split's start): a rigid
+    field whose mass times the centre's acceleration is the loads' net force and whose
+    polar inertia times the angular acceleration is their torque about the centre (to
+    1e-9); the consistent a(0) of the same loads has the same rigid fit but is not rigid
+    (its deformation part is the local imbalance the rigid start leaves out)."""
+    from fsi.geometry.kinematics import perp, rigid_fit, wrench
+
+    shape = geometries.make("ellipse", 0.009, 3.0)
+    got = {}
+    for rigid in (True, False):
+        p = DeformableParticle(shape, make_law("svk", 1000.0, 0.3), 1300.0, 0.0008,
+                               np.array([1e-3, 0.0]), 0.4, prefix=f"test_a0_{rigid}_")
+        try:
+            loads = np.random.default_rng(4).standard_normal(p.loop_points().shape)
+            p.initialize(loads, rigid=rigid)
+            a = p.restrict(p.solver.a.x.array.copy())  # on the loop
+            F = wrench(loads, p.loop_points(), p.center)
+            q = np.array(p.a)
+            got[rigid] = q
+            d = p.loop_points() - p.center
+            U_, w = rigid_fit(d, a)
+            residual = np.abs(a - U_ - w * perp(d)).max() / np.abs(a).max()
+            print("rigid" if rigid else "consistent", "a(0) rigid fit", q, "force",
+                  F, "residual", residual)
+            if rigid:
+                scale = np.abs(F).max()
+                assert np.abs(p.mass * q[:2] - F[:2]).max() < 1e-9 * scale
+                assert abs(p.inertia * q[2] - F[2]) < 1e-9 * abs(F[2])
+                assert residual < 1e-10
+            else:
+                assert residual > 1e-3
+        finally:
+            p.close()
+    assert np.allclose(got[True], got[False], rtol=1e-6, atol=0)
