@@ -97,7 +97,7 @@ def test_strong_svk_is_second_order_bounded(tmp_path: Path):
 def test_strong_svk_at_physical_density_matches_rigid(tmp_path: Path, dt: float):
     """Density 1300 and dt = 0.5 / 0.25 s, over 1500 times the explicit scheme's stable
     step: the strongly coupled svk ellipse turns like the rigid one with the same
-    interface vertices (half turn within 0.05 %; measured -0.010 % and -0.003 %)."""
+    interface vertices (half turn within 0.05 %; measured -0.011 % and -0.003 %)."""
     times, iters = {}, None
     for model in ("svk", "rigid"):
         case = load(tmp_path, [f"particles.0.model={model}", f"time.dt={dt}", SAME_LOOP])
