@@ -59,7 +59,7 @@ def angle_at_end(tmp_path: Path, model: str, dt: float, end: float) -> float:
 def test_strong_svk_turns_with_the_rigid_model(tmp_path: Path):
     """Bounded Couette, dt = 0.5 s, the same interface vertices: the stiff svk ellipse's
     angle at t = 50 s (past the fast turn through the vertical) is the rigid model's
-    within 0.1 % (measured 0.042 %; before the velocities reached the fluid as the
+    within 0.1 % (measured +0.023 %; before the velocities reached the fluid as the
     loop's rigid motion, the nodal secant velocities' O(omega^2 dt) dilation left it
     15 % behind). And the interface data the fluid took in the last step has no net
     flux (the dilation's signature: 2e-3 of |v| x perimeter before)."""
@@ -84,7 +84,7 @@ def test_strong_svk_turns_with_the_rigid_model(tmp_path: Path):
 def test_strong_svk_is_second_order_bounded(tmp_path: Path):
     """Angle at t = 50 s for dt 0.5, 0.25, 0.125 s (fixed interface resolution): the
     observed order log2(d1 / d2) of the successive differences is at least 1.8
-    (measured 2.32); the rigid model's, for comparison, 2.04."""
+    (measured 2.04); the rigid model's, for comparison, 2.04."""
     angles = [angle_at_end(tmp_path, "svk", dt, 50.0) for dt in (0.5, 0.25, 0.125)]
     d1, d2 = angles[0] - angles[1], angles[1] - angles[2]
     order = float(np.log2(d1 / d2))
