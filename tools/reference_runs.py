@@ -19,9 +19,9 @@ from mpi4py import MPI
 
 try:
     from fsi import load, run_case
-except ImportError:  # the flat layout
-    from fsi.app.runner import run_case  # type: ignore[no-redef]
-    from fsi.config.case import load  # type: ignore[no-redef]
+except ImportError:  # the earlier flat layout (fsi/runner.py, fsi/case.py)
+    from fsi.case import load  # type: ignore[no-redef]
+    from fsi.runner import run_case  # type: ignore[no-redef]
 
 PAIR = """
 [flow]
