@@ -14,11 +14,12 @@ from fsi.particles.protocols import Deformable, InterfaceLoads
 
 @dataclass(frozen=True)
 class LoadIterate(Iterate):
-    """A load-split pass: the fluid's forces at the iterate (every particle, half and
-    full) and the solids' own loop velocities (half, full; ``half`` and ``full`` are
-    those as the fluid takes them on the t_n mesh)."""
+    """A load-split pass: the fluid's loads each solid took (half, full: turned to the
+    substep frames, with the geometric change, without contact or the implicit
+    rigid-mode part) and the solids' own loop velocities (half, full; ``half`` and
+    ``full`` are those as the fluid takes them on the t_n mesh)."""
 
-    fluid: tuple[list[np.ndarray], list[np.ndarray]]
+    taken: list[tuple[np.ndarray, np.ndarray]]
     solid: tuple[list[np.ndarray], list[np.ndarray]]
 
 
@@ -45,11 +46,12 @@ class LoadSplit(StrongScheme):
         for j, k in enumerate(self.idx):
             vel_h[k], vel_1[k] = vh[j], v1[j]
         fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
-        new_h, new_1, solid_h, solid_1 = [], [], [], []
+        new_h, new_1, solid_h, solid_1, taken = [], [], [], [], []
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
             c = step.contact_load(j)  # contact, explicit
             # the implicit part acts on the rigid rates only, which the two frames share
             half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]))
+            taken.append((half, full))
             loads = InterfaceLoads(half + c, full + c, modes.loads[j], (vh[j], v1[j]))
             x0, v0 = p.loop_points(), p.loop_velocity()
             res = p.step(step.dt, loads)
@@ -59,16 +61,15 @@ class LoadSplit(StrongScheme):
                                                   p.loop_points())
             new_h.append(a)
             new_1.append(b)
-        return LoadIterate(new_h, new_1, (fh, f1), (solid_h, solid_1))
+        return LoadIterate(new_h, new_1, taken, (solid_h, solid_1))
 
     def received(self, context: StepContext, j: int, k: int,
                  x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         assert isinstance(new, LoadIterate)
         p, load = self.solids[j], context.modes.loads[j]
-        fh, f1 = new.fluid
         vh, v1 = x
-        half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]))
+        half, full = new.taken[j]
         applied_1 = full + p.rigid_mode_force(load, new.full[j] - v1[j])
         applied_h = half + p.rigid_mode_force(load, new.half[j] - vh[j])
         solid_h, solid_1 = new.solid

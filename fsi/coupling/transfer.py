@@ -121,12 +121,12 @@ class Transfer:
         responses do not give at v's rigid rates. In a closed channel the
         free-interface solve carries a pressure level of its own, set by the solid's
         area strain, which the pinned background and mode solves do not: on the turned
-        body it pushes along the turned normals
-        R(delta) g, and put on the t_n mesh as it is, p_c (R(delta) g - g) is a
-        tangential load with a torque of order 2 A p_c delta = O(dt) (a first-order
-        error in time). The rest is not turned: the fluid's load on a deforming body is
-        not attached to its material frame (turning it all makes a bending fibre's
-        torque imbalance first order, benchmarks/fibre_time_order.py)."""
+        body it pushes along the turned normals R(delta) g, and put on the t_n mesh as
+        it is, p_c (R(delta) g - g) is a tangential load with a torque of order
+        2 A p_c delta = O(dt) (a first-order error in time). The rest is not turned:
+        the fluid's load on a deforming body is not attached to its material frame
+        (turning it all makes a bending fibre's torque imbalance first order,
+        benchmarks/fibre_time_order.py)."""
         q = self.solids[j].rigid_rates(self.loads[j], v)
         rigid = self.modes.background[j] + np.tensordot(q, self.modes.modes[j], axes=1)
         # the normals of the frame the load is in: the mesh's, or the turned body's
