@@ -51,7 +51,9 @@ def body_force(x):
 class Manufactured:
     """A 'flow' whose boundary data is the manufactured velocity (all Dirichlet)."""
 
-    dirichlet_outlet = True
+    closed = True
+    periodic = False
+    pressure_gradient = 0.0
     h = 0.5
     viscosity = MU
 

@@ -190,6 +190,9 @@ class SpringRing:
         self.u, self.vel, self.acc = state["u"].copy(), state["v"].copy(), state["a"].copy()
         self._initialized = state["initialized"]
 
+    def translate(self, d: np.ndarray) -> None:
+        self.u = self.u + d
+
     def close(self) -> None:
         pass
 

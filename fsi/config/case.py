@@ -61,6 +61,13 @@ class Channel:
             "only matters through the inlet/outlet conditions; keep it at least two "
             "channel heights (the test `tests/test_follow.py` shows 0.04 m and 0.08 m "
             "windows agree to 1e-5 of the travel for 2h = 0.02 m)")
+    periodic: bool = option(
+        False, help="periodic in x with period channel.length (no inlet, no outlet)",
+        doc="Double Couette between the walls, or Poiseuille driven by the mean pressure "
+            "gradient that gives flow.max_speed without particles. A particle leaving "
+            "one end comes back at the other; the time series' x stays continuous. Each "
+            "step the window is cut through a gap between the particles (a vertical line "
+            "at least mesh.size_near / 2 from every particle must exist). Not with follow")
 
 
 @dataclass
@@ -332,7 +339,8 @@ class Case:
     def background_flow(self) -> flows.BackgroundFlow:
         """The undisturbed flow of ``[flow]`` in this channel (:func:`fsi.physics.flows.make`)."""
         f = self.flow
-        return flows.make(f.kind, f.viscosity, self.channel.height, f.wall_speed, f.max_speed)
+        return flows.make(f.kind, f.viscosity, self.channel.height, f.wall_speed, f.max_speed,
+                          self.channel.periodic)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -443,6 +451,11 @@ def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
     h = 0.5 * case.channel.height
     half = 0.5 * case.channel.length
     gap = case.mesh.size_near
+    if case.channel.periodic and case.channel.follow:
+        raise fail(src, "channel.follow", True,
+                   "must be false with channel.periodic = true (a periodic channel has no "
+                   "ends to follow the particles past)")
+    period = case.channel.length if case.channel.periodic else None
     polys = []
     for i, p in enumerate(case.particles):
         if p.length / p.aspect_ratio < 2 * case.mesh.size_near:
@@ -462,7 +475,7 @@ def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
                    f"{m.refine_distance:g} m), over mesh.max_elements = {m.max_elements}: "
                    "check the sizes (SI units: m), or raise mesh.max_elements")
     # a particle's own placement first (in particle order), then pairs
-    q = layout.first_placement_problem(polys, h, -half, half, gap)
+    q = layout.first_placement_problem(polys, h, -half, half, gap, period)
     if q is None:
         return
     i = q.particles[-1]

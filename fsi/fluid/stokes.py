@@ -27,6 +27,7 @@ from dolfinx.fem import IntegralType
 from petsc4py import PETSc
 
 from fsi.fluid.interface import InterfaceDofs, edge_pattern
+from fsi.fluid.periodic import PeriodicField, PeriodicPairs
 from fsi.mesh import remesh
 from fsi.physics.flows import BackgroundFlow
 from fsi.runtime.linalg import mumps_lu, solve_columns
@@ -59,7 +60,7 @@ class StokesSolver:
         self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
         self.prefix = prefix
-        defaults = self.default_petsc_options(flow.dirichlet_outlet)
+        defaults = self.default_petsc_options(flow.closed)
         self._options = [OptionsScope(prefix, merged(defaults, petsc_options))]
         # the free-interface factorisation's, made when it is first needed
         self._free_options = merged(defaults, free_petsc_options)
@@ -80,7 +81,7 @@ class StokesSolver:
             - p * ufl.div(v) * ufl.dx
             - q * ufl.div(u) * ufl.dx
         )
-        if not flow.dirichlet_outlet:
+        if not flow.closed:
             # Do-nothing outlet of the Laplace form, (mu grad u - p I) n = 0: keeps
             # Poiseuille flow exact while the interface traction stays sigma n.
             n = ufl.FacetNormal(self.domain)
@@ -106,6 +107,8 @@ class StokesSolver:
         self.ksp: PETSc.KSP | None = None
         self.K: PETSc.Mat | None = None
         self.K_bc: PETSc.Mat | None = None
+        self.K_red: PETSc.Mat | None = None  # K, or periodic: Q^T K Q (fsi.fluid.periodic)
+        self.pairs: PeriodicPairs | None = None
 
     @staticmethod
     def default_petsc_options(symmetric: bool = True) -> dict[str, OptionValue]:
@@ -133,7 +136,8 @@ class StokesSolver:
     ) -> None:
         """Bind the forms to a new mesh, assemble, eliminate BCs and factorise.
 
-        ``window`` = (x0, x1): inlet and outlet abscissae; walls at y = -h, +h.
+        ``window`` = (x0, x1): inlet and outlet abscissae (a periodic flow: the two
+        ends of one period, :mod:`fsi.fluid.periodic`); walls at y = -h, +h.
         ``pressure_datum`` (Poiseuille): the x where the undisturbed pressure is zero
         (default: the outlet). A uniform pressure does not move a rigid particle but
         squeezes a compressible soft one, so the coupler puts the datum at the
@@ -151,7 +155,8 @@ class StokesSolver:
         self.W = W
         mu = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(self.flow.viscosity))
         subdomains: dict = {}
-        if not self.flow.dirichlet_outlet:
+        periodic = self.flow.periodic
+        if not self.flow.closed:
             mesh.topology.create_connectivity(tdim - 1, tdim)
             outlet = dolfinx.mesh.locate_entities_boundary(
                 mesh, tdim - 1, lambda x: np.isclose(x[0], x1, rtol=0, atol=1e-9 * h))
@@ -160,7 +165,7 @@ class StokesSolver:
             subdomains = {IntegralType.exterior_facet: [(remesh.OUTLET, ents)]}
         form = dolfinx.fem.create_form(self.compiled, [W, W], mesh, subdomains, {}, {self.mu: mu})
         self.b_out = None
-        if not self.flow.dirichlet_outlet and pressure_datum is not None:
+        if not self.flow.closed and pressure_datum is not None:
             # undisturbed p = G (x_datum - x), so the outlet pressure is minus the
             # outlet-datum pressure at x_datum
             p_out = -self.flow.pressure(np.array([[pressure_datum], [0.0]]), x1)[0]
@@ -192,18 +197,35 @@ class StokesSolver:
         wall_dofs, wall_vals = [], []
         for c in range(2):
             xy = self.vel_xy[c]
-            on = (np.abs(np.abs(xy[:, 1]) - h) < tol) | (np.abs(xy[:, 0] - x0) < tol)
-            if self.flow.dirichlet_outlet:
+            on = np.abs(np.abs(xy[:, 1]) - h) < tol
+            if not periodic:
+                on |= np.abs(xy[:, 0] - x0) < tol
+            if self.flow.closed and not periodic:
                 on |= np.abs(xy[:, 0] - x1) < tol
             wall_dofs.append(self.vel_dofs[c][on])
             wall_vals.append(self.flow.velocity(xy[on].T)[c])
         pin: list[np.ndarray] = []
-        if self.flow.dirichlet_outlet:
-            # all-Dirichlet: fix the pressure at the corner (x1, -h)
-            pd = W.sub(1).dofmap.list
-            corner = np.nonzero((np.abs(gx[gdm[:, :3].ravel(), 0] - x1) < tol)
-                                & (np.abs(gx[gdm[:, :3].ravel(), 1] + h) < tol))[0]
-            pin.append(np.unique(pd.ravel()[corner]))
+        pd = W.sub(1).dofmap.list.ravel()
+        p_xy = gx[gdm[:, :3].ravel()]
+        p_pin = 0.0
+        if self.flow.closed:
+            # no outlet: fix the pressure at the corner (x1, -h), or periodic (x0, -h),
+            # to the undisturbed pressure there (zero at the datum)
+            xc = x0 if periodic else x1
+            corner = np.nonzero((np.abs(p_xy[:, 0] - xc) < tol)
+                                & (np.abs(p_xy[:, 1] + h) < tol))[0]
+            pin.append(np.unique(pd[corner]))
+            datum = x1 if pressure_datum is None else pressure_datum
+            p_pin = float(self.flow.pressure_gradient * (datum - xc))
+        if periodic:
+            p_dofs, first = np.unique(pd, return_index=True)
+            drop = self.flow.pressure_gradient * (x1 - x0)
+            fields = [PeriodicField(self.vel_dofs[c], self.vel_xy[c], walls=True,
+                                    load=drop if c == 0 else 0.0)
+                      for c in range(2)]
+            fields.append(PeriodicField(p_dofs, p_xy[first], walls=False,
+                                        jump=-drop))
+            self.pairs = PeriodicPairs(self.comm, imap, fields, x0, x1, h, tol)
         self.interfaces = [InterfaceDofs.find(self.comm, k, loop, self.vel_dofs, self.vel_xy,
                                              self.n_owned)
                            for k, loop in enumerate(loops)]
@@ -220,8 +242,18 @@ class StokesSolver:
         self.g_wall = dolfinx.fem.Function(W)
         for c in range(2):
             self.g_wall.x.array[wall_dofs[c]] = wall_vals[c]
+        for dofs in pin:
+            self.g_wall.x.array[dofs] = p_pin
+        self.K_red = K
+        self.b_red: PETSc.Vec | None = None
+        if self.pairs is not None:
+            # the slaves' values ride on the boundary data: b = -K (Q g + c)
+            gq = self.pairs.expand(self.g_wall.x.array[:self.n_owned], jump=True)
+            self.g_wall.x.array[self.pairs.slaves] = gq[self.pairs.slaves]
+            self.K_red = self.pairs.reduce_matrix(K)
+            self.b_red = K.createVecLeft()
         rows = imap.local_to_global(self.bc_owned).astype(PETSc.IntType)
-        K_bc = K.duplicate(copy=True)
+        K_bc = self.K_red.duplicate(copy=True)
         K_bc.zeroRowsColumns(rows, 1.0)
         self.K_bc = K_bc
         t3 = time.perf_counter()
@@ -273,7 +305,14 @@ class StokesSolver:
             self.b.axpy(1.0, self.b_body)
         if walls and self.b_out is not None:
             self.b.axpy(1.0, self.b_out)
-        arr = self.b.array
+        if self.pairs is not None:
+            assert self.b_red is not None
+            if walls:
+                self.b.axpy(1.0, self.pairs.load)
+            self.pairs.reduce(self.b, self.b_red)
+            arr = self.b_red.array
+        else:
+            arr = self.b.array
         for k, f in forces.items():
             itf = self.interfaces[k]
             for c in range(2):
@@ -306,6 +345,9 @@ class StokesSolver:
                              lambda j, col: self._rhs(*problems[j], col), "Stokes solve",
                              self.timings)
         t0 = time.perf_counter()
+        if self.pairs is not None:  # x = Q y + c
+            for j, (_, walls) in enumerate(problems):
+                xarr[:, j] = self.pairs.expand(xarr[:, j], walls)
         if keep:
             self.kept = xarr
         xv = self.x.x.petsc_vec
@@ -367,7 +409,8 @@ class StokesSolver:
         imap = self.W.dofmap.index_map
         rows = imap.local_to_global(self.bc_free_owned).astype(PETSc.IntType)
         assert self.K is not None
-        K_free = self.K.duplicate(copy=True)
+        assert self.K_red is not None
+        K_free = self.K_red.duplicate(copy=True)
         K_free.zeroRowsColumns(rows, 1.0)
         self._robin = None
         if robin is not None:
@@ -429,7 +472,15 @@ class StokesSolver:
         return out
 
     def destroy(self) -> None:
-        for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out"):
+        pairs = getattr(self, "pairs", None)
+        if pairs is not None:
+            pairs.destroy()
+            self.pairs = None
+            if self.K_red is not None:
+                self.K_red.destroy()
+        self.K_red = None
+        for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out",
+                     "b_red"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()

@@ -44,28 +44,33 @@ class LayoutProblem:
 def problems(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: float,
              gap: float, self_crossing: bool = False,
              strides: Sequence[int] = (1,),
-             contact_gap: float | None = None) -> list[LayoutProblem]:
+             contact_gap: float | None = None,
+             period: float | None = None) -> list[LayoutProblem]:
     """Problems of the closed boundaries ``loops`` (each (n, 2), m) in the channel
     |y| < half_height, x0 < x < x1: a particle must keep ``gap`` [m] from the walls,
     the window's ends and every other particle (``contact_gap``, if given, from the
     walls and the other particles: the floor of :mod:`fsi.particles.contact`'s force). With
     ``self_crossing`` each loop (and each ``loop[::s]`` for s in ``strides``) is also
-    checked for crossing itself. Empty when the layout is fine."""
+    checked for crossing itself. A ``period`` [m]: the channel is periodic in x, the
+    pairs are measured through its ends too and the window's ends are no limit.
+    Empty when the layout is fine."""
     near = gap if contact_gap is None else contact_gap
     out = list(_self_crossings(loops, strides)) if self_crossing else []
-    out += _pairs(loops, near)
-    out += _placements(loops, half_height, x0, x1, gap, near)
+    out += _pairs(loops, near, period)
+    out += _placements(loops, half_height, x0, x1, gap, near, window=period is None)
     return out
 
 
 def first_placement_problem(loops: Sequence[np.ndarray], half_height: float, x0: float,
-                            x1: float, gap: float) -> LayoutProblem | None:
+                            x1: float, gap: float, period: float | None = None
+                            ) -> LayoutProblem | None:
     """The first of :func:`problems` with each particle's own placement (wall, window;
     in particle order) before the pairs, or None: the pairs are looked at only when
     every particle is placed, and only up to the first too close (a case file with
-    many overlapping particles is judged at once)."""
-    placed = next(_placements(loops, half_height, x0, x1, gap, gap), None)
-    return placed if placed is not None else next(_pairs(loops, gap), None)
+    many overlapping particles is judged at once). A ``period``: as in :func:`problems`."""
+    placed = next(_placements(loops, half_height, x0, x1, gap, gap, window=period is None),
+                  None)
+    return placed if placed is not None else next(_pairs(loops, gap, period), None)
 
 
 def _self_crossings(loops: Sequence[np.ndarray], strides: Sequence[int]
@@ -81,25 +86,33 @@ def _self_crossings(loops: Sequence[np.ndarray], strides: Sequence[int]
                 break
 
 
-def _pairs(loops: Sequence[np.ndarray], near: float) -> Iterator[LayoutProblem]:
-    """Every pair (j < k, in order of k then j) closer than ``near``; a pair whose
-    bounding boxes are further apart than that is not measured."""
+def _pairs(loops: Sequence[np.ndarray], near: float, period: float | None = None
+           ) -> Iterator[LayoutProblem]:
+    """Every pair (j < k, in order of k then j) closer than ``near`` (with a ``period``
+    in x, also through the channel's ends); a pair whose bounding boxes are further
+    apart than that is not measured."""
     lo = [lp.min(axis=0) for lp in loops]
     hi = [lp.max(axis=0) for lp in loops]
+    shifts = (0.0,) if period is None else (0.0, -period, period)
     for k in range(len(loops)):
         for j in range(k):
-            box_gap = np.maximum(lo[k] - hi[j], lo[j] - hi[k]).max()
-            if box_gap > 2.0 * near:
-                continue
-            d = polygon.distance(loops[k], loops[j])
-            if d < near:
-                yield LayoutProblem(
-                    "too_close", (j, k), _nearest(loops[k], loops[j]),
-                    f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m")
+            for sx in shifts:
+                d_lo, d_hi = lo[j] + (sx, 0.0), hi[j] + (sx, 0.0)
+                box_gap = np.maximum(lo[k] - d_hi, d_lo - hi[k]).max()
+                if box_gap > 2.0 * near:
+                    continue
+                other = loops[j] + (sx, 0.0) if sx else loops[j]
+                d = polygon.distance(loops[k], other)
+                if d < near:
+                    yield LayoutProblem(
+                        "too_close", (j, k), _nearest(loops[k], other),
+                        f"particles {j} and {k} are {d:.4g} m apart, closer than {near:g} m"
+                        + (" (through the periodic ends)" if sx else ""))
+                    break
 
 
 def _placements(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: float,
-                gap: float, near: float) -> Iterator[LayoutProblem]:
+                gap: float, near: float, window: bool = True) -> Iterator[LayoutProblem]:
     for k, lp in enumerate(loops):
         top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
         if lp[top, 1] > half_height - near or lp[bottom, 1] < -half_height + near:
@@ -109,7 +122,7 @@ def _placements(loops: Sequence[np.ndarray], half_height: float, x0: float, x1: 
                 f"particle {k} is within {near:g} m of a wall (walls at y = +-{half_height:g}"
                 " m)")
         left, right = int(np.argmin(lp[:, 0])), int(np.argmax(lp[:, 0]))
-        if lp[left, 0] < x0 + gap or lp[right, 0] > x1 - gap:
+        if window and (lp[left, 0] < x0 + gap or lp[right, 0] > x1 - gap):
             i = left if x0 - lp[left, 0] > lp[right, 0] - x1 else right
             yield LayoutProblem(
                 "window", (k,), _point(lp[i]),

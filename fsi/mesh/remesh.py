@@ -130,14 +130,17 @@ class Remesher:
         h: float,
         loops: list[np.ndarray],
         timings: Timings | None = None,
+        periodic: bool = False,
     ) -> dolfinx.mesh.Mesh:
-        """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``."""
+        """Fluid mesh of [x0, x1] x [-h, h] minus the particles bounded by ``loops``;
+        ``periodic``: the same nodes on x = x0 and x = x1 (gmsh's periodic constraint),
+        and the sizes there graded from the particles near the other end too."""
         t0 = time.perf_counter()
         with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
             error = None
             if self.comm.rank == 0:
                 try:
-                    self._model(x0, x1, h, loops)
+                    self._model(x0, x1, h, loops, periodic)
                     if len(gmsh.model.mesh.getElements(2)[1]) == 0:
                         error = "no triangles"
                 except Exception as err:  # gmsh reports its errors as Exception
@@ -150,7 +153,7 @@ class Remesher:
                 raise MeshingError(f"gmsh could not mesh the fluid: {error}")
             t1 = time.perf_counter()
             try:
-                mesh1 = self._to_dolfinx()
+                mesh1 = self._to_dolfinx(compact=periodic)
             finally:
                 if self.comm.rank == 0:
                     gmsh.model.remove()
@@ -169,11 +172,12 @@ class Remesher:
             timings.add("mesh conversion", time.perf_counter() - t1)
         return mesh
 
-    def _to_dolfinx(self) -> dolfinx.mesh.Mesh:
+    def _to_dolfinx(self, compact: bool = False) -> dolfinx.mesh.Mesh:
         """The gmsh triangles as a distributed P1 dolfinx mesh (read on rank 0).
 
         A lean :func:`dolfinx.io.gmsh.model_to_mesh`: no physical groups or tags
-        are needed, since boundary dofs are found by their coordinates.
+        are needed, since boundary dofs are found by their coordinates. ``compact``:
+        only the triangles' nodes (the model has points outside the surface).
         """
         if self.comm.rank == 0:
             tags, coords, _ = gmsh.model.mesh.getNodes()
@@ -182,19 +186,28 @@ class Remesher:
             _, _, nodes = gmsh.model.mesh.getElements(2)
             cells = lookup[np.asarray(nodes[0], dtype=np.int64)].reshape(-1, 3)
             x = coords.reshape(-1, 3)[:, :2].copy()
+            if compact:
+                used, cells = np.unique(cells, return_inverse=True)
+                cells, x = cells.reshape(-1, 3), x[used]
         else:
             cells = np.empty((0, 3), dtype=np.int64)
             x = np.empty((0, 2))
         return dolfinx.mesh.create_mesh(self.comm, cells, self._ufl_p1, x)
 
-    def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray]) -> None:
+    def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
+               periodic: bool = False) -> None:
         s = self.sizes
         gmsh.model.add(f"fluid{self.count}")
         geo = gmsh.model.geo
         corners = [geo.addPoint(x0, -h, 0, s.far), geo.addPoint(x1, -h, 0, s.far),
                    geo.addPoint(x1, h, 0, s.far), geo.addPoint(x0, h, 0, s.far)]
-        outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
-        curve_loops = [geo.addCurveLoop(outer)]
+        if periodic:  # both ends upwards, so that one is the other translated
+            outer = [geo.addLine(corners[0], corners[1]), geo.addLine(corners[1], corners[2]),
+                     geo.addLine(corners[2], corners[3]), geo.addLine(corners[0], corners[3])]
+            curve_loops = [geo.addCurveLoop(outer[:3] + [-outer[3]])]
+        else:
+            outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+            curve_loops = [geo.addCurveLoop(outer)]
         particle_lines: list[list[int]] = []
         particle_points: list[list[int]] = []
         for loop in loops:
@@ -205,14 +218,29 @@ class Remesher:
             curve_loops.append(geo.addCurveLoop(lines))
             particle_lines.append(lines)
             particle_points.append(pts)
+        images: list[int] = []
+        if periodic:
+            # the particles near one end seen through it: points for the size field only
+            length, reach = x1 - x0, s.distance + s.near
+            for loop in loops:
+                verts = loop[0::2]
+                for shift, near_end in ((length, verts[:, 0] < x0 + reach),
+                                        (-length, verts[:, 0] > x1 - reach)):
+                    images += [geo.addPoint(float(x) + shift, float(y), 0, s.near)
+                               for x, y in verts[near_end]]
         geo.addPlaneSurface(curve_loops)
         geo.synchronize()
+        if periodic:
+            length = x1 - x0
+            gmsh.model.mesh.setPeriodic(1, [outer[1]], [outer[3]],
+                                        [1, 0, 0, length, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])
         all_lines = [ln for lines in particle_lines for ln in lines]
         for ln in all_lines:
             gmsh.model.mesh.setTransfiniteCurve(ln, 2)
         fld = gmsh.model.mesh.field
         dist = fld.add("Distance")
-        fld.setNumbers(dist, "PointsList", [p for pts in particle_points for p in pts])
+        fld.setNumbers(dist, "PointsList",
+                       [p for pts in particle_points for p in pts] + images)
         thr = fld.add("Threshold")
         fld.setNumber(thr, "InField", dist)
         fld.setNumber(thr, "SizeMin", s.near)

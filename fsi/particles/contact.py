@@ -117,6 +117,7 @@ class Touch:
     n: np.ndarray
     nodes_a: tuple[int, int, float, float]
     nodes_b: tuple[int, int, float, float] | None
+    shift: float = 0.0  # b seen through a periodic channel's ends: b's loop moved by this in x
 
 
 def _point_to_loop(P: np.ndarray, Q: np.ndarray) -> tuple[float, int, int, float]:
@@ -172,15 +173,22 @@ def _fallback_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return d / max(float(np.linalg.norm(d)), 1e-300)
 
 
-def touches(loops: Sequence[np.ndarray], half_height: float, reach: float) -> list[Touch]:
+def touches(loops: Sequence[np.ndarray], half_height: float, reach: float,
+            period: float | None = None) -> list[Touch]:
     """Every pair of loops, and every loop and wall (y = +-half_height), closer than
-    ``reach`` [m]. The window's ends (inlet, outlet) are not walls."""
+    ``reach`` [m]. The window's ends (inlet, outlet) are not walls; a ``period`` [m]
+    in x: pairs are also measured through them (the closest image of each pair)."""
     out: list[Touch] = []
+    shifts = (0.0,) if period is None else (0.0, -period, period)
     for k in range(len(loops)):
         for j in range(k):
-            c = closest(loops[j], loops[k], reach)
-            if c is not None:
-                out.append(Touch(j, k, c.pa, c.pb, c.g, c.n, c.nodes_a, c.nodes_b))
+            best: Touch | None = None
+            for sx in shifts:
+                c = closest(loops[j], loops[k] + (sx, 0.0) if sx else loops[k], reach)
+                if c is not None and (best is None or c.g < best.g):
+                    best = Touch(j, k, c.pa, c.pb, c.g, c.n, c.nodes_a, c.nodes_b, sx)
+            if best is not None:
+                out.append(best)
     for k, lp in enumerate(loops):
         top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
         for i, wall, sign in ((top, TOP, 1.0), (bottom, BOTTOM, -1.0)):
@@ -206,9 +214,11 @@ def _cross(r: np.ndarray, n: np.ndarray) -> float:
 class ContactModel:
     """The repulsive force for one case: ``law`` on the walls y = +-``half_height``."""
 
-    def __init__(self, law: RepulsiveLaw, half_height: float) -> None:
+    def __init__(self, law: RepulsiveLaw, half_height: float,
+                 period: float | None = None) -> None:
         self.law = law
         self.half_height = half_height
+        self.period = period  # a periodic channel's length [m]
 
     @property
     def floor(self) -> float:
@@ -216,7 +226,7 @@ class ContactModel:
         return 0.5 * self.law.min_gap
 
     def touches(self, loops: Sequence[np.ndarray]) -> list[Touch]:
-        return touches(loops, self.half_height, self.law.range)
+        return touches(loops, self.half_height, self.law.range, self.period)
 
     def rigid_wrench(self, loops: Sequence[np.ndarray], rigid_idx: Sequence[int],
                      q_now: np.ndarray) -> ContactWrench:
@@ -240,7 +250,7 @@ class ContactModel:
                 if f == 0.0 and df == 0.0:
                     continue
                 G = np.zeros(len(q))
-                for k, p, sign in ((c.a, c.pa, -1.0), (c.b, c.pb, 1.0)):
+                for k, p, sign in ((c.a, c.pa, -1.0), (c.b, c.pb - (c.shift, 0.0), 1.0)):
                     if k in pos:
                         i = pos[k]
                         r = p - q[3 * i:3 * i + 2]
@@ -311,4 +321,5 @@ def from_case(case: Case, masses: Sequence[float]) -> ContactModel | None:
     rng, gmin, k = defaults(case.mesh.size_near, flow.viscosity, speed, max(masses),
                             case.time.dt)
     law = RepulsiveLaw(c.range or rng, c.min_gap or gmin, c.stiffness or k)
-    return ContactModel(law, 0.5 * case.channel.height)
+    return ContactModel(law, 0.5 * case.channel.height,
+                        case.channel.length if case.channel.periodic else None)

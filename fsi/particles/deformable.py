@@ -341,6 +341,11 @@ class DeformableParticle:
                                bool(state["initialized"])))
         self._angle, self._fit = state["angle"], state["fit"]
 
+    def translate(self, d: np.ndarray) -> None:
+        """Every node moved by ``d``: a Total-Lagrangian solid's displacement shifted
+        (its strains, velocities and accelerations are unchanged)."""
+        self._arr(self.solver.u)[:] += d
+
     def close(self) -> None:
         self.solver.destroy()
 

@@ -143,6 +143,11 @@ class Particle(Protocol):
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None: ...
 
+    def translate(self, d: np.ndarray) -> None:
+        """Move the particle by ``d`` (2,) [m], rigidly, nothing else changed: a
+        periodic channel's particle seen through its other end."""
+        ...
+
     def close(self) -> None:
         """Free solver resources."""
         ...

@@ -103,6 +103,9 @@ class RigidParticle:
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.q, self.v, self.a = (np.array(state[k], dtype=float) for k in "qva")
 
+    def translate(self, d: np.ndarray) -> None:
+        self.q[:2] += d
+
     def close(self) -> None:
         pass
 

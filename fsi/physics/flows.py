@@ -1,6 +1,9 @@
 """Background flows: boundary data for the channel and the undisturbed analytic field.
 
-The channel window is x in [xc - L/2, xc + L/2], y in [-h, h] (h = height/2).
+The channel window is x in [xc - L/2, xc + L/2], y in [-h, h] (h = height/2). A
+``periodic`` flow repeats with period L in x: no inlet or outlet, the window's ends
+are one periodic boundary (:mod:`fsi.fluid.periodic`), the pressure periodic up to the
+drop G L of the mean gradient over one period.
 """
 
 from __future__ import annotations
@@ -22,8 +25,10 @@ class DoubleCouette:
     wall_speed: float
     h: float
     viscosity: float
+    periodic: bool = False
 
-    dirichlet_outlet = True  # all boundaries Dirichlet: pressure fixed at one point
+    closed = True  # no outlet: the pressure level is fixed at one point
+    pressure_gradient = 0.0  # -dp/dx of the undisturbed flow [Pa/m]
 
     @property
     def shear_rate(self) -> float:
@@ -41,14 +46,20 @@ class DoubleCouette:
 class Poiseuille:
     """u = (Vmax (1 - y^2/h^2), 0), p = G (x_out - x), G = 2 mu Vmax / h^2.
 
-    Parabolic inlet, no-slip walls, do-nothing outlet with p = 0 (paper Fig. 3.1).
+    Parabolic inlet, no-slip walls, do-nothing outlet with p = 0 (paper Fig. 3.1);
+    ``periodic``: driven by the mean pressure gradient G alone (the pressure drops by
+    G L over one period), closed like the Couette channel.
     """
 
     max_speed: float
     h: float
     viscosity: float
+    periodic: bool = False
 
-    dirichlet_outlet = False
+    @property
+    def closed(self) -> bool:
+        """No outlet (the pressure level fixed at one point): the periodic channel."""
+        return self.periodic
 
     @property
     def pressure_gradient(self) -> float:
@@ -64,12 +75,12 @@ class Poiseuille:
 BackgroundFlow = DoubleCouette | Poiseuille
 
 
-def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float
-         ) -> BackgroundFlow:
+def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float,
+         periodic: bool = False) -> BackgroundFlow:
     """The background flow named in the case file."""
     h = 0.5 * height
     if kind == "double_couette":
-        return DoubleCouette(wall_speed, h, viscosity)
+        return DoubleCouette(wall_speed, h, viscosity, periodic)
     if kind == "poiseuille":
-        return Poiseuille(max_speed, h, viscosity)
+        return Poiseuille(max_speed, h, viscosity, periodic)
     raise ValueError(f"unknown flow kind {kind!r}")

@@ -1,11 +1,12 @@
 """The fluid domain of a step: the particles' interface loops as gmsh gets them
-(rounded, :meth:`Domain.snap`), the channel window (following the particles or not),
-and the checks that stop a run cleanly where no fluid mesh can be made."""
+(rounded, :meth:`Domain.snap`), the channel window (following the particles, or in a
+periodic channel one period cut through the gaps between them), and the checks that
+stop a run cleanly where no fluid mesh can be made."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import overload
 
 import numpy as np
@@ -21,12 +22,14 @@ from fsi.simulation.diagnostics import SimulationStopped
 @dataclass
 class Domain:
     """The channel window and the loops in it; ``contact`` the repulsive force (None:
-    a close pair stops)."""
+    a close pair stops); periodic: ``offsets`` [m] what each particle was moved by to
+    lie in the window (minus: the unwrapped x is its x plus its offset)."""
 
     mesh: Mesh
     channel: Channel
     contact: contact.ContactModel | None = None
     window_center: float = 0.0
+    offsets: list[float] = field(default_factory=list)
 
     @overload
     def snap(self, a: np.ndarray) -> np.ndarray: ...
@@ -61,6 +64,32 @@ class Domain:
         half = 0.5 * self.channel.length
         return self.window_center - half, self.window_center + half
 
+    def periodic_window(self, loops: Sequence[np.ndarray], t: float
+                        ) -> tuple[float, float, list[int]]:
+        """A periodic channel's window (x0, x1 = x0 + L) cut through the gaps between
+        the particles, and the whole periods n_k each particle must move by to lie in
+        it. The last window is kept while its ends are at least mesh.size_near from
+        every particle; else the cut is the middle of the widest gap. Stops (cleanly)
+        when no vertical line keeps half of mesh.size_near from every particle."""
+        length = self.channel.length
+        lo = np.array([lp[:, 0].min() for lp in loops])
+        hi = np.array([lp[:, 0].max() for lp in loops])
+        cut = self.window_center - 0.5 * length
+        if clearance(cut, lo, hi, length) < self.mesh.size_near:
+            cut = widest_gap(lo, hi, length)
+        # the window within [-L, L], rounded as the geometry is
+        cut = float(self.snap((cut + length) % length - length))
+        room = clearance(cut, lo, hi, length)
+        if room < 0.5 * self.mesh.size_near:
+            raise SimulationStopped(
+                f"t = {t:g} s: no line across the periodic channel keeps "
+                f"{0.5 * self.mesh.size_near:g} m (half of mesh.size_near) from every "
+                f"particle (the best keeps {room:.3g} m): the particles cover every x of "
+                "the period; a longer channel.length or fewer particles")
+        self.window_center = cut + 0.5 * length
+        shifts = [int(np.ceil((cut - a) / length)) for a in lo]
+        return cut, cut + length, shifts
+
     def check(self, loops: list[np.ndarray], x0: float, x1: float, t: float) -> None:
         """Stop (cleanly) where no fluid mesh can be made (:func:`fsi.geometry.layout.problems`):
         a boundary crossing itself (gmsh then never returns), or another particle, a
@@ -68,7 +97,8 @@ class Domain:
         h, gap = 0.5 * self.channel.height, 0.5 * self.mesh.size_near
         floor = gap if self.contact is None else self.contact.floor  # contact
         found = layout.problems(loops, h, x0, x1, gap, self_crossing=True, strides=(1, 2),
-                                contact_gap=floor)
+                                contact_gap=floor,
+                                period=self.channel.length if self.channel.periodic else None)
         if not found:
             return
         q, when = found[0], f"t = {t:g} s"
@@ -89,3 +119,32 @@ class Domain:
             "window": f"{when}: particle {k} left the channel window [{x0:g}, {x1:g}] m "
                       "(use channel.follow = true for a long run)",
         }[q.kind])
+
+
+def clearance(x: float, lo: np.ndarray, hi: np.ndarray, length: float) -> float:
+    """The least distance [m] from the line at ``x`` (and its periodic images, period
+    ``length``) to the x-extents [lo, hi] of the particles; negative: it crosses one."""
+    if len(lo) == 0:
+        return 0.5 * length
+    start = np.mod(lo - x, length)
+    return float(np.minimum(start, length - (start + (hi - lo))).min())
+
+
+def widest_gap(lo: np.ndarray, hi: np.ndarray, length: float) -> float:
+    """The middle of the widest interval of x (period ``length``) that no particle's
+    x-extent [lo, hi] covers (the first of equal ones), or of the overlap's
+    shallowest point when none is free."""
+    if len(lo) == 0:
+        return 0.0
+    start = np.mod(lo, length)
+    order = np.argsort(start, kind="stable")
+    s, e = start[order], start[order] + (hi - lo)[order]
+    best, where = -np.inf, 0.0
+    reach = e[0]
+    for i in range(1, len(s) + 1):
+        nxt = s[i] if i < len(s) else s[0] + length
+        if nxt - reach > best:
+            best, where = nxt - reach, 0.5 * (reach + nxt)
+        if i < len(s):
+            reach = max(reach, e[i])
+    return float(where)

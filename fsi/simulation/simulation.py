@@ -35,7 +35,7 @@ from fsi.fluid.stokes import StokesSolver
 from fsi.geometry.kinematics import wrench
 from fsi.mesh.remesh import MeshingError, MeshSizes, Remesher, Timings
 from fsi.particles import contact, models
-from fsi.particles.protocols import Deformable, Particle, RigidBody
+from fsi.particles.protocols import Deformable, Particle, ParticleRow, RigidBody
 from fsi.particles.rigid import RigidIntegrator
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
@@ -85,7 +85,7 @@ def with_solver_defaults(case: Case) -> Case:
     uses, written to the results' case.toml; PETSC_OPTIONS still wins over both)."""
     tables = case.solver
     flow = case.background_flow()
-    stokes = StokesSolver.default_petsc_options(flow.dirichlet_outlet)
+    stokes = StokesSolver.default_petsc_options(flow.closed)
     solver = replace(tables, stokes=merged(stokes, tables.stokes),
                      stokes_free=merged(stokes, tables.stokes_free),
                      svk=merged(Solid.default_petsc_options(), tables.svk))
@@ -158,7 +158,7 @@ class Simulation:
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
-            if self.flow.dirichlet_outlet and self.flexible and self.split != "motion"
+            if self.flow.closed and self.flexible and self.split != "motion"
             else None)
 
     @property
@@ -198,11 +198,16 @@ class Simulation:
         particles' m/R and, explicit scheme only, its stable step
         (:func:`fsi.simulation.stable_step.stable_dt`)."""
         loops = self.loops()
-        x0, x1 = self.domain.window(self.particles)
+        periodic = self.case.channel.periodic
+        if periodic:
+            x0, x1 = self._wrap(loops)
+            loops = self.loops()
+        else:
+            x0, x1 = self.domain.window(self.particles)
         self.domain.check(loops, x0, x1, self.t)
         try:
             mesh = self.remesher.build(x0, x1, 0.5 * self.case.channel.height, loops,
-                                       self.timings)
+                                       self.timings, periodic=periodic)
         except MeshingError as err:
             raise SimulationStopped(f"t = {self.t:g} s: {err}") from err
         # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
@@ -216,6 +221,26 @@ class Simulation:
                 self.fluid, self.flexible_idx, self.flexible, loops, self.case.time.dt,
                 self.scheme is not None and not self.strong)
         return loads
+
+    def _wrap(self, loops: list[np.ndarray]) -> tuple[float, float]:
+        """A periodic channel's window (:meth:`Domain.periodic_window`), each particle
+        moved by whole periods into it (its offset keeps the unwrapped x)."""
+        x0, x1, shifts = self.domain.periodic_window(loops, self.t)
+        length = self.case.channel.length
+        offsets = self.domain.offsets
+        offsets.extend([0.0] * (len(self.particles) - len(offsets)))
+        for k, n in enumerate(shifts):
+            if n:
+                self.particles[k].translate(np.array([n * length, 0.0]))
+                offsets[k] -= n * length
+        return x0, x1
+
+    def rows(self) -> list[ParticleRow]:
+        """Every particle's output row now, its x unwrapped in a periodic channel."""
+        rows = [p.row() for p in self.particles]
+        offsets = self.domain.offsets
+        return [replace(r, center=r.center + np.array([offsets[k], 0.0]))
+                if k < len(offsets) and offsets[k] else r for k, r in enumerate(rows)]
 
     def _dirichlet(self, k: int) -> np.ndarray:
         """Particle k's fluid Dirichlet data at its current velocity (loop order)."""
@@ -236,7 +261,7 @@ class Simulation:
         """The state at t_n with the hydrodynamic loads on it."""
         wrenches = [self._wrench(loads.forces[k], k) for k in range(len(self.particles))]
         self.solve_actual()
-        rows = [p.row() for p in self.particles]
+        rows = self.rows()
         work = [np.nan] * len(self.particles)
         if self.last_coupling is not None:
             for j, k in enumerate(self.flexible_idx):
@@ -323,7 +348,8 @@ class Simulation:
         see :mod:`fsi.simulation.checkpoint` and :mod:`fsi.simulation.state`."""
         own = state.LoopState(self.t, self.step_index, self.window_center, self.dt_prev,
                               self.dt_next, self.dt_stable, self.inertia_time,
-                              self.coupling_log, self.last_coupling)
+                              self.coupling_log, self.last_coupling,
+                              list(self.domain.offsets))
         return state.checkpoint(own, self.particles, self.integrator, self.scheme)
 
     def restore(self, saved: dict[str, Any]) -> None:
@@ -334,6 +360,7 @@ class Simulation:
         self.dt_prev, self.dt_next = own.dt_prev, own.dt_next
         self.dt_stable, self.inertia_time = own.dt_stable, own.inertia_time
         self.coupling_log, self.last_coupling = own.coupling_log, own.last_coupling
+        self.domain.offsets = list(own.offsets)
 
     # ------------------------------------------------------------------ the loop
     def run(
@@ -375,8 +402,7 @@ class Simulation:
         fluid's force on it (when run() solved the fluid at this time) and deformation."""
         rec = self.last_record
         forces = rec.force if rec is not None and rec.time == self.t else None
-        return snapshot.take(self.t, self.step_index, [p.row() for p in self.particles],
-                             forces)
+        return snapshot.take(self.t, self.step_index, self.rows(), forces)
 
     def fields(self) -> Any:
         """The fluid now, as a ``pyvista.UnstructuredGrid`` (quadratic triangles, this

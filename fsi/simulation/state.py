@@ -6,7 +6,7 @@ the rigid integrator's and the coupling scheme's states (each their own
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -35,6 +35,7 @@ class LoopState:
     inertia_time: float
     coupling_log: list[tuple[int, float]]
     last_coupling: CouplingResult | None
+    offsets: list[float] = field(default_factory=list)  # periodic: unwrapped x - x [m]
 
 
 def checkpoint(own: LoopState, particles: Sequence[Checkpointed],
@@ -43,6 +44,7 @@ def checkpoint(own: LoopState, particles: Sequence[Checkpointed],
     last = own.last_coupling
     return {
         "t": own.t, "step_index": own.step_index, "window_center": own.window_center,
+        "offsets": list(own.offsets),
         "dt_prev": own.dt_prev,
         "dt_next": own.dt_next,
         "dt_stable": own.dt_stable,
@@ -71,7 +73,8 @@ def restore(state: dict[str, Any], dt: float, particles: Sequence[Checkpointed],
         # a checkpoint of before the interface-mode estimate: dt_stable was 3 m/R
         inertia_time=float(state.get("inertia_time", (
             np.inf if dt_stable is None else dt_stable / 3.0))),
-        coupling_log=[], last_coupling=None)
+        coupling_log=[], last_coupling=None,
+        offsets=[float(x) for x in state.get("offsets", [])])
     if len(state["particles"]) != len(particles):
         raise ValueError("the checkpoint holds another number of particles")
     for p, ps in zip(particles, state["particles"], strict=True):

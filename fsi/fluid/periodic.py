@@ -1,0 +1,149 @@
+"""A periodic channel's constraint on the assembled Stokes system: x = Q y + c.
+
+The mesh of a periodic window [x0, x1] has the same nodes on its two ends (gmsh's
+periodic constraint, :mod:`fsi.mesh.remesh`). Each dof on the right end (a *slave*:
+the two velocity components off the walls and the pressure) is its partner's on the
+left end (its *master*) plus a constant jump (the pressure's drop G L over one
+period in a pressure-driven channel, zero otherwise). With Q the n x n matrix that is
+the identity except that a slave's row reads its master's value, and c the jumps,
+every admissible field is x = Q y + c, and the Galerkin system on them is
+
+    (Q^T K Q + I_s) y = Q^T (b - K c + l)
+
+with I_s ones on the slaves' diagonal (Q's slave columns are empty, so those rows are
+otherwise zero: y_s = 0). l is the traction the pressure's jump leaves on the
+periodic boundary: with p(x1) = p(x0) - G L the boundary terms of the two ends,
+int sigma n . v, no longer cancel but leave G L int_{x = x1} v_x ds, whose consistent
+nodal loads (l/6, 4 l/6, l/6 on a quadratic edge of length l) are ``load``.
+Q^T K Q is as symmetric as K, so the factorisation is the one the non-periodic
+channel uses; the nodal reactions stay K x - b at the interface rows, which Q does
+not touch. This is what dolfinx_mpc does with its multi-point
+constraints, built here from PETSc's PtAP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mpi4py import MPI
+
+import dolfinx
+import numpy as np
+from petsc4py import PETSc
+
+from fsi.geometry.matching import match_points
+
+
+@dataclass(frozen=True)
+class PeriodicField:
+    """One scalar field's local dofs of W and their coordinates; ``walls``: the dofs on
+    the walls |y| = h are Dirichlet (velocity), not paired; ``jump`` slave - master;
+    ``load``: the boundary x = x1 carries the traction -jump along x (the x velocity)."""
+
+    dofs: np.ndarray
+    xy: np.ndarray
+    walls: bool
+    jump: float = 0.0
+    load: float = 0.0
+
+
+class PeriodicPairs:
+    """The slaves on x = x1 of masters on x = x0 (tolerance ``tol`` [m]), as Q and c."""
+
+    def __init__(self, comm: MPI.Comm, imap: dolfinx.common.IndexMap,
+                 fields: list[PeriodicField], x0: float, x1: float, h: float,
+                 tol: float) -> None:
+        self.comm = comm
+        n_owned = imap.size_local
+        slave_local, master_global, jumps = [], [], []
+        self.load = PETSc.Vec().createMPI((n_owned, imap.size_global),
+                                          comm=comm)  # type: ignore[arg-type]  # mpi4py
+        self.load.set(0.0)
+        for f in fields:
+            if f.load:
+                _edge_loads(comm, f, x1, tol, n_owned, self.load.array)
+            keep = np.ones(len(f.dofs), bool)
+            if f.walls:
+                keep &= np.abs(np.abs(f.xy[:, 1]) - h) >= tol
+            left = keep & (np.abs(f.xy[:, 0] - x0) < tol) & (f.dofs < n_owned)
+            right = keep & (np.abs(f.xy[:, 0] - x1) < tol) & (f.dofs < n_owned)
+            m_glob = imap.local_to_global(f.dofs[left].astype(np.int32))
+            m_y = f.xy[left, 1]
+            all_glob = np.concatenate(comm.allgather(m_glob))
+            all_y = np.concatenate(comm.allgather(m_y))
+            s_dofs, s_y = f.dofs[right], f.xy[right, 1]
+            n_master = len(all_y)
+            n_slave = comm.allreduce(len(s_y), MPI.SUM)
+            if n_master != n_slave:
+                raise RuntimeError(f"periodic channel: {n_master} nodes on x = {x0:g} m "
+                                   f"against {n_slave} on x = {x1:g} m")
+            zeros = np.zeros_like
+            iq, ir = match_points(np.column_stack([zeros(s_y), s_y]),
+                                  np.column_stack([zeros(all_y), all_y]))
+            if comm.allreduce(len(iq), MPI.SUM) != n_slave:
+                raise RuntimeError("periodic channel: the nodes on the window's two ends "
+                                   "do not match")
+            slave_local.append(s_dofs[iq])
+            master_global.append(all_glob[ir])
+            jumps.append(np.full(len(iq), f.jump))
+        self.slaves = np.concatenate(slave_local).astype(np.int32)  # local, owned
+        masters = np.concatenate(master_global).astype(PETSc.IntType)
+        jump = np.concatenate(jumps)
+        n_global = imap.size_global
+        Q = PETSc.Mat().createAIJ(((n_owned, n_global), (n_owned, n_global)), nnz=(1, 1),
+                                  comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+        start = imap.local_range[0]
+        col = np.arange(start, start + n_owned, dtype=PETSc.IntType)
+        col[self.slaves] = masters
+        for i in range(n_owned):
+            Q.setValue(start + i, int(col[i]), 1.0)
+        Q.assemble()
+        self.Q = Q
+        self.c = Q.createVecLeft()
+        self.c.array[self.slaves] = jump
+        self.count = comm.allreduce(len(self.slaves), MPI.SUM)
+        self._y = Q.createVecRight()
+        self._x = Q.createVecLeft()
+
+    def reduce_matrix(self, K: PETSc.Mat) -> PETSc.Mat:
+        """Q^T K Q with ones on the slaves' diagonal."""
+        Kr = K.PtAP(self.Q)
+        Kr.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stubs: options are int
+        start = Kr.getOwnershipRange()[0]
+        for s in self.slaves:
+            Kr.setValue(start + int(s), start + int(s), 1.0)
+        Kr.assemble()
+        return Kr
+
+    def reduce(self, b: PETSc.Vec, out: PETSc.Vec) -> None:
+        """out = Q^T b."""
+        self.Q.multTranspose(b, out)
+
+    def expand(self, y: np.ndarray, jump: bool) -> np.ndarray:
+        """x = Q y (+ c with ``jump``), owned entries."""
+        self._y.array[:] = y
+        self.Q.mult(self._y, self._x)
+        if jump:
+            self._x.axpy(1.0, self.c)
+        return self._x.array.copy()
+
+    def destroy(self) -> None:
+        for v in (self.Q, self.c, self._y, self._x, self.load):
+            v.destroy()
+
+
+def _edge_loads(comm: MPI.Comm, f: PeriodicField, x1: float, tol: float, n_owned: int,
+                out: np.ndarray) -> None:
+    """Add f.load times the consistent nodal weights of int_{x = x1} v ds (P2 edges:
+    along the end sorted in y, vertex, midpoint, vertex, ...) to ``out`` at the
+    owned dofs of ``f`` on that end."""
+    on = (np.abs(f.xy[:, 0] - x1) < tol) & (f.dofs < n_owned)
+    y_all = np.sort(np.concatenate(comm.allgather(f.xy[on, 1])))
+    w = np.zeros(len(y_all))
+    for i in range(0, len(y_all) - 2, 2):  # edge (i, i + 1, i + 2)
+        length = y_all[i + 2] - y_all[i]
+        w[i] += length / 6.0
+        w[i + 1] += 4.0 * length / 6.0
+        w[i + 2] += length / 6.0
+    idx = np.clip(np.searchsorted(y_all, f.xy[on, 1]), 0, len(y_all) - 1)
+    out[f.dofs[on]] += f.load * w[idx]
