@@ -58,6 +58,21 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     compare(serial, parallel, f"{kind} {model}")
 
 
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_periodic_two_ranks_match_serial(tmp_path: Path):
+    """The periodic Poiseuille channel (the pairs Q across ranks, the pressure's jump),
+    the svk ellipse starting across the periodic ends and moving through them."""
+    text = two_particles("poiseuille", "svk").replace("follow = true", "periodic = true")
+    text = text.replace("center = [0.0, 0.002]", "center = [0.0185, 0.002]")
+    assert "periodic = true" in text and "0.0185" in text
+    serial = run(tmp_path, "periodic", text, 1)
+    parallel = run(tmp_path, "periodic", text, 2)
+    assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
+    first = serial["particle"] == 0
+    assert serial["x"][first][-1] > 0.02  # its centre crosses the first window's end
+    compare(serial, parallel, "periodic")
+
+
 def compare(serial: dict[str, np.ndarray], other: dict[str, np.ndarray], what: str) -> None:
     for col, scale, tol in (("x", 0.009, 1e-9), ("y", 0.009, 1e-9), ("angle", 1.0, 1e-9),
                             ("angular_velocity", 0.15, 1e-8), ("torque", None, 1e-7)):

@@ -33,13 +33,19 @@ VARIANTS = {
     # soft (E = 20 Pa): the motion split
     "soft": ("poiseuille", "svk", "density = 1300.0\nyoungs_modulus = 20.0\n"
                                   "poisson_ratio = 0.45", "strong"),
+    # the periodic Poiseuille channel, the svk ellipse starting across its ends
+    "periodic": ("poiseuille", "svk", "density = 1.3e7", "strong"),
 }
 
 
 def case_file(tmp_path: Path, name: str) -> Path:
     kind, model, density, scheme = VARIANTS[name]
     f = tmp_path / f"{name}.toml"
-    f.write_text(two_particles(kind, model, density, scheme))
+    text = two_particles(kind, model, density, scheme)
+    if name == "periodic":
+        text = text.replace("follow = true", "periodic = true").replace(
+            "center = [0.0, 0.002]", "center = [0.0185, 0.002]")
+    f.write_text(text)
     return f
 
 
@@ -93,7 +99,8 @@ def wait_for_rows(proc: subprocess.Popen, d: Path, n: int, timeout: float = 300)
     for n in VARIANTS])
 def test_finished_run_extended_is_the_longer_run(tmp_path: Path, name: str):
     """Run to t = 1 s, then `fsi resume DIR --set time.end=2`: the same files as one
-    run to 2 s (rigid; svk explicit; strong load split; soft, motion split)."""
+    run to 2 s (rigid; svk explicit; strong load split; soft, motion split; the
+    periodic channel, whose window and offsets the checkpoint keeps)."""
     f = case_file(tmp_path, name)
     assert fsi("run", str(f), "-o", str(tmp_path / "ref"), "--quiet").returncode == 0
     res = fsi("run", str(f), "-o", str(tmp_path / "ext"), "--quiet", "--set", "time.end=1.0")
