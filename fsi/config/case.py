@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import geometries
-from fsi.config import mesh_sizes, schema
+from fsi.config import mesh_sizes, schema, suspension
 from fsi.config.schema import CaseError, Scalar, fail, option, section
 from fsi.geometry import layout
 from fsi.physics import flows
@@ -119,8 +119,39 @@ class ParticleSpec:
             "with it too (Stokes flow has no memory), so only an inertial (heavy) particle "
             "keeps it for a while (its time m/R)")
 
+    fraction: float = option(
+        1.0, help="[suspension]: this kind's share of the particles", gt=0.0,
+        doc="With [suspension] count or area_fraction, every [[particles]] table is a kind "
+            "of particle and the shares are normalised; else unused")
+
     def shape_object(self) -> geometries.Shape:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
+
+
+@dataclass
+class Suspension:
+    count: int = option(
+        0, help="place this many particles of the [[particles]] kinds (0: as listed)",
+        ge=0, le=5000,
+        doc="Random sequential addition: each particle at random positions until it keeps "
+            "min_gap from the walls, the window's ends (not periodic) and every particle "
+            "placed before it (larger ones first). The results' case.toml lists every "
+            "particle placed (and count = 0), so the run can be repeated")
+    area_fraction: float = option(
+        0.0, help="or as many as cover this fraction of the channel", ge=0.0, lt=0.7,
+        doc="The count is the fraction x channel area / the kinds' mean area (with the "
+            "lengths' spread)")
+    orientation: str = option(
+        "random", help="each particle's angle", choices=("random", "aligned"),
+        doc="random: uniform in [0, 180) degrees; aligned: its kind's angle")
+    polydispersity: float = option(
+        0.0, help="relative standard deviation of the lengths", ge=0.0, le=0.4,
+        doc="Each length is the kind's times 1 + p xi, xi normal truncated at +-2")
+    min_gap: float = option(
+        0.0, help="smallest gap between placed particles and to the walls (0: 2 "
+                  "mesh.size_near)", unit="m", ge=0.0,
+        also=">= mesh.size_near")
+    seed: int = option(0, help="random seed of the placement", ge=0, le=2**32 - 1)
 
 
 @dataclass
@@ -323,6 +354,7 @@ class Case:
     flow: Flow = section(Flow)
     channel: Channel = section(Channel)
     particles: list[ParticleSpec] = section(ParticleSpec, many=True)
+    suspension: Suspension = section(Suspension)
     time: Time = section(Time)
     coupling: Coupling = section(Coupling)
     mesh: Mesh = section(Mesh)
@@ -381,12 +413,65 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
             raise fail(src, f"{label}.velocity", part.velocity,
                        "only a rigid particle can start moving (model = \"rigid\")")
         case.particles.append(part)
+    sus = case.suspension
+    placing = bool(sus.count or sus.area_fraction)
+    if placing:
+        _suspension_particles(case)
     _check_sizes(case)
     shapes = [p.shape_object() for p in case.particles]  # built once: 5 ms each
     resolve_mesh(case, shapes)
+    if placing:
+        _place_suspension(case, shapes)
     _check_case(case, shapes)
     _check_contact(case)
     return case
+
+
+def _suspension_particles(case: Case) -> None:
+    """[suspension]: the particle list from the [[particles]] kinds (count, kind, length,
+    angle; placed by :func:`_place_suspension`)."""
+    sus, src = case.suspension, case.source
+    if sus.count and sus.area_fraction:
+        raise fail(src, "suspension.area_fraction", sus.area_fraction,
+                   "give suspension.count or suspension.area_fraction, not both")
+    kinds = list(case.particles)
+    fractions = [k.fraction for k in kinds]
+    rng = np.random.default_rng(sus.seed)
+    n = sus.count or suspension.count_for_fraction(
+        sus.area_fraction, case.channel.length * case.channel.height,
+        [k.shape_object() for k in kinds], fractions, sus.polydispersity)
+    which = [k for k, c in enumerate(suspension.kind_counts(n, fractions)) for _ in range(c)]
+    rng.shuffle(which)
+    factors = suspension.length_factors(rng, n, sus.polydispersity)
+    case.particles = []
+    for k, factor in zip(which, factors, strict=True):
+        angle = float(rng.uniform(0.0, 180.0)) if sus.orientation == "random" else kinds[k].angle
+        case.particles.append(replace(kinds[k], length=float(kinds[k].length * factor),
+                                      angle=angle, fraction=1.0, center=[0.0, 0.0],
+                                      velocity=list(kinds[k].velocity)))
+    case.suspension = replace(sus, count=n, area_fraction=0.0)
+
+
+def _place_suspension(case: Case, shapes: list[geometries.Shape]) -> None:
+    """[suspension]: every particle's centre (:func:`fsi.config.suspension.place`); then
+    the section says count = 0, so the case (and the results' case.toml) lists them."""
+    sus, src = case.suspension, case.source
+    gap = sus.min_gap or 2.0 * case.mesh.size_near
+    if gap < case.mesh.size_near:
+        raise fail(src, "suspension.min_gap", sus.min_gap,
+                   f"must be >= mesh.size_near = {case.mesh.size_near:g} m (or 0)")
+    # its own stream: the same centres whatever drew the kinds and angles
+    rng = np.random.default_rng([sus.seed, 1])
+    try:
+        centers = suspension.place(rng, shapes, [math.radians(p.angle) for p in case.particles],
+                                   case.channel.length, 0.5 * case.channel.height, gap,
+                                   case.channel.periodic)
+    except suspension.PlacementError as err:
+        what = f"count = {sus.count}" if sus.count else f"area_fraction {sus.area_fraction:g}"
+        raise fail(src, "suspension", what, str(err)) from None
+    for p, c in zip(case.particles, centers, strict=True):
+        p.center = [float(c[0]), float(c[1])]
+    case.suspension = replace(sus, count=0, area_fraction=0.0)
 
 
 def with_mesh_sizes(case: Case) -> Case:

@@ -90,13 +90,13 @@ class PeriodicPairs:
         masters = np.concatenate(master_global).astype(PETSc.IntType)
         jump = np.concatenate(jumps)
         n_global = imap.size_global
-        Q = PETSc.Mat().createAIJ(((n_owned, n_global), (n_owned, n_global)), nnz=(1, 1),
-                                  comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
         start = imap.local_range[0]
         col = np.arange(start, start + n_owned, dtype=PETSc.IntType)
         col[self.slaves] = masters
-        for i in range(n_owned):
-            Q.setValue(start + i, int(col[i]), 1.0)
+        csr = (np.arange(n_owned + 1, dtype=PETSc.IntType), col, np.ones(n_owned))
+        Q = PETSc.Mat().createAIJ(((n_owned, n_global), (n_owned, n_global)),
+                                  csr=csr,  # type: ignore[arg-type]  # stubs: sequences
+                                  comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
         Q.assemble()
         self.Q = Q
         self.c = Q.createVecLeft()
