@@ -194,3 +194,22 @@ def test_resume_through_the_periodic_ends_is_exact(tmp_path: Path):
     assert main(["resume", str(tmp_path / "two"), "--quiet", "--set", "time.end=74.0"]) == 0
     one = (tmp_path / "one" / "timeseries.csv").read_bytes()
     assert one == (tmp_path / "two" / "timeseries.csv").read_bytes()
+
+
+def test_wall_shear_of_undisturbed_couette_is_mu_times_the_shear_rate():
+    """The walls' consistent reactions give mu G on both walls, periodic or not, to
+    round-off."""
+    comm = MPI.COMM_WORLD
+    for periodic in (True, False):
+        flow = DoubleCouette(0.0015, H, MU, periodic)
+        with Remesher(comm, MeshSizes(0.002, 0.002, 0.004)) as rm:
+            mesh = rm.build(-0.02, 0.02, H, [], periodic=periodic)
+        st = StokesSolver(comm, flow)
+        try:
+            st.set_mesh(mesh, [], (-0.02, 0.02))
+            st.solve([])
+            top, bottom = st.wall_shear()
+            assert top == pytest.approx(MU * flow.shear_rate, rel=1e-10)
+            assert bottom == pytest.approx(MU * flow.shear_rate, rel=1e-10)
+        finally:
+            st.close()

@@ -244,6 +244,8 @@ class CaseRun:
             self.say(f"WARNING: {warning}")
         t0 = time.perf_counter()
         self.writer.row(rec)
+        if rec.rheology is not None:
+            self.writer.rheology_row(rec.rheology)
         self.last_row = rec.time
         last = rec.time >= case.time.end - 1e-9 * case.time.dt
         if case.output.fields and case.output.every > 0 and (s.fields_due() or last):

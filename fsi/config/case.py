@@ -148,7 +148,7 @@ class Suspension:
         0.0, help="relative standard deviation of the lengths", ge=0.0, le=0.4,
         doc="Each length is the kind's times 1 + p xi, xi normal truncated at +-2")
     min_gap: float = option(
-        0.0, help="smallest gap between placed particles and to the walls (0: 2 "
+        0.0, help="smallest gap between placed particles and to the walls (0: "
                   "mesh.size_near)", unit="m", ge=0.0,
         also=">= mesh.size_near")
     seed: int = option(0, help="random seed of the placement", ge=0, le=2**32 - 1)
@@ -456,21 +456,23 @@ def _place_suspension(case: Case, shapes: list[geometries.Shape]) -> None:
     """[suspension]: every particle's centre (:func:`fsi.config.suspension.place`); then
     the section says count = 0, so the case (and the results' case.toml) lists them."""
     sus, src = case.suspension, case.source
-    gap = sus.min_gap or 2.0 * case.mesh.size_near
+    gap = sus.min_gap or case.mesh.size_near
     if gap < case.mesh.size_near:
         raise fail(src, "suspension.min_gap", sus.min_gap,
                    f"must be >= mesh.size_near = {case.mesh.size_near:g} m (or 0)")
     # its own stream: the same centres whatever drew the kinds and angles
     rng = np.random.default_rng([sus.seed, 1])
     try:
-        centers = suspension.place(rng, shapes, [math.radians(p.angle) for p in case.particles],
-                                   case.channel.length, 0.5 * case.channel.height, gap,
-                                   case.channel.periodic)
+        centers, angles = suspension.place(
+            rng, shapes, [math.radians(p.angle) for p in case.particles], case.channel.length,
+            0.5 * case.channel.height, gap, case.channel.periodic,
+            turn=sus.orientation == "random")
     except suspension.PlacementError as err:
         what = f"count = {sus.count}" if sus.count else f"area_fraction {sus.area_fraction:g}"
         raise fail(src, "suspension", what, str(err)) from None
-    for p, c in zip(case.particles, centers, strict=True):
+    for p, c, a in zip(case.particles, centers, angles, strict=True):
         p.center = [float(c[0]), float(c[1])]
+        p.angle = float(np.degrees(a))
     case.suspension = replace(sus, count=0, area_fraction=0.0)
 
 

@@ -15,7 +15,6 @@ places the same particles every time; the results' case.toml lists them.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,20 +22,11 @@ import geometries
 from fsi.geometry import polygon
 
 ATTEMPTS = 2000  # random positions tried per particle
-POLYGON_POINTS = 96  # the outline's points for the overlap test
+POLYGON_POINTS = 48  # the outline's points for the overlap test (chord error 2e-3 R)
 
 
 class PlacementError(ValueError):
     """The particles do not fit (the message says how many did)."""
-
-
-@dataclass(frozen=True)
-class Placed:
-    """One placed particle: its outline now, centre and bounding radius [m]."""
-
-    outline: np.ndarray
-    center: np.ndarray
-    radius: float
 
 
 def kind_counts(n: int, fractions: Sequence[float]) -> list[int]:
@@ -70,52 +60,147 @@ def length_factors(rng: np.random.Generator, n: int, polydispersity: float) -> n
 
 def place(rng: np.random.Generator, shapes: Sequence[geometries.Shape],
           angles: Sequence[float], length: float, half_height: float, min_gap: float,
-          periodic: bool) -> list[np.ndarray]:
-    """Centres (2,) for ``shapes`` at ``angles`` [rad] in the channel x in [-L/2, L/2],
-    |y| < half_height, by random sequential addition (larger particles first, which
-    packs denser); raises :class:`PlacementError` when one finds no room."""
+          periodic: bool, turn: bool = True) -> tuple[list[np.ndarray], list[float]]:
+    """Centres (2,) and angles [rad] for ``shapes`` (starting at ``angles``) in the
+    channel x in [-L/2, L/2], |y| < half_height, each keeping ``min_gap`` from the walls,
+    the window's ends (not ``periodic``) and the others (through the ends if periodic).
+
+    Random sequential addition first (larger particles first, which packs denser). If a
+    particle finds no room, every particle is placed at a fraction of its size by
+    random sequential addition and the sizes grow back to full in a Monte Carlo
+    relaxation (Lubachevsky-Stillinger compression by growth): random moves (and turns,
+    with ``turn``) each accepted when it keeps the gaps, the sizes raised whenever every
+    gap allows. Raises :class:`PlacementError` when neither places them."""
+    packing = _Packing(shapes, angles, length, half_height, min_gap, periodic)
     order = sorted(range(len(shapes)), key=lambda i: -shapes[i].area())
-    placed: list[Placed] = []
-    centers: list[np.ndarray | None] = [None] * len(shapes)
-    shifts = (0.0, -length, length) if periodic else (0.0,)
-    for done, i in enumerate(order):
-        body = shapes[i].placed(np.zeros(2), angles[i], POLYGON_POINTS)
-        lo, hi = body.min(axis=0), body.max(axis=0)
-        radius = float(np.sqrt((body**2).sum(axis=1)).max())
-        y_lo, y_hi = -half_height + min_gap - lo[1], half_height - min_gap - hi[1]
-        if periodic:
-            x_lo, x_hi = -0.5 * length, 0.5 * length
-        else:
-            x_lo, x_hi = -0.5 * length + min_gap - lo[0], 0.5 * length - min_gap - hi[0]
-        if y_lo >= y_hi or x_lo >= x_hi:
-            raise PlacementError(f"particle {i} does not fit the channel with a gap of "
-                                 f"{min_gap:g} m to the walls")
-        for _ in range(ATTEMPTS):
-            c = np.array([rng.uniform(x_lo, x_hi), rng.uniform(y_lo, y_hi)])
-            if _free(body + c, c, radius, placed, shifts, min_gap):
-                placed.append(Placed(body + c, c, radius))
-                centers[i] = c
-                break
-        else:
-            raise PlacementError(
-                f"placed {done} of {len(shapes)} particles: particle {i} found no room in "
-                f"{ATTEMPTS} tries (a gap of {min_gap:g} m to the others and the walls); "
-                "fewer particles, a lower area fraction or a smaller suspension.min_gap")
-    return [c for c in centers if c is not None]
+    placed = packing.sequential(rng, order, 1.0)
+    if placed == len(shapes):
+        return packing.centers(), list(packing.angle)
+    scale = 1.0
+    while placed < len(shapes):
+        scale *= 0.9
+        if scale < 0.3:
+            break
+        placed = packing.sequential(rng, order, scale)
+    if placed == len(shapes) and packing.grow(rng, scale, turn):
+        return packing.centers(), list(packing.angle)
+    full = packing.sequential(rng, order, 1.0)
+    raise PlacementError(
+        f"placed {full} of {len(shapes)} particles: no room for the rest with a gap of "
+        f"{min_gap:g} m to the others and the walls, also after {SWEEPS} sweeps of "
+        "compression; fewer particles, a lower area fraction or a smaller "
+        "suspension.min_gap")
 
 
-def _free(outline: np.ndarray, c: np.ndarray, radius: float, placed: Sequence[Placed],
-          shifts: Sequence[float], min_gap: float) -> bool:
-    """Whether ``outline`` keeps ``min_gap`` from every placed particle (and its
-    periodic images)."""
-    if not placed:
+SWEEPS = 150  # Monte Carlo sweeps of the compression at most
+STALL = 30  # sweeps without growth that end it (jammed)
+
+
+class _Packing:
+    """The particles' outlines (at angle 0, centred, full size), centres, angles."""
+
+    def __init__(self, shapes: Sequence[geometries.Shape], angles: Sequence[float],
+                 length: float, half_height: float, min_gap: float, periodic: bool) -> None:
+        self.ref = [s.placed(np.zeros(2), 0.0, POLYGON_POINTS) for s in shapes]
+        # how far the outline is outside its polygon (the chords' sagitta), added to
+        # the gaps so that the true outlines keep them
+        self.margin = np.array([_outside(s.placed(np.zeros(2), 0.0, 1024), r)
+                                for s, r in zip(shapes, self.ref, strict=True)])
+        self.radius = np.array([float(np.sqrt((r**2).sum(axis=1)).max()) for r in self.ref])
+        self.angle = np.array(angles, dtype=float)
+        self.center = np.zeros((len(shapes), 2))
+        self.length, self.h, self.gap, self.periodic = length, half_height, min_gap, periodic
+        self.shifts = (0.0, -length, length) if periodic else (0.0,)
+        self.live = np.zeros(len(shapes), bool)
+
+    def centers(self) -> list[np.ndarray]:
+        return [c.copy() for c in self.center]
+
+    def outline(self, i: int, c: np.ndarray, angle: float, scale: float) -> np.ndarray:
+        co, si = np.cos(angle), np.sin(angle)
+        return scale * self.ref[i] @ np.array([[co, si], [-si, co]]) + c
+
+    def fits(self, i: int, c: np.ndarray, angle: float, scale: float) -> bool:
+        """Particle i at (c, angle, scale) keeps the gap from the walls, the window's
+        ends and every live particle but itself (all at ``scale``)."""
+        out = self.outline(i, c, angle, scale)
+        lo, hi = out.min(axis=0), out.max(axis=0)
+        wall = self.gap + self.margin[i]
+        if lo[1] < -self.h + wall or hi[1] > self.h - wall:
+            return False
+        if not self.periodic and (lo[0] < -0.5 * self.length + wall
+                                  or hi[0] > 0.5 * self.length - wall):
+            return False
+        live = self.live.copy()
+        live[i] = False
+        idx = np.nonzero(live)[0]
+        if len(idx) == 0:
+            return True
+        reach = scale * (self.radius[idx] + self.radius[i]) + self.gap
+        for sx in self.shifts:
+            d = np.hypot(self.center[idx, 0] + sx - c[0], self.center[idx, 1] - c[1])
+            for j in idx[d < reach + self.margin[i] + self.margin[idx]]:
+                other = self.outline(j, self.center[j] + (sx, 0.0), self.angle[j], scale)
+                if polygon.distance(out, other) < self.gap + self.margin[i] + self.margin[j]:
+                    return False
         return True
-    centers = np.array([p.center for p in placed])
-    radii = np.array([p.radius for p in placed])
-    for sx in shifts:
-        d = np.hypot(centers[:, 0] + sx - c[0], centers[:, 1] - c[1])
-        for j in np.nonzero(d < radii + radius + min_gap)[0]:
-            other = placed[j].outline + (sx, 0.0)
-            if polygon.distance(outline, other) < min_gap:
-                return False
-    return True
+
+    def sequential(self, rng: np.random.Generator, order: Sequence[int], scale: float) -> int:
+        """Random sequential addition of all particles at ``scale``: how many found room
+        (in ``order``, stopping at the first that does not)."""
+        self.live[:] = False
+        for done, i in enumerate(order):
+            r = scale * self.radius[i]
+            x_lim = 0.5 * self.length if self.periodic else 0.5 * self.length - self.gap
+            for _ in range(ATTEMPTS):
+                c = np.array([rng.uniform(-x_lim, x_lim),
+                              rng.uniform(-self.h + self.gap, self.h - self.gap)])
+                if not self.periodic:
+                    c[0] = np.clip(c[0], -x_lim + r, x_lim - r) if x_lim > r else 0.0
+                if self.fits(i, c, self.angle[i], scale):
+                    self.center[i] = c
+                    self.live[i] = True
+                    break
+            else:
+                return done
+        return len(order)
+
+    def grow(self, rng: np.random.Generator, scale: float, turn: bool) -> bool:
+        """Monte Carlo moves at ``scale``, raising it towards 1 whenever every particle
+        fits larger; whether it reached 1 within :data:`SWEEPS` sweeps."""
+        n = len(self.ref)
+        step = 0.2 * scale * float(self.radius.min())
+        rise, stalled = 0.02, 0
+        for _ in range(SWEEPS):
+            accepted = 0
+            for i in rng.permutation(n):
+                c = self.center[i] + rng.uniform(-step, step, 2)
+                if self.periodic:
+                    c[0] = (c[0] + 0.5 * self.length) % self.length - 0.5 * self.length
+                a = self.angle[i] + (rng.uniform(-0.2, 0.2) if turn else 0.0)
+                if self.fits(i, c, a, scale):
+                    self.center[i], self.angle[i] = c, a
+                    accepted += 1
+            rate = accepted / n
+            step *= 1.2 if rate > 0.5 else 0.8 if rate < 0.2 else 1.0
+            step = min(step, scale * float(self.radius.min()))
+            target = min(1.0, scale * (1.0 + rise))
+            if all(self.fits(i, self.center[i], self.angle[i], target) for i in range(n)):
+                scale, stalled = target, 0
+                rise = min(2.0 * rise, 0.05)
+                if scale >= 1.0:
+                    return True
+            else:
+                rise = max(0.5 * rise, 1e-3)
+                stalled += 1
+                if stalled > STALL:  # jammed below full size
+                    return False
+        return False
+
+
+def _outside(fine: np.ndarray, coarse: np.ndarray) -> float:
+    """The largest distance from the points ``fine`` to the closed polygon ``coarse``."""
+    s0, d = coarse, np.roll(coarse, -1, axis=0) - coarse
+    t = np.clip(((fine[:, None] - s0[None]) * d[None]).sum(-1) / (d**2).sum(-1)[None], 0, 1)
+    gap = np.sqrt(((fine[:, None] - s0[None] - t[..., None] * d[None]) ** 2).sum(-1))
+    return float(gap.min(axis=1).max())

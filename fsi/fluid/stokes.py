@@ -194,6 +194,12 @@ class StokesSolver:
             self.vel_dofs.append(dofs)
             self.vel_xy.append(xy[dofs])
         tol = 1e-9 * h
+        xy0 = self.vel_xy[0]
+        owned_x = self.vel_dofs[0] < self.n_owned
+        # the x velocity's owned dofs on the top and bottom walls (wall_shear)
+        self._walls_x = [self.vel_dofs[0][owned_x & (np.abs(xy0[:, 1] - sign * h) < tol)]
+                         for sign in (1.0, -1.0)]
+        self._span = x1 - x0
         wall_dofs, wall_vals = [], []
         for c in range(2):
             xy = self.vel_xy[c]
@@ -371,6 +377,21 @@ class StokesSolver:
         if self.b_body is not None:
             self.r.axpy(-1.0, self.b_body)
         return [itf.gather(self.comm, -self.r.array_r) for itf in self.interfaces]
+
+    def wall_shear(self) -> tuple[float, float]:
+        """The mean shear stress [Pa] the fluid of ``self.x`` puts on the top and the
+        bottom wall, each in the direction of its own motion's pull (mu x shear rate
+        for undisturbed double Couette): the consistent reactions K x - b of the walls'
+        x velocity dofs, summed, over the window's length."""
+        assert self.K is not None
+        self.K.mult(self.x.x.petsc_vec, self.r)
+        if self.b_body is not None:
+            self.r.axpy(-1.0, self.b_body)
+        if self.pairs is not None:
+            self.r.axpy(-1.0, self.pairs.load)
+        r = self.r.array_r
+        top, bottom = (float(self.comm.allreduce(r[d].sum(), MPI.SUM)) for d in self._walls_x)
+        return top / self._span, -bottom / self._span
 
     def dissipation(self) -> float:
         """Viscous dissipation rate of ``self.x``, int 2 mu eps : eps [W/m]."""

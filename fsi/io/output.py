@@ -32,14 +32,17 @@ from fsi.config.case import Case, to_toml
 from fsi.config.schema import toml_value
 from fsi.io.columns import (
     COUPLING,
+    RHEOLOGY,
     TIMESERIES,
     CouplingRecord,
     coupling_row,
     names,
+    rheology_row,
     timeseries_rows,
 )
 from fsi.io.timeseries import read_timeseries  # noqa: F401 (fsi.io.output.read_timeseries)
 from fsi.simulation.record import StepRecord
+from fsi.simulation.rheology import RheologyRecord
 
 COLUMNS = names(TIMESERIES)  # timeseries.csv's header (the columns: fsi.io.columns)
 
@@ -138,6 +141,7 @@ class ResultWriter:
                 if (self.dir / sub).is_dir():
                     shutil.rmtree(self.dir / sub)
             (self.dir / "coupling.csv").unlink(missing_ok=True)
+            (self.dir / "rheology.csv").unlink(missing_ok=True)
             (self.dir / "checkpoint.npz").unlink(missing_ok=True)
         (self.dir / "figures").mkdir(parents=True, exist_ok=True)
         self.fields_dir.mkdir(parents=True, exist_ok=True)
@@ -152,6 +156,7 @@ class ResultWriter:
             before = float(f"{resume_at:.10g}")
             _truncate_csv(ts, before)
             _truncate_csv(self.dir / "coupling.csv", before)
+            _truncate_csv(self.dir / "rheology.csv", before)
             self.index = _read_index(self.fields_dir / "fluid.pvd", before)
             for k in range(len(case.particles)):
                 if (self.fields_dir / f"solid_{k}.pvd").is_file():
@@ -172,6 +177,14 @@ class ResultWriter:
         new = not path.exists()
         text = (",".join(names(COUPLING)) + "\n" if new else "") + \
             coupling_row(CouplingRecord(t, iterations, residual))
+        self._on_root(lambda: _append_whole(path, text))
+
+    def rheology_row(self, rec: RheologyRecord) -> None:
+        """The periodic Couette channel's rheology at this time
+        (:data:`fsi.io.columns.RHEOLOGY`)."""
+        path = self.dir / "rheology.csv"
+        new = not path.exists()
+        text = (",".join(names(RHEOLOGY)) + "\n" if new else "") + rheology_row(rec)
         self._on_root(lambda: _append_whole(path, text))
 
     def fluid_fields(self, step: int, t: float, u: dolfinx.fem.Function,

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsi.particles.protocols import ParticleRow
+from fsi.simulation.rheology import RheologyRecord
 
 
 @dataclass
@@ -30,6 +31,7 @@ class StepRecord:
     interface_flux: list[float]
     length: list[float]  # each particle's undeformed long axis (the case's length) [m]
     dt: float = 0.0  # the step that ended at this time [s] (0: the first row)
+    rheology: RheologyRecord | None = None  # the periodic Couette channel's (rheology.csv)
 
     @property
     def center(self) -> list[np.ndarray]:

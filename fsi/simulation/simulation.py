@@ -40,7 +40,7 @@ from fsi.particles.rigid import RigidIntegrator
 from fsi.runtime.guard import Guard, StepAborted
 from fsi.runtime.linalg import SolverAborted, SolverError
 from fsi.runtime.petsc_options import merged
-from fsi.simulation import choice, diagnostics, scales, snapshot, state
+from fsi.simulation import choice, diagnostics, rheology, scales, snapshot, state
 from fsi.simulation import loads as fluid_loads
 from fsi.simulation.diagnostics import ClosedChannelFlux, SimulationStopped
 from fsi.simulation.domain import Domain
@@ -155,6 +155,9 @@ class Simulation:
         self.dt_stable_at_dt: bool | None = None
         self.loops_now: list[np.ndarray] = []
         self.last_record: StepRecord | None = None  # the last state run() recorded
+        # the periodic double Couette channel measures its rheology (rheology.csv)
+        self.rheology_on = (case.channel.periodic and case.flow.kind == "double_couette"
+                            and case.shear_rate > 0.0)
         # closed channel, a deformable particle the fluid takes as Dirichlet data
         self.flux_check = (
             ClosedChannelFlux(self._velocity_scale())
@@ -276,7 +279,34 @@ class Simulation:
                             for k in range(len(self.particles))],
             length=[p.length for p in self.case.particles],
             dt=self.dt_prev or 0.0,
+            rheology=self._rheology(loads, rows) if self.rheology_on else None,
         )
+
+    def _rheology(self, loads: FluidLoads, rows: list[ParticleRow]) -> rheology.RheologyRecord:
+        """The suspension's rheology at t_n (:mod:`fsi.simulation.rheology`), from the
+        solution :meth:`solve_actual` left in the fluid."""
+        case = self.case
+        mu = case.flow.viscosity
+        S = [rheology.stresslet(self.loops_now[k], loads.forces[k], p.center,
+                                self._dirichlet(k), mu) for k, p in enumerate(self.particles)]
+        contacts, gap = self._gaps()
+        return rheology.measure(self.t, case.shear_rate, mu,
+                                case.channel.length * case.channel.height,
+                                self.fluid.wall_shear(), S, [r.angle for r in rows],
+                                contacts, gap)
+
+    def _gaps(self) -> tuple[int, float]:
+        """The pairs closer than the contact range (or 3 mesh.size_near without
+        contact), and the smallest gap between two particles over their mean length
+        (nan when no two are within two lengths of each other)."""
+        lengths = [p.length for p in self.case.particles]
+        reach = 2.0 * max(lengths)
+        rng = self.contact.law.range if self.contact is not None else 3.0 * self.case.mesh.size_near
+        period = self.case.channel.length if self.case.channel.periodic else None
+        pairs = [c for c in contact.touches(self.loops_now, 0.5 * self.case.channel.height,
+                                            reach, period) if c.b >= 0]
+        gaps = [c.g / (0.5 * (lengths[c.a] + lengths[c.b])) for c in pairs]
+        return sum(c.g < rng for c in pairs), min(gaps) if gaps else float("nan")
 
     def output_interval(self) -> float:
         """The field output times' spacing (:meth:`TimeStepper.output_interval`)."""

@@ -1,0 +1,108 @@
+"""A sheared suspension's rheology, measured each step (rheology.csv) and averaged.
+
+In the periodic double Couette channel (walls at y = +-h moving at +-V, shear rate
+G = V / h, period L, area A = 2 h L) the x-average of sigma_xy is the same on every
+line y = const, so the mean shear stress the walls feel is the suspension's:
+
+    tau_wall = mu G + (1 / A) sum_k S_k,xy
+
+with S_k the stresslet of particle k: the first moment of the traction t the fluid
+exerts on it, sum_i (x_i - c) (x) F_i of its nodal forces (symmetric part), less
+mu int (u (x) n + n (x) u) ds over its boundary (zero for a rigid one; for a deformable
+one the part of its volume-averaged stress that is its own strain rate times mu;
+Batchelor 1970, J. Fluid Mech. 41, 545-570, in 2D). The relative viscosity is read
+off both sides: the walls' (top, bottom and their mean) and the stresslets'. Their
+agreement is a check of the solution (:data:`COLUMNS`). N1 is the stresslets'
+(S_xx - S_yy) / A over mu G; the orientation tensor a = <p (x) p> of the particles'
+axes p = (cos angle, sin angle).
+
+:func:`averages` gives time averages past a transient with the standard error of
+batch means.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsi.fluid.interface import loop_normals
+
+
+@dataclass(frozen=True)
+class RheologyRecord:
+    """One step's rheology (SI; viscosities relative to the fluid's)."""
+
+    time: float
+    strain: float
+    relative_viscosity: float
+    relative_viscosity_top: float
+    relative_viscosity_bottom: float
+    relative_viscosity_stresslet: float
+    normal_stress_difference: float
+    a_xx: float
+    a_xy: float
+    contacts: int
+    min_gap: float
+
+
+def stresslet(loop: np.ndarray, forces: np.ndarray, center: np.ndarray,
+              velocity: np.ndarray, viscosity: float) -> np.ndarray:
+    """S (2, 2) of one particle: sym sum_i (x_i - c) (x) F_i (F_i the fluid's nodal
+    forces on the loop points x_i) minus mu sum_i (u_i (x) g_i + g_i (x) u_i), g_i the
+    nodal normals int phi_i n ds (so the sum is int u (x) n ds of the quadratic loop)."""
+    first = (loop - center).T @ forces
+    flow = velocity.T @ loop_normals(loop)  # int u (x) n ds
+    return 0.5 * (first + first.T) - viscosity * (flow + flow.T)
+
+
+def orientation(angles: Sequence[float]) -> np.ndarray:
+    """a = <p (x) p>, p = (cos angle, sin angle)."""
+    p = np.column_stack([np.cos(angles), np.sin(angles)])
+    return p.T @ p / max(len(p), 1)
+
+
+def measure(time: float, shear_rate: float, viscosity: float, area: float,
+            wall_shear: tuple[float, float], stresslets: Sequence[np.ndarray],
+            angles: Sequence[float], contacts: int, min_gap: float) -> RheologyRecord:
+    """The step's :class:`RheologyRecord` from the walls' mean shear stresses
+    (top, bottom) [Pa], the particles' stresslets [N] (per unit depth: N m / m), the
+    particles' angles, the pairs in contact and the smallest gap over diameter."""
+    scale = viscosity * shear_rate
+    total = np.sum(stresslets, axis=0) if len(stresslets) else np.zeros((2, 2))
+    a = orientation(angles)
+    top, bottom = (w / scale for w in wall_shear)
+    return RheologyRecord(
+        time=time, strain=shear_rate * time, relative_viscosity=0.5 * (top + bottom),
+        relative_viscosity_top=top, relative_viscosity_bottom=bottom,
+        relative_viscosity_stresslet=1.0 + float(total[0, 1]) / (area * scale),
+        normal_stress_difference=float(total[0, 0] - total[1, 1]) / (area * scale),
+        a_xx=float(a[0, 0]), a_xy=float(a[0, 1]), contacts=contacts, min_gap=min_gap)
+
+
+@dataclass(frozen=True)
+class Average:
+    """A time average and its standard error (batch means), past ``since``."""
+
+    mean: float
+    error: float
+    since: float  # the strain the average starts at
+    batches: int
+
+
+def averages(strain: np.ndarray, values: np.ndarray, transient: float = 0.2,
+             batches: int = 10) -> Average:
+    """The mean of ``values`` past the first ``transient`` of the strain range and its
+    standard error from ``batches`` batch means (the spread of the batches' means over
+    sqrt(batches - 1): correlated samples counted as the batches they make). Fewer than
+    ``batches`` samples: one sample a batch."""
+    strain, values = np.asarray(strain, float), np.asarray(values, float)
+    since = float(strain[0] + transient * (strain[-1] - strain[0])) if len(strain) else 0.0
+    keep = values[strain >= since]
+    if len(keep) == 0:
+        return Average(float("nan"), float("nan"), since, 0)
+    b = min(batches, len(keep))
+    means = np.array([chunk.mean() for chunk in np.array_split(keep, b)])
+    error = float(means.std(ddof=1) / np.sqrt(b)) if b > 1 else float("nan")
+    return Average(float(keep.mean()), error, since, b)
