@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fsi.io.statistics import averages
 from fsi.io.timeseries import read_timeseries
-from fsi.simulation.rheology import averages, orientation, stresslet
+from fsi.simulation.rheology import orientation, stresslet
 
 from conftest import QUIET_OUTPUT, load_case, run_to_end
 

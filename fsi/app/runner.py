@@ -21,6 +21,8 @@ import numpy as np
 from fsi.config.case import Case, with_mesh_sizes
 from fsi.io.output import ResultWriter, versions
 from fsi.io.progress import Progress, StepWatch
+from fsi.io.statistics import averages
+from fsi.io.timeseries import read_timeseries
 from fsi.runtime.guard import Guard
 from fsi.simulation import checkpoint
 from fsi.simulation.record import StepRecord
@@ -316,6 +318,8 @@ class CaseRun:
                      f"continue with fsi run ... --resume)")
         if done:
             self.say(f"done: {done}")
+        if (line := rheology_summary(self.outdir)) is not None:
+            self.say(line)
         if self.case.output.figures and self.comm.rank == 0:
             from fsi.io import plots
 
@@ -324,6 +328,27 @@ class CaseRun:
             except Exception as err:  # a figure must never lose the results
                 print(f"fsi: figures failed: {err}", file=sys.stderr)
         self.comm.barrier()
+
+
+def rheology_summary(outdir: Path) -> str | None:
+    """The run's rheology past the transient (:func:`fsi.io.statistics.averages`, the
+    first 20 % of the strain left out), or None without rheology.csv."""
+    path = outdir / "rheology.csv"
+    if not path.is_file():
+        return None
+    r = read_timeseries(path)
+    if not r or len(r["strain"]) < 2:
+        return None
+    parts = []
+    for key, label in (("relative_viscosity", "relative viscosity (walls)"),
+                       ("relative_viscosity_stresslet", "(stresslets)"),
+                       ("normal_stress_difference", "N1 / (mu G)"),
+                       ("a_xx", "a_xx"), ("a_xy", "a_xy")):
+        avg = averages(r["strain"], r[key])
+        parts.append(f"{label} {avg.mean:.6g} +- {avg.error:.2g}")
+    since = averages(r["strain"], r["relative_viscosity"]).since
+    return (f"rheology from strain {since:.3g} to {r['strain'][-1]:.3g} (standard errors of "
+            "10 batch means): " + ", ".join(parts))
 
 
 def _coupling_notes(s: Simulation, dt: float) -> list[str]:

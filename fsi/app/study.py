@@ -50,6 +50,7 @@ import numpy as np
 
 from fsi.config.case import CaseError, apply_override, from_dict, parse_override, to_toml
 from fsi.io.progress import CaseBar
+from fsi.io.statistics import averages
 from fsi.io.study_results import read_summary
 from fsi.io.timeseries import half_turn_time, read_timeseries
 
@@ -57,7 +58,8 @@ MODES = ("product", "zip")
 STUDY_KEYS = ("base", "mode", "vary", "set")
 STATUSES = ("done", "failed", "stopped")
 METRICS = ("status", "steps", "end_time", "wall_s", "half_turn_time",
-           "mean_angular_velocity", "max_lateral_drift", "mean_coupling_iterations", "message")
+           "mean_angular_velocity", "max_lateral_drift", "mean_coupling_iterations",
+           "relative_viscosity", "relative_viscosity_error", "message")
 MARKER = "study-case.json"
 RUN_FILE = "run.json"
 LOG_FILE = "log.txt"
@@ -115,6 +117,8 @@ class CaseRow:
     mean_angular_velocity: float | None = None
     max_lateral_drift: float | None = None
     mean_coupling_iterations: float | None = None
+    relative_viscosity: float | None = None  # rheology.csv: past the transient
+    relative_viscosity_error: float | None = None  # its standard error (batch means)
     message: str = ""
 
     def as_dict(self) -> dict[str, Any]:
@@ -302,11 +306,13 @@ def _finite(x: float) -> float | None:
 def metrics(results: Path) -> dict[str, Any]:
     """Particle 0's summary from a results directory: steps and end time (of its rows),
     half-turn time,
-    mean angular velocity (net turn / time), max lateral drift |y - y0|, and the mean
-    strong-coupling iterations per step (None where there is nothing to say)."""
+    mean angular velocity (net turn / time), max lateral drift |y - y0|, the mean
+    strong-coupling iterations per step, and the relative viscosity past the transient
+    with its standard error (rheology.csv; None where there is nothing to say)."""
     out: dict[str, Any] = dict.fromkeys(
         ("steps", "end_time", "half_turn_time", "mean_angular_velocity",
-         "max_lateral_drift", "mean_coupling_iterations"))
+         "max_lateral_drift", "mean_coupling_iterations", "relative_viscosity",
+         "relative_viscosity_error"))
     ts_file = results / "timeseries.csv"
     ts = read_timeseries(ts_file) if ts_file.is_file() else {}
     if ts and len(ts["time"]):
@@ -323,6 +329,12 @@ def metrics(results: Path) -> dict[str, Any]:
         its = np.loadtxt(log, delimiter=",", skiprows=1, ndmin=2)
         if its.size:
             out["mean_coupling_iterations"] = float(its[:, 1].mean())
+    rheo = results / "rheology.csv"
+    r = read_timeseries(rheo) if rheo.is_file() else {}
+    if r and len(r["strain"]) > 1:
+        avg = averages(r["strain"], r["relative_viscosity"])
+        out["relative_viscosity"] = _finite(avg.mean)
+        out["relative_viscosity_error"] = _finite(avg.error)
     return out
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from fsi.io.statistics import averages
 from fsi.io.timeseries import half_turn_time, read_timeseries
 from fsi.physics import flows, theory
 
@@ -96,7 +97,7 @@ def draw(results: str | Path) -> list[Path]:
         ax.set_xlabel("time [s]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend()
+        _legend(ax, len(ids))
         out.append(_save(fig, figdir / fname))
     fig, ax = _figure((6.4, 3.2))
     for k in ids:
@@ -106,7 +107,7 @@ def draw(results: str | Path) -> list[Path]:
     ax.set_ylabel("y [mm]")
     ax.set_title("centroid trajectories")
     ax.grid(alpha=0.3)
-    ax.legend()
+    _legend(ax, len(ids))
     out.append(_save(fig, figdir / "trajectory.png"))
     if np.any(np.isfinite(ts["end_to_end_ratio"])) and "svk" in [
             p.get("model") for p in case["particles"]]:
@@ -120,8 +121,10 @@ def draw(results: str | Path) -> list[Path]:
         axes[1].set_xlabel("time [s]")
         for ax in axes:
             ax.grid(alpha=0.3)
-        axes[0].legend()
+        _legend(axes[0], len(ids))
         out.append(_save(fig, figdir / "deformation.png"))
+    if (d / "rheology.csv").is_file():
+        out.append(rheology_figure(d, figdir / "rheology.png"))
     snap = pressure_snapshot(d)
     if snap is not None:
         out.append(snap)
@@ -129,6 +132,37 @@ def draw(results: str | Path) -> list[Path]:
     if seq is not None:
         out.append(seq)
     return out
+
+
+def _legend(ax: Any, n: int) -> None:
+    """A legend of the particles, if there are few enough to tell apart."""
+    if n <= 8:
+        ax.legend()
+
+
+def rheology_figure(results: Path, path: Path) -> Path:
+    """Relative viscosity (walls, stresslets; the average past the transient with its
+    standard error) and the orientation tensor against the strain."""
+    r = read_timeseries(results / "rheology.csv")
+    fig, axes = _figure((6.4, 5.6), 2, sharex=True)
+    g = r["strain"]
+    axes[0].plot(g, r["relative_viscosity"], lw=1.5, label="walls")
+    axes[0].plot(g, r["relative_viscosity_stresslet"], lw=1, ls="--", label="stresslets")
+    avg = averages(g, r["relative_viscosity"])
+    if np.isfinite(avg.mean):
+        axes[0].axhspan(avg.mean - avg.error, avg.mean + avg.error, color="k", alpha=0.15,
+                        label=f"mean past strain {avg.since:.3g}: {avg.mean:.4f} "
+                              f"+- {avg.error:.1g}")
+    axes[0].set_ylabel("relative viscosity")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(g, r["a_xx"], lw=1.5, label="a_xx")
+    axes[1].plot(g, r["a_xy"], lw=1.5, label="a_xy")
+    axes[1].set_ylabel("orientation tensor")
+    axes[1].set_xlabel("strain")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
 
 
 def _fluid_grid(results: Path, step_name: str):

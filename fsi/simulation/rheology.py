@@ -16,8 +16,8 @@ agreement is a check of the solution (:data:`COLUMNS`). N1 is the stresslets'
 (S_xx - S_yy) / A over mu G; the orientation tensor a = <p (x) p> of the particles'
 axes p = (cos angle, sin angle).
 
-:func:`averages` gives time averages past a transient with the standard error of
-batch means.
+:func:`fsi.io.statistics.averages` gives time averages past a transient with the
+standard error of batch means.
 """
 
 from __future__ import annotations
@@ -79,30 +79,3 @@ def measure(time: float, shear_rate: float, viscosity: float, area: float,
         relative_viscosity_stresslet=1.0 + float(total[0, 1]) / (area * scale),
         normal_stress_difference=float(total[0, 0] - total[1, 1]) / (area * scale),
         a_xx=float(a[0, 0]), a_xy=float(a[0, 1]), contacts=contacts, min_gap=min_gap)
-
-
-@dataclass(frozen=True)
-class Average:
-    """A time average and its standard error (batch means), past ``since``."""
-
-    mean: float
-    error: float
-    since: float  # the strain the average starts at
-    batches: int
-
-
-def averages(strain: np.ndarray, values: np.ndarray, transient: float = 0.2,
-             batches: int = 10) -> Average:
-    """The mean of ``values`` past the first ``transient`` of the strain range and its
-    standard error from ``batches`` batch means (the spread of the batches' means over
-    sqrt(batches - 1): correlated samples counted as the batches they make). Fewer than
-    ``batches`` samples: one sample a batch."""
-    strain, values = np.asarray(strain, float), np.asarray(values, float)
-    since = float(strain[0] + transient * (strain[-1] - strain[0])) if len(strain) else 0.0
-    keep = values[strain >= since]
-    if len(keep) == 0:
-        return Average(float("nan"), float("nan"), since, 0)
-    b = min(batches, len(keep))
-    means = np.array([chunk.mean() for chunk in np.array_split(keep, b)])
-    error = float(means.std(ddof=1) / np.sqrt(b)) if b > 1 else float("nan")
-    return Average(float(keep.mean()), error, since, b)
