@@ -104,3 +104,30 @@ def test_orientation_and_batch_means():
     assert avg.mean == pytest.approx(1.2, abs=3 * avg.error)
     # white noise: the batch means' error is sigma / sqrt(samples)
     assert avg.error == pytest.approx(0.01 / np.sqrt(1601), rel=0.6)
+
+
+def test_walls_equal_stresslets_plus_contacts_in_a_collision(tmp_path: Path):
+    """Two 4 mm disks colliding in the periodic channel (the bounded collision of
+    tests/test_contact.py made periodic): while the repulsive force holds them, their
+    net hydrodynamic force and torque carry the contacts' share of the stress
+    (up to 0.063 of mu G), and the walls' viscosity equals stresslets + contacts to
+    round-off (the discrete momentum equations under the shear test function (y, 0)),
+    to 9.5e-10 here."""
+    from test_contact import couette
+
+    text = couette(tmp_path, "repulsive", 0.004, 0.001, 40.0).replace(
+        "height = 0.02\n", "height = 0.02\nperiodic = true\n")
+    assert "periodic = true" in text
+    out = tmp_path / "out"
+    run_to_end(load_case(tmp_path, text), out)
+    r = read_timeseries(out / "rheology.csv")
+    later = r["time"] > 0.0  # at t = 0 the disks are held still
+    balance = (r["relative_viscosity"] - r["relative_viscosity_stresslet"]
+               - r["relative_viscosity_contact"])[later]
+    touching = r["contacts"][later] > 0
+    assert touching.any()
+    share = np.abs(r["relative_viscosity_contact"][later])
+    print("contact share max", share.max(), "balance", np.abs(balance).max())
+    assert share[touching].max() > 1e-3
+    assert np.abs(balance).max() < 1e-8
+    assert np.all(r["min_gap"][later] > 0.0)

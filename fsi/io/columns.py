@@ -124,6 +124,10 @@ RHEOLOGY: tuple[Column[RheologyRecord], ...] = (
     Column("relative_viscosity_stresslet", "1",
            "1 + the particles' stresslets' xy sum / (channel area x mu x shear rate)",
            lambda r, k: r.relative_viscosity_stresslet),
+    Column("relative_viscosity_contact", "1",
+           "the contact force's share: the particles' net hydrodynamic force and torque, "
+           "sum c_y fx - T/2, over area x mu x shear rate; walls = stresslets + contacts",
+           lambda r, k: r.relative_viscosity_contact),
     Column("normal_stress_difference", "1",
            "N1 from the stresslets, (S_xx - S_yy) / area, over mu x shear rate",
            lambda r, k: r.normal_stress_difference),

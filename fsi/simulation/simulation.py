@@ -290,10 +290,12 @@ class Simulation:
         S = [rheology.stresslet(self.loops_now[k], loads.forces[k], p.center,
                                 self._dirichlet(k), mu) for k, p in enumerate(self.particles)]
         contacts, gap = self._gaps()
+        moments = [rheology.net_moment(p.center, self._wrench(loads.forces[k], k))
+                   for k, p in enumerate(self.particles)]
         return rheology.measure(self.t, case.shear_rate, mu,
                                 case.channel.length * case.channel.height,
                                 self.fluid.wall_shear(), S, [r.angle for r in rows],
-                                contacts, gap)
+                                contacts, gap, moments)
 
     def _gaps(self) -> tuple[int, float]:
         """The pairs closer than the contact range (or 3 mesh.size_near without
