@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import py_compile
+import re
 import tomllib
 from pathlib import Path
 
@@ -133,3 +134,13 @@ def test_coupling_stability_demo(tmp_path: Path):
     assert limit["measured_low"] >= est * (1 - 1e-9)  # stable at the printed 3 m/R
     assert limit["measured_high"] <= np.sqrt(2) * est * (1 + 1e-9)
     assert (out / "coupling_stability_alpha.png").is_file()
+
+
+def test_dilute_suspension_demo(tmp_path: Path):
+    """demos/suspension/dilute.py coarse (a/h = 0.1 and 0.05, two steps each, ~5 s):
+    [eta] 2.0397 and 2.0102, extrapolated to 2.0004 (2 within 2 %: the notebook's own
+    assert; here to the measured digits)."""
+    out = run_demo("suspension/dilute.py", tmp_path)
+    m = re.search(r"extrapolated to a/h = 0: \[eta\] = ([0-9.]+)", out)
+    assert m is not None, out
+    assert float(m.group(1)) == pytest.approx(2.0004, abs=5e-4)
