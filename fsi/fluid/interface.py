@@ -60,6 +60,37 @@ class InterfaceDofs:
                 f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
         return cls(dofs, point, owned, len(loop))
 
+    @staticmethod
+    def find_all(comm: MPI.Comm, loops: list[np.ndarray], vel_dofs: list[np.ndarray],
+                 vel_xy: list[np.ndarray], n_owned: int) -> list[InterfaceDofs]:
+        """Every particle's :meth:`find`, from one search against all loops at once."""
+        if not loops:
+            return []
+        sizes = [len(lp) for lp in loops]
+        ref = np.concatenate(loops)
+        owner = np.repeat(np.arange(len(loops)), sizes)
+        start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        found: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in loops]
+        for c in range(2):
+            iq, ir = match_points(vel_xy[c], ref)
+            which = owner[ir]
+            order = np.argsort(which, kind="stable")
+            bounds = np.searchsorted(which[order], np.arange(len(loops) + 1))
+            for k in range(len(loops)):
+                sel = order[bounds[k]:bounds[k + 1]]
+                found[k].append((vel_dofs[c][iq[sel]], ir[sel] - start[k]))
+        out = []
+        for k, loop in enumerate(loops):
+            dofs = [d for d, _ in found[k]]
+            point = [p for _, p in found[k]]
+            owned = [d < n_owned for d in dofs]
+            n_found = comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
+            if n_found != len(loop):
+                raise SolverError(f"particle {k}: {n_found} fluid interface nodes for "
+                                  f"{len(loop)} loop points")
+            out.append(InterfaceDofs(dofs, point, owned, len(loop)))
+        return out
+
     def gather(self, comm: MPI.Comm, arr: np.ndarray) -> np.ndarray:
         """Values of an owned dof array at the loop points (n, 2), summed over ranks
         (every interface dof is owned by one rank)."""
@@ -129,3 +160,31 @@ def loop_length(points: np.ndarray) -> float:
     """Length [m] of the closed loop of quadratic edges through ``points``."""
     return sum(w * float(np.linalg.norm(dx, axis=1).sum())
                for w, dx, _ in _edges(points, points))
+
+
+class InterfaceGather:
+    """Every particle's owned interface dofs at once: the values of many owned dof
+    arrays (columns) at all loop points, in one reduction (:meth:`InterfaceDofs.gather`
+    for all particles and columns)."""
+
+    def __init__(self, interfaces: list[InterfaceDofs]) -> None:
+        sizes = [itf.n_points for itf in interfaces]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.rows = [np.concatenate([itf.dofs[c][itf.owned[c]] for itf in interfaces])
+                     if interfaces else np.zeros(0, int) for c in range(2)]
+        self.pos = [np.concatenate([o + itf.point[c][itf.owned[c]]
+                                    for o, itf in zip(self.offsets, interfaces, strict=False)])
+                    if interfaces else np.zeros(0, int) for c in range(2)]
+
+    def columns(self, comm: MPI.Comm, arr: np.ndarray) -> list[list[np.ndarray]]:
+        """``arr`` (owned dofs, m columns) -> per column, per particle, (n_k, 2), summed
+        over ranks (every interface dof is owned by one rank)."""
+        m = arr.shape[1]
+        v = np.zeros((int(self.offsets[-1]), 2, m))
+        for c in range(2):
+            v[self.pos[c], c, :] = arr[self.rows[c], :]
+        if comm.size > 1:
+            comm.Allreduce(MPI.IN_PLACE, v, op=MPI.SUM)
+        return [[np.ascontiguousarray(v[a:b, :, j])
+                 for a, b in zip(self.offsets[:-1], self.offsets[1:], strict=True)]
+                for j in range(m)]

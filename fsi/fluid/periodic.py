@@ -106,13 +106,21 @@ class PeriodicPairs:
         self._x = Q.createVecLeft()
 
     def reduce_matrix(self, K: PETSc.Mat) -> PETSc.Mat:
-        """Q^T K Q with ones on the slaves' diagonal."""
+        """Q^T K Q with ones on the slaves' diagonal (added as a diagonal matrix: PETSc
+        merges the patterns at once, where inserting entries one by one reallocates)."""
         Kr = K.PtAP(self.Q)
-        Kr.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, False)  # type: ignore[arg-type]  # stubs: options are int
+        n_owned, n_global = Kr.getLocalSize()[0], Kr.getSize()[0]
         start = Kr.getOwnershipRange()[0]
-        for s in self.slaves:
-            Kr.setValue(start + int(s), start + int(s), 1.0)
-        Kr.assemble()
+        indptr = np.zeros(n_owned + 1, dtype=PETSc.IntType)
+        indptr[self.slaves + 1] = 1
+        indptr = np.cumsum(indptr).astype(PETSc.IntType)
+        cols = (start + np.sort(self.slaves)).astype(PETSc.IntType)
+        D = PETSc.Mat().createAIJ(((n_owned, n_global), (n_owned, n_global)),
+                                  csr=(indptr, cols, np.ones(len(cols))),  # type: ignore[arg-type]  # stubs: sequences
+                                  comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        D.assemble()
+        Kr.axpy(1.0, D, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)  # type: ignore[arg-type]  # stubs: int
+        D.destroy()
         return Kr
 
     def reduce(self, b: PETSc.Vec, out: PETSc.Vec) -> None:

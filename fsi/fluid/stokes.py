@@ -26,7 +26,7 @@ import ufl
 from dolfinx.fem import IntegralType
 from petsc4py import PETSc
 
-from fsi.fluid.interface import InterfaceDofs, edge_pattern
+from fsi.fluid.interface import InterfaceDofs, InterfaceGather, edge_pattern
 from fsi.fluid.periodic import PeriodicField, PeriodicPairs
 from fsi.mesh import remesh
 from fsi.physics.flows import BackgroundFlow
@@ -232,9 +232,16 @@ class StokesSolver:
             fields.append(PeriodicField(p_dofs, p_xy[first], walls=False,
                                         jump=-drop))
             self.pairs = PeriodicPairs(self.comm, imap, fields, x0, x1, h, tol)
-        self.interfaces = [InterfaceDofs.find(self.comm, k, loop, self.vel_dofs, self.vel_xy,
-                                             self.n_owned)
-                           for k, loop in enumerate(loops)]
+        self.interfaces = InterfaceDofs.find_all(self.comm, loops, self.vel_dofs,
+                                                 self.vel_xy, self.n_owned)
+        self._gather = InterfaceGather(self.interfaces)
+        # every local interface dof and its place in the concatenated loops (_rhs)
+        offsets = self._gather.offsets
+        self._all_dofs = [np.concatenate([itf.dofs[c] for itf in self.interfaces])
+                          if self.interfaces else np.zeros(0, np.int32) for c in range(2)]
+        self._all_pos = [np.concatenate([o + itf.point[c] for o, itf in
+                                         zip(offsets, self.interfaces, strict=False)])
+                         if self.interfaces else np.zeros(0, np.int64) for c in range(2)]
         self._wall_bc = np.concatenate(wall_dofs).astype(np.int32)
         self._pin = pin
         self.ksp_free: PETSc.KSP | None = None
@@ -299,11 +306,13 @@ class StokesSolver:
             g[:] = self.g_wall.x.array
         else:
             g[:] = 0.0
-        for k, (itf, vel) in enumerate(zip(self.interfaces, velocities, strict=True)):
-            if vel is None or k in forces:
-                continue
+        if self.interfaces:
+            assert len(velocities) == len(self.interfaces)
+            zero = [np.zeros((itf.n_points, 2)) for itf in self.interfaces]
+            v_all = np.concatenate([zero[k] if vel is None or k in forces else vel
+                                    for k, vel in enumerate(velocities)])
             for c in range(2):
-                g[itf.dofs[c]] = vel[itf.point[c], c]
+                g[self._all_dofs[c]] = v_all[self._all_pos[c], c]
         assert self.K is not None
         self.K.mult(self.g.x.petsc_vec, self.b)
         self.b.scale(-1.0)
@@ -357,10 +366,17 @@ class StokesSolver:
         if keep:
             self.kept = xarr
         xv = self.x.x.petsc_vec
-        out = []
+        assert self.K is not None
+        residual = np.empty_like(xarr)
         for j in range(len(problems)):
             xv.array[:] = xarr[:, j]
-            out.append(self.interface_forces(xv))
+            self.K.mult(xv, self.r)
+            if self.b_body is not None:
+                self.r.axpy(-1.0, self.b_body)
+            residual[:, j] = self.r.array_r
+        # consistent nodal forces on each particle: minus the momentum residual
+        residual *= -1.0
+        out = self._gather.columns(self.comm, residual)
         self.x.x.scatter_forward()
         self.timings.add("transfer", time.perf_counter() - t0)
         return out

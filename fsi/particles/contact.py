@@ -180,15 +180,14 @@ def touches(loops: Sequence[np.ndarray], half_height: float, reach: float,
     in x: pairs are also measured through them (the closest image of each pair)."""
     out: list[Touch] = []
     shifts = (0.0,) if period is None else (0.0, -period, period)
-    for k in range(len(loops)):
-        for j in range(k):
-            best: Touch | None = None
-            for sx in shifts:
-                c = closest(loops[j], loops[k] + (sx, 0.0) if sx else loops[k], reach)
-                if c is not None and (best is None or c.g < best.g):
-                    best = Touch(j, k, c.pa, c.pb, c.g, c.n, c.nodes_a, c.nodes_b, sx)
-            if best is not None:
-                out.append(best)
+    for j, k in _candidates(loops, reach, shifts):
+        best: Touch | None = None
+        for sx in shifts:
+            c = closest(loops[j], loops[k] + (sx, 0.0) if sx else loops[k], reach)
+            if c is not None and (best is None or c.g < best.g):
+                best = Touch(j, k, c.pa, c.pb, c.g, c.n, c.nodes_a, c.nodes_b, sx)
+        if best is not None:
+            out.append(best)
     for k, lp in enumerate(loops):
         top, bottom = int(np.argmax(lp[:, 1])), int(np.argmin(lp[:, 1]))
         for i, wall, sign in ((top, TOP, 1.0), (bottom, BOTTOM, -1.0)):
@@ -198,6 +197,26 @@ def touches(loops: Sequence[np.ndarray], half_height: float, reach: float,
                 out.append(Touch(k, wall, lp[i].copy(), pb, g, np.array([0.0, sign]),
                                  (i, i, 1.0, 0.0), None))
     return out
+
+
+def _candidates(loops: Sequence[np.ndarray], reach: float, shifts: Sequence[float]
+                ) -> list[tuple[int, int]]:
+    """The pairs (j < k, in order of k then j) whose bounding boxes (b's moved by one
+    of ``shifts`` in x) are closer than ``reach`` in x and in y: all others are out of
+    :func:`closest`'s reach. One array operation for all pairs."""
+    if len(loops) < 2:
+        return []
+    lo = np.array([lp.min(axis=0) for lp in loops])
+    hi = np.array([lp.max(axis=0) for lp in loops])
+    gy = np.maximum(lo[None, :, 1] - hi[:, None, 1], lo[:, None, 1] - hi[None, :, 1])
+    near = np.zeros((len(loops), len(loops)), bool)
+    for sx in shifts:  # [j, k]: j's box against k's moved by sx
+        gx = np.maximum(lo[None, :, 0] + sx - hi[:, None, 0],
+                        lo[:, None, 0] - hi[None, :, 0] - sx)
+        near |= (gx < reach) & (gy < reach)
+    j, k = np.nonzero(np.triu(near, 1))
+    order = np.lexsort((j, k))
+    return [(int(j[i]), int(k[i])) for i in order]
 
 
 def _moved(loop: np.ndarray, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
