@@ -13,6 +13,7 @@ nav:
   - Paper reproduction: paper-reproduction.md
   - Flexible fibre: flexible-fibre.md
   - Coupling stability: coupling-stability.md
+  - Suspensions: suspensions.md
   - Performance: performance.md
   - Verification: verification.md
   - API:

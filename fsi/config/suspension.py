@@ -71,6 +71,17 @@ def place(rng: np.random.Generator, shapes: Sequence[geometries.Shape],
     relaxation (Lubachevsky-Stillinger compression by growth): random moves (and turns,
     with ``turn``) each accepted when it keeps the gaps, the sizes raised whenever every
     gap allows. Raises :class:`PlacementError` when neither places them."""
+    # the particles grown by half the gap cannot cover more than a hexagonal packing
+    # of disks would (pi / sqrt(12)) of the channel
+    grown = sum(s.area() + 0.5 * min_gap * s.perimeter() + np.pi * (0.5 * min_gap) ** 2
+                for s in shapes)
+    room = length * 2.0 * half_height
+    if grown > np.pi / np.sqrt(12.0) * room:
+        raise PlacementError(
+            f"{len(shapes)} particles with half the gap of {min_gap:g} m around each would "
+            f"cover {100 * grown / room:.0f} % of the channel, more than any packing "
+            f"({100 * np.pi / np.sqrt(12.0):.1f} %): fewer particles, a lower area "
+            "fraction or a smaller suspension.min_gap")
     packing = _Packing(shapes, angles, length, half_height, min_gap, periodic)
     order = sorted(range(len(shapes)), key=lambda i: -shapes[i].area())
     placed = packing.sequential(rng, order, 1.0)
