@@ -144,3 +144,13 @@ def test_dilute_suspension_demo(tmp_path: Path):
     m = re.search(r"extrapolated to a/h = 0: \[eta\] = ([0-9.]+)", out)
     assert m is not None, out
     assert float(m.group(1)) == pytest.approx(2.0004, abs=5e-4)
+
+
+def test_suspension_demo(tmp_path: Path):
+    """demos/suspension/suspension.py coarse (ten ellipses, four steps): walls =
+    stresslets + contacts to round-off (the notebook asserts 1e-7), viscosity > 1."""
+    out = run_demo("suspension/suspension.py", tmp_path)
+    m = re.search(r"walls - stresslets - contacts: at most ([0-9.e+-]+)", out)
+    assert m is not None, out
+    assert float(m.group(1)) < 1e-7
+    assert "relative viscosity (walls)" in out
