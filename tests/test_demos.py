@@ -32,7 +32,13 @@ def test_there_are_demo_cases():
     assert len(CASES) >= 6
 
 
-@pytest.mark.parametrize("path", CASES, ids=[f"{p.parent.name}/{p.name}" for p in CASES])
+# the fifty-particle suspension's step (15 s) in make validate: make test < 10 min
+HEAVY = {"suspension/ellipses.toml"}
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(p, marks=pytest.mark.validate) if f"{p.parent.name}/{p.name}" in HEAVY else p
+    for p in CASES], ids=[f"{p.parent.name}/{p.name}" for p in CASES])
 def test_demo_case_runs_a_step(tmp_path: Path, path: Path):
     case = case_mod.load(path, ["output.figures=false", "output.progress=false"])
     dt = case.time.dt

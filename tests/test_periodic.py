@@ -179,19 +179,20 @@ def test_periodic_with_follow_is_refused(tmp_path: Path, capsys):
 
 
 def test_resume_through_the_periodic_ends_is_exact(tmp_path: Path):
-    """Run to 40 s (the circle moved into the window once), resume to 74 s: the same
-    time series, byte for byte, as one run (the window and the offsets checkpointed)."""
+    """Run to 40 s (the circle moved into the window once), resume to 76 s (dt 4 s):
+    the same time series, byte for byte, as one run (the window and the offsets
+    checkpointed)."""
     from fsi.app.cli import main
     from fsi.simulation import checkpoint
 
     f = tmp_path / "case.toml"
-    f.write_text(periodic_case(0.04, 2.0, 74.0))
+    f.write_text(periodic_case(0.04, 4.0, 76.0))
     assert main(["run", str(f), "-o", str(tmp_path / "one"), "--quiet"]) == 0
     assert main(["run", str(f), "-o", str(tmp_path / "two"), "--quiet",
                  "--set", "time.end=40.0"]) == 0
     saved = checkpoint.read(tmp_path / "two" / checkpoint.NAME)["simulation"]
     assert saved["offsets"] == [pytest.approx(0.04)]  # moved back by one period
-    assert main(["resume", str(tmp_path / "two"), "--quiet", "--set", "time.end=74.0"]) == 0
+    assert main(["resume", str(tmp_path / "two"), "--quiet", "--set", "time.end=76.0"]) == 0
     one = (tmp_path / "one" / "timeseries.csv").read_bytes()
     assert one == (tmp_path / "two" / "timeseries.csv").read_bytes()
 

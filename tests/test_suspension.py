@@ -179,3 +179,60 @@ def test_compression_places_what_sequential_addition_cannot():
                                   L, 0.5 * H, 1e-4, True)
     polys = [shape.placed(c, 0.0) for c in centers]
     assert smallest_gap(polys, L, 2e-4) >= 1e-4
+
+
+def test_unplaceable_suspension_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    from fsi.app.cli import main
+
+    text = (BASE.replace("PERIODIC", "true").replace("KINDS", "")
+            .replace("SUSPENSION", "area_fraction = 0.6\nmin_gap = 0.0003"))
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    assert main(["run", str(f), "-o", str(tmp_path / "r"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "suspension" in err and "of the channel" in err, err
+    assert not (tmp_path / "r" / "timeseries.csv").exists()
+
+
+ELLIPSES = Path(__file__).parents[1] / "demos" / "suspension" / "ellipses.toml"
+
+
+@pytest.mark.validate
+def test_thirty_ellipses_sheared_to_strain_ten(tmp_path: Path):
+    """demos/suspension/ellipses.toml with 30 particles (area fraction 0.1 of a 0.031 m
+    period) to strain 10: no stop, no overlap (min_gap > 0 in every row)."""
+    from mpi4py import MPI
+
+    from fsi.app.runner import run_case
+    from fsi.io.timeseries import read_timeseries
+
+    case = case_mod.load(ELLIPSES, ["suspension.area_fraction=0.0", "suspension.count=30",
+                                    "channel.length=0.0314", "time.end=66.7",
+                                    "output.every=0", "output.figures=false",
+                                    "output.progress=false"])
+    assert len(case.particles) == 30
+    summary = run_case(case, tmp_path / "out", MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is None, summary.stopped
+    r = read_timeseries(tmp_path / "out" / "rheology.csv")
+    assert r["strain"][-1] >= 10.0
+    gaps = r["min_gap"][np.isfinite(r["min_gap"])]
+    print("smallest gap / length", gaps.min(), "wall", summary.wall)
+    assert len(gaps) == len(r["min_gap"]) and gaps.min() > 0.0
+
+
+@pytest.mark.validate
+def test_resume_with_many_particles_is_exact(tmp_path: Path):
+    """Ten ellipses in the periodic channel: 6 steps, against 3 and a resume to 6: the
+    same timeseries.csv and rheology.csv, byte for byte."""
+    from fsi.app.cli import main
+
+    sets = ["--set", "suspension.area_fraction=0.0", "--set", "suspension.count=10",
+            "--set", "channel.length=0.012", "--set", "output.every=0",
+            "--set", "output.figures=false"]
+    assert main(["run", str(ELLIPSES), "-o", str(tmp_path / "one"), "--quiet", *sets,
+                 "--set", "time.end=6.0"]) == 0
+    assert main(["run", str(ELLIPSES), "-o", str(tmp_path / "two"), "--quiet", *sets,
+                 "--set", "time.end=3.0"]) == 0
+    assert main(["resume", str(tmp_path / "two"), "--quiet", "--set", "time.end=6.0"]) == 0
+    for name in ("timeseries.csv", "rheology.csv"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
