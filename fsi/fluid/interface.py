@@ -167,11 +167,16 @@ class InterfaceGather:
     arrays (columns) at all loop points, in one reduction (:meth:`InterfaceDofs.gather`
     for all particles and columns)."""
 
-    def __init__(self, interfaces: list[InterfaceDofs]) -> None:
+    def __init__(self, interfaces: list[InterfaceDofs], compact: np.ndarray | None = None
+                 ) -> None:
+        """``compact`` (sorted owned dofs): the arrays gathered from hold only these
+        rows, in this order."""
         sizes = [itf.n_points for itf in interfaces]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.rows = [np.concatenate([itf.dofs[c][itf.owned[c]] for itf in interfaces])
                      if interfaces else np.zeros(0, int) for c in range(2)]
+        if compact is not None:
+            self.rows = [np.searchsorted(compact, r) for r in self.rows]
         self.pos = [np.concatenate([o + itf.point[c][itf.owned[c]]
                                     for o, itf in zip(self.offsets, interfaces, strict=False)])
                     if interfaces else np.zeros(0, int) for c in range(2)]

@@ -235,6 +235,20 @@ class StokesSolver:
         self.interfaces = InterfaceDofs.find_all(self.comm, loops, self.vel_dofs,
                                                  self.vel_xy, self.n_owned)
         self._gather = InterfaceGather(self.interfaces)
+        # the matrix's rows at the owned interface dofs: the reactions there are all the
+        # solves' outputs need (K_I x, a small fraction of K x)
+        self._rows_I = np.unique(np.concatenate(self._gather.rows)).astype(np.int32)
+        start, end = K.getOwnershipRange()
+        is_rows = PETSc.IS().createGeneral(
+            (start + self._rows_I).astype(PETSc.IntType),
+            comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        is_cols = PETSc.IS().createStride(
+            end - start, start, 1, comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        self.K_I = K.createSubMatrix(is_rows, is_cols)
+        is_rows.destroy()
+        is_cols.destroy()
+        self._r_I = self.K_I.createVecLeft()
+        self._gather_I = InterfaceGather(self.interfaces, self._rows_I)
         # every local interface dof and its place in the concatenated loops (_rhs)
         offsets = self._gather.offsets
         self._all_dofs = [np.concatenate([itf.dofs[c] for itf in self.interfaces])
@@ -366,17 +380,17 @@ class StokesSolver:
         if keep:
             self.kept = xarr
         xv = self.x.x.petsc_vec
-        assert self.K is not None
-        residual = np.empty_like(xarr)
+        residual = np.empty((len(self._rows_I), len(problems)))
+        body = None if self.b_body is None else np.real(self.b_body.array_r[self._rows_I])
         for j in range(len(problems)):
             xv.array[:] = xarr[:, j]
-            self.K.mult(xv, self.r)
-            if self.b_body is not None:
-                self.r.axpy(-1.0, self.b_body)
-            residual[:, j] = self.r.array_r
+            self.K_I.mult(xv, self._r_I)
+            residual[:, j] = self._r_I.array_r
+            if body is not None:
+                residual[:, j] -= body
         # consistent nodal forces on each particle: minus the momentum residual
         residual *= -1.0
-        out = self._gather.columns(self.comm, residual)
+        out = self._gather_I.columns(self.comm, residual)
         self.x.x.scatter_forward()
         self.timings.add("transfer", time.perf_counter() - t0)
         return out
@@ -517,7 +531,7 @@ class StokesSolver:
                 self.K_red.destroy()
         self.K_red = None
         for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out",
-                     "b_red"):
+                     "b_red", "K_I", "_r_I"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()
