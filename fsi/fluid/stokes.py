@@ -245,9 +245,13 @@ class StokesSolver:
         is_cols = PETSc.IS().createStride(
             end - start, start, 1, comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
         self.K_I = K.createSubMatrix(is_rows, is_cols)
+        # and its columns there: a right-hand side with data on the interfaces alone (a
+        # rigid mode's) is -K_:I g_I, a small fraction of -K g
+        self.K_cols = K.createSubMatrix(is_cols, is_rows)
         is_rows.destroy()
         is_cols.destroy()
         self._r_I = self.K_I.createVecLeft()
+        self._g_I = self.K_cols.createVecRight()
         self._gather_I = InterfaceGather(self.interfaces, self._rows_I)
         # every local interface dof and its place in the concatenated loops (_rhs)
         offsets = self._gather.offsets
@@ -328,7 +332,11 @@ class StokesSolver:
             for c in range(2):
                 g[self._all_dofs[c]] = v_all[self._all_pos[c], c]
         assert self.K is not None
-        self.K.mult(self.g.x.petsc_vec, self.b)
+        if walls:
+            self.K.mult(self.g.x.petsc_vec, self.b)
+        else:  # g is zero off the interfaces
+            self._g_I.array[:] = g[self._rows_I]
+            self.K_cols.mult(self._g_I, self.b)
         self.b.scale(-1.0)
         if self.b_body is not None:
             self.b.axpy(1.0, self.b_body)
@@ -531,7 +539,7 @@ class StokesSolver:
                 self.K_red.destroy()
         self.K_red = None
         for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out",
-                     "b_red", "K_I", "_r_I"):
+                     "b_red", "K_I", "_r_I", "K_cols", "_g_I"):
             obj = getattr(self, name, None)
             if obj is not None:
                 obj.destroy()
