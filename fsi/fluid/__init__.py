@@ -1,6 +1,6 @@
 """Quasi-static Stokes flow on the current mesh (paper §3.1): P2-P1 Taylor-Hood, one MUMPS
 factorisation per mesh and many right-hand sides, and the loads it puts on each particle
-boundary."""
+boundary; a periodic channel's constraint on the assembled system."""
 
 from fsi.lazy import exports
 
@@ -11,6 +11,8 @@ _HOME = {
     "interface": "interface",
     "loop_flux": "interface",
     "loop_length": "interface",
+    "periodic": "periodic",
+    "PeriodicPairs": "periodic",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

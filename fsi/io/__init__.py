@@ -23,6 +23,8 @@ _HOME = {
     "read_summary": "study_results",
     "columns": "columns",
     "Column": "columns",
+    "statistics": "statistics",
+    "averages": "statistics",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

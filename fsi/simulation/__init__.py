@@ -1,5 +1,6 @@
 """The time loop of one case (paper Fig. 3.2): remesh, fluid, transfer, particles, output, one
-step after another; and the checkpoints a run continues from exactly."""
+step after another; the checkpoints a run continues from exactly; and a sheared
+suspension's rheology."""
 
 from fsi.lazy import exports
 
@@ -22,6 +23,8 @@ _HOME = {
     "SimulationState": "snapshot",
     "checkpoint": "checkpoint",
     "record": "record",
+    "rheology": "rheology",
+    "RheologyRecord": "rheology",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)
