@@ -59,7 +59,7 @@ STOPS = [0.01095, 0.005]
 
 COLUMNS = ["case", "status", "steps", "end_time", "wall_s", "half_turn_time",
            "mean_angular_velocity", "max_lateral_drift", "mean_coupling_iterations",
-           "message"]
+           "relative_viscosity", "relative_viscosity_error", "message"]
 
 
 def write_study(d: Path, body: str) -> Path:
