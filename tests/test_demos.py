@@ -142,6 +142,7 @@ def test_coupling_stability_demo(tmp_path: Path):
     assert (out / "coupling_stability_alpha.png").is_file()
 
 
+@pytest.mark.validate  # its numbers are tests/test_rheology.py's (make test < 10 minutes)
 def test_dilute_suspension_demo(tmp_path: Path):
     """demos/suspension/dilute.py coarse (a/h = 0.1 and 0.05, two steps each, ~5 s):
     [eta] 2.0397 and 2.0102, extrapolated to 2.0004 (2 within 2 %: the notebook's own

@@ -93,6 +93,7 @@ def _key(v: object) -> object:
         return v
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_shape_notebook(tmp_path: Path):
     """The aligned rectangle turns faster than the aligned ellipse: the coarse run's
     mean angular velocities over 0-3 s in the ratio 1.697 (the full run's half-turn
@@ -107,6 +108,7 @@ def test_shape_notebook(tmp_path: Path):
     near("shape", ratio)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_aspect_ratio_notebook(tmp_path: Path):
     """Aligned with the flow, the aspect-9 ellipse turns < half as fast as the aspect-3
     one (Jeffery: 10 times slower): over the coarse run's 0-3 s 8.30 times slower

@@ -106,6 +106,7 @@ def test_orientation_and_batch_means():
     assert avg.error == pytest.approx(0.01 / np.sqrt(1601), rel=0.6)
 
 
+@pytest.mark.validate  # (10 s: make test < 10 minutes; the suspension demo checks it too)
 def test_walls_equal_stresslets_plus_contacts_in_a_collision(tmp_path: Path):
     """Two 4 mm disks colliding in the periodic channel (the bounded collision of
     tests/test_contact.py made periodic): while the repulsive force holds them, their

@@ -51,7 +51,9 @@ MEASURED = {("motion", 1300.0): ((-2.630e-04, -6.031e-05), 2.12),
 
 
 @pytest.mark.parametrize("split, density", [
-    ("motion", 1300.0), ("motion", 1.3e7),
+    ("motion", 1300.0),
+    # long: make test stays under 10 minutes
+    pytest.param("motion", 1.3e7, marks=pytest.mark.validate),
     pytest.param("load", 1300.0, marks=pytest.mark.validate),
     pytest.param("load", 1.3e7, marks=pytest.mark.validate)])
 def test_strong_split_is_second_order_in_time(tmp_path: Path, split: str, density: float):

@@ -143,6 +143,7 @@ def test_too_dense_is_refused_at_once(tmp_path: Path):
     assert "suspension" in msg and "of the channel" in msg, msg
 
 
+@pytest.mark.validate  # (7 s: make test < 10 minutes)
 def test_jammed_is_refused_with_how_many_fit(tmp_path: Path):
     """A period of 0.004 m, 2h = 0.004 m, area fraction 0.55 with a 0.1 mm gap: room by
     area, but neither sequential addition nor the compression places them all."""
