@@ -169,6 +169,7 @@ def test_lateral_migration_notebook(tmp_path: Path):
         near("lateral_rate", rate, i)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_two_particles_notebook(tmp_path: Path):
     """Point symmetry of the two squares in double Couette flow: y1 + y2 stays at its
     initial 0 to 1e-3 of the side over the run (the notebook asserts it too); side by

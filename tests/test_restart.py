@@ -95,8 +95,9 @@ def wait_for_rows(proc: subprocess.Popen, d: Path, n: int, timeout: float = 300)
 
 
 @pytest.mark.parametrize("name", [
-    # long (soft), or also in tests/test_periodic.py (periodic): make test < 10 min
-    pytest.param(n, marks=pytest.mark.validate) if n in ("soft", "periodic") else n
+    # make test < 10 min: rigid here; the others in make validate (kill -9 below resumes
+    # the soft one, tests/test_periodic.py the periodic channel)
+    pytest.param(n, marks=pytest.mark.validate) if n != "rigid" else n
     for n in VARIANTS])
 def test_finished_run_extended_is_the_longer_run(tmp_path: Path, name: str):
     """Run to t = 1 s, then `fsi resume DIR --set time.end=2`: the same files as one
