@@ -137,8 +137,8 @@ def test_results_case_lists_every_particle_and_reruns_the_same(tmp_path: Path):
 def test_too_dense_is_refused_at_once(tmp_path: Path):
     """Area fraction 0.6 with a 0.3 mm gap: the grown particles would cover 104 % of
     the channel, refused before any placement."""
-    with pytest.raises(CaseError) as err:
-        load(tmp_path, "area_fraction = 0.6\nmin_gap = 0.0003")
+    with pytest.raises(CaseError) as err:  # (the mesh estimate let through)
+        load(tmp_path, "area_fraction = 0.6\nmin_gap = 0.0003\n[mesh]\nmax_elements = 9000000")
     msg = str(err.value)
     assert "suspension" in msg and "of the channel" in msg, msg
 
@@ -164,6 +164,24 @@ def test_count_and_fraction_together_are_refused(tmp_path: Path):
         load(tmp_path, "count = 5\narea_fraction = 0.1")
 
 
+def test_too_many_particles_or_too_large_a_mesh_is_refused_before_placing(tmp_path: Path):
+    """A channel a million times too long (a unit slip) gives millions of particles:
+    refused at once, as is a mesh over mesh.max_elements, before any placement."""
+    import time
+
+    t0 = time.perf_counter()
+    text = (BASE.replace("PERIODIC", "true").replace("KINDS", "")
+            .replace("SUSPENSION", "area_fraction = 0.1")
+            .replace("length = 0.04", "length = 40000.0"))
+    f = tmp_path / "case.toml"
+    f.write_text(text)
+    with pytest.raises(CaseError, match="more than 5000"):
+        case_mod.load(f)
+    with pytest.raises(CaseError, match="max_elements"):
+        load(tmp_path, "area_fraction = 0.5")
+    assert time.perf_counter() - t0 < 5.0
+
+
 def test_compression_places_what_sequential_addition_cannot():
     """Disks at area fraction 0.45 with a gap of 0.05 diameters: random sequential
     addition stops short (it jams near 0.55 of the gap-enlarged disks), the growth
@@ -186,7 +204,8 @@ def test_unplaceable_suspension_exits_2(tmp_path: Path, capsys: pytest.CaptureFi
     from fsi.app.cli import main
 
     text = (BASE.replace("PERIODIC", "true").replace("KINDS", "")
-            .replace("SUSPENSION", "area_fraction = 0.6\nmin_gap = 0.0003"))
+            .replace("SUSPENSION", "area_fraction = 0.6\nmin_gap = 0.0003\n[mesh]\n"
+                     "max_elements = 9000000"))
     f = tmp_path / "case.toml"
     f.write_text(text)
     assert main(["run", str(f), "-o", str(tmp_path / "r"), "--quiet"]) == 2

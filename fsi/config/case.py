@@ -128,11 +128,14 @@ class ParticleSpec:
         return geometries.make(self.shape, self.length, self.aspect_ratio)
 
 
+MAX_PARTICLES = 5000  # [suspension]'s most
+
+
 @dataclass
 class Suspension:
     count: int = option(
         0, help="place this many particles of the [[particles]] kinds (0: as listed)",
-        ge=0, le=5000,
+        ge=0, le=MAX_PARTICLES,
         doc="Random sequential addition: each particle at random positions until it keeps "
             "min_gap from the walls, the window's ends (not periodic) and every particle "
             "placed before it (larger ones first). The results' case.toml lists every "
@@ -421,6 +424,7 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
     shapes = [p.shape_object() for p in case.particles]  # built once: 5 ms each
     resolve_mesh(case, shapes)
     if placing:
+        _check_estimate(case, shapes)  # before the placement, which takes long for many
         _place_suspension(case, shapes)
     _check_case(case, shapes)
     _check_contact(case)
@@ -440,6 +444,10 @@ def _suspension_particles(case: Case) -> None:
     n = sus.count or suspension.count_for_fraction(
         sus.area_fraction, case.channel.length * case.channel.height,
         [k.shape_object() for k in kinds], fractions, sus.polydispersity)
+    if n > MAX_PARTICLES:
+        raise fail(src, "suspension.area_fraction", sus.area_fraction,
+                   f"gives {n} particles in this channel, more than {MAX_PARTICLES} "
+                   "(SI units: m)")
     which = [k for k, c in enumerate(suspension.kind_counts(n, fractions)) for _ in range(c)]
     rng.shuffle(which)
     factors = suspension.length_factors(rng, n, sus.polydispersity)
@@ -518,6 +526,20 @@ def _check_sizes(case: Case) -> None:
                        f"must be < channel.height = {ch.height:g} m (SI units: m)")
 
 
+def _check_estimate(case: Case, shapes: list[geometries.Shape]) -> None:
+    """The fluid mesh's estimated size within mesh.max_elements."""
+    m = case.mesh
+    est = layout.estimate_triangles(case.channel.length * case.channel.height,
+                                    [s.perimeter() for s in shapes],
+                                    m.size_near, m.size_far, m.refine_distance)
+    if est > m.max_elements:
+        raise fail(case.source, "mesh.size_near", m.size_near,
+                   f"the fluid mesh would have ~{est:.3g} triangles (size_near "
+                   f"{m.size_near:g} m, size_far {m.size_far:g} m, refine_distance "
+                   f"{m.refine_distance:g} m), over mesh.max_elements = {m.max_elements}: "
+                   "check the sizes (SI units: m), or raise mesh.max_elements")
+
+
 def _check_contact(case: Case) -> None:
     """contact.range > contact.min_gap, with the defaults of the keys left at 0."""
     c, h = case.contact, case.mesh.size_near
@@ -551,16 +573,7 @@ def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
                 f"short axis {p.length / p.aspect_ratio:g} m must be >= 2 mesh.size_near",
             )
         polys.append(shapes[i].placed(np.array(p.center), math.radians(p.angle)))
-    m = case.mesh
-    est = layout.estimate_triangles(case.channel.length * case.channel.height,
-                                    [s.perimeter() for s in shapes],
-                                    m.size_near, m.size_far, m.refine_distance)
-    if est > m.max_elements:
-        raise fail(src, "mesh.size_near", m.size_near,
-                   f"the fluid mesh would have ~{est:.3g} triangles (size_near "
-                   f"{m.size_near:g} m, size_far {m.size_far:g} m, refine_distance "
-                   f"{m.refine_distance:g} m), over mesh.max_elements = {m.max_elements}: "
-                   "check the sizes (SI units: m), or raise mesh.max_elements")
+    _check_estimate(case, shapes)
     # a particle's own placement first (in particle order), then pairs
     q = layout.first_placement_problem(polys, h, -half, half, gap, period)
     if q is None:
