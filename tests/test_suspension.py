@@ -14,15 +14,9 @@ from fsi.config import suspension
 from fsi.config.schema import CaseError
 from fsi.geometry import polygon
 
-BASE = """
-[flow]
-kind = "double_couette"
-viscosity = 17.0
-wall_speed = 0.0015
-[channel]
-length = 0.04
-height = 0.02
-periodic = PERIODIC
+from conftest import COUETTE_CHANNEL
+
+BASE = COUETTE_CHANNEL + """periodic = PERIODIC
 [[particles]]
 shape = "ellipse"
 length = 0.002

@@ -42,28 +42,11 @@ class InterfaceDofs:
     owned: list[np.ndarray]
     n_points: int
 
-    @classmethod
-    def find(cls, comm: MPI.Comm, k: int, loop: np.ndarray, vel_dofs: list[np.ndarray],
-             vel_xy: list[np.ndarray], n_owned: int) -> InterfaceDofs:
-        """Particle k's interface dofs: the velocity dofs (``vel_dofs[c]`` at
-        ``vel_xy[c]``) that sit on its loop points."""
-        dofs, point, owned = [], [], []
-        for c in range(2):
-            iq, ir = match_points(vel_xy[c], loop)
-            dofs_w = vel_dofs[c][iq]
-            dofs.append(dofs_w)
-            point.append(ir)
-            owned.append(dofs_w < n_owned)
-        n_found = comm.allreduce(len(np.unique(point[0][owned[0]])), MPI.SUM)
-        if n_found != len(loop):
-            raise SolverError(
-                f"particle {k}: {n_found} fluid interface nodes for {len(loop)} loop points")
-        return cls(dofs, point, owned, len(loop))
-
     @staticmethod
     def find_all(comm: MPI.Comm, loops: list[np.ndarray], vel_dofs: list[np.ndarray],
                  vel_xy: list[np.ndarray], n_owned: int) -> list[InterfaceDofs]:
-        """Every particle's :meth:`find`, from one search against all loops at once."""
+        """Every particle's interface dofs: the velocity dofs (``vel_dofs[c]`` at
+        ``vel_xy[c]``) that sit on its loop points, from one search against all loops."""
         if not loops:
             return []
         sizes = [len(lp) for lp in loops]

@@ -408,14 +408,6 @@ class StokesSolver:
         self.x.x.petsc_vec.array[:] = self.kept @ weights
         self.x.x.scatter_forward()
 
-    def interface_forces(self, xv: PETSc.Vec) -> list[np.ndarray]:
-        """Consistent nodal forces on each particle: minus the momentum residual K x."""
-        assert self.K is not None
-        self.K.mult(xv, self.r)
-        if self.b_body is not None:
-            self.r.axpy(-1.0, self.b_body)
-        return [itf.gather(self.comm, -self.r.array_r) for itf in self.interfaces]
-
     def wall_shear(self) -> tuple[float, float]:
         """The mean shear stress [Pa] the fluid of ``self.x`` puts on the top and the
         bottom wall, each in the direction of its own motion's pull (mu x shear rate
