@@ -19,7 +19,7 @@ from fsi.particles import contact
 from fsi.physics.flows import DoubleCouette, Poiseuille
 from fsi.simulation.domain import clearance, widest_gap
 
-from conftest import QUIET_OUTPUT, load_case, run_to_end
+from conftest import COUETTE_CHANNEL, QUIET_OUTPUT, load_case, run_to_end
 
 H, MU = 0.01, 17.0
 
@@ -65,15 +65,7 @@ def test_undisturbed_periodic_flow_is_exact(flow):
         st.close()
 
 
-PERIODIC = """
-[flow]
-kind = "double_couette"
-viscosity = 17.0
-wall_speed = 0.0015
-[channel]
-length = LENGTH
-height = 0.02
-periodic = true
+PERIODIC = COUETTE_CHANNEL.replace("length = 0.04", "length = LENGTH") + """periodic = true
 [[particles]]
 shape = "ellipse"
 length = 0.002

@@ -234,10 +234,11 @@ class StokesSolver:
             self.pairs = PeriodicPairs(self.comm, imap, fields, x0, x1, h, tol)
         self.interfaces = InterfaceDofs.find_all(self.comm, loops, self.vel_dofs,
                                                  self.vel_xy, self.n_owned)
-        self._gather = InterfaceGather(self.interfaces)
         # the matrix's rows at the owned interface dofs: the reactions there are all the
         # solves' outputs need (K_I x, a small fraction of K x)
-        self._rows_I = np.unique(np.concatenate(self._gather.rows)).astype(np.int32)
+        owned = [itf.dofs[c][itf.owned[c]] for itf in self.interfaces for c in range(2)]
+        self._rows_I = np.unique(np.concatenate(owned) if owned else
+                                 np.zeros(0, np.int32)).astype(np.int32)
         start, end = K.getOwnershipRange()
         is_rows = PETSc.IS().createGeneral(
             (start + self._rows_I).astype(PETSc.IntType),
@@ -254,7 +255,7 @@ class StokesSolver:
         self._g_I = self.K_cols.createVecRight()
         self._gather_I = InterfaceGather(self.interfaces, self._rows_I)
         # every local interface dof and its place in the concatenated loops (_rhs)
-        offsets = self._gather.offsets
+        offsets = self._gather_I.offsets
         self._all_dofs = [np.concatenate([itf.dofs[c] for itf in self.interfaces])
                           if self.interfaces else np.zeros(0, np.int32) for c in range(2)]
         self._all_pos = [np.concatenate([o + itf.point[c] for o, itf in
