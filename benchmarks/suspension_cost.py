@@ -8,7 +8,11 @@ demos/suspension/ellipses.toml), a few steps of 1 s after the first (whose one-o
 work is left out).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/suspension_cost.py [--counts 1 10 25 50 100]
-        [--steps 3]
+        [--steps 3] [--resistance solves schur]
+
+Each way of forming the rigid bodies' resistance (``solver.rigid_resistance``: one
+solve per unit mode, or the Schur complement of the factorisation) gets its table, and
+the last lines compare them at each N in this one run.
 
 A benchmark, not a test: the machine is shared, so read the ratios and exponents.
 """
@@ -30,7 +34,7 @@ PHASES = ("meshing", "mesh conversion", "assembly", "factorization", "solves", "
 AREA = np.pi / 4 * 0.002 * 0.002 / 3.0  # one ellipse [m^2]
 
 
-def case_for(n: int) -> case_mod.Case:
+def case_for(n: int, resistance: str) -> case_mod.Case:
     length = max(n * AREA / (0.1 * 0.01), 0.006)
     data = {
         "flow": {"kind": "double_couette", "viscosity": 17.0, "wall_speed": 0.00075},
@@ -41,12 +45,13 @@ def case_for(n: int) -> case_mod.Case:
         "time": {"dt": 1.0, "end": 100.0},
         "mesh": {"size_near": 0.00012},
         "output": {"every": 0, "figures": False, "progress": False},
+        "solver": {"rigid_resistance": resistance},
     }
     return case_mod.from_dict(data, f"<N = {n}>")
 
 
-def measure(n: int, steps: int) -> dict[str, float]:
-    case = case_for(n)
+def measure(n: int, steps: int, resistance: str) -> dict[str, float]:
+    case = case_for(n, resistance)
     sim = Simulation(case, MPI.COMM_WORLD)
     marks: list[tuple[float, dict[str, float]]] = []
 
@@ -67,13 +72,9 @@ def measure(n: int, steps: int) -> dict[str, float]:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 25, 50, 100])
-    ap.add_argument("--steps", type=int, default=3)
-    args = ap.parse_args()
-    rows = {n: measure(n, args.steps) for n in args.counts}
+def table(rows: dict[int, dict[str, float]], title: str) -> None:
     cols = ["step", *PHASES, "other"]
+    print(title)
     print("N      dofs  " + "  ".join(f"{c[:11]:>11}" for c in cols) + "   [s a step]")
     for n, r in rows.items():
         print(f"{n:<4} {int(r['dofs']):>7}  " + "  ".join(f"{r[c]:11.3f}" for c in cols))
@@ -88,6 +89,23 @@ def main() -> None:
         big = rows[fit[-1]]
         print(f"N = {fit[-1]}: solves / factorization = "
               f"{big['solves'] / big['factorization']:.2f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 25, 50, 100])
+    ap.add_argument("--steps", type=int, default=3)
+    ap.add_argument("--resistance", nargs="+", choices=("solves", "schur"),
+                    default=["solves", "schur"])
+    args = ap.parse_args()
+    runs = {how: {n: measure(n, args.steps, how) for n in args.counts}
+            for how in args.resistance}
+    for how, rows in runs.items():
+        table(rows, f"rigid_resistance = {how!r}")
+    if len(runs) == 2:
+        a, b = (runs[h] for h in args.resistance)
+        print(f"step, {args.resistance[1]} / {args.resistance[0]}: " + ", ".join(
+            f"N = {n}: {b[n]['step'] / a[n]['step']:.3f}" for n in args.counts))
 
 
 if __name__ == "__main__":

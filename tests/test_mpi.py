@@ -14,7 +14,7 @@ import pytest
 
 from fsi.io.output import read_timeseries
 
-from conftest import two_particles
+from conftest import COUETTE_CHANNEL, two_particles
 
 BIN = Path(sys.executable).parent
 MPIRUN = shutil.which("mpirun", path=str(BIN)) or shutil.which("mpirun")
@@ -71,6 +71,36 @@ def test_periodic_two_ranks_match_serial(tmp_path: Path):
     first = serial["particle"] == 0
     assert serial["x"][first][-1] > 0.02  # its centre crosses the first window's end
     compare(serial, parallel, "periodic")
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_suspension_two_ranks_match_serial(tmp_path: Path):
+    """Five rigid ellipses in the periodic channel: serially their resistance is the
+    factorisation's Schur complement (rigid_resistance = "auto"), on two ranks one
+    solve per unit mode; the time series agree to solver tolerance."""
+    text = COUETTE_CHANNEL + textwrap.dedent("""\
+        periodic = true
+        [[particles]]
+        shape = "ellipse"
+        length = 0.002
+        aspect_ratio = 3.0
+        model = "rigid"
+        [suspension]
+        count = 5
+        seed = 2
+        [time]
+        dt = 0.5
+        end = 2.0
+        [mesh]
+        size_near = 0.0003
+        [output]
+        every = 0
+        figures = false
+        """)
+    serial = run(tmp_path, "suspension", text, 1)
+    parallel = run(tmp_path, "suspension", text, 2)
+    assert len(serial["time"]) == len(parallel["time"]) == 5 * 5
+    compare(serial, parallel, "suspension")
 
 
 def compare(serial: dict[str, np.ndarray], other: dict[str, np.ndarray], what: str) -> None:

@@ -346,6 +346,13 @@ class Solver:
     stokes_free: dict[str, Scalar] = option(
         factory=dict, help="PETSc options of the free-interface Stokes factorisation",
         doc="Strong coupling, motion split; prefix `fsi_stokes_free_`")
+    rigid_resistance: str = option(
+        "auto", help="how the rigid bodies' resistance is formed",
+        choices=("auto", "solves", "schur"),
+        doc="solves: one Stokes solve per unit rigid mode (3 a body); schur: the Schur "
+            "complement of the one factorisation onto the bodies' velocities (one rank); "
+            "auto: schur on one rank from 4 rigid bodies, else solves. The two agree to "
+            "round-off (docs/verification.md)")
     svk: dict[str, Scalar] = option(
         factory=dict, help="PETSc options of every svk particle's solver",
         doc="Prefix `fsi_svk_K_` for particle K: SNES (Newton) options directly, `lu_...` "

@@ -28,6 +28,7 @@ from petsc4py import PETSc
 
 from fsi.fluid.interface import InterfaceDofs, InterfaceGather, edge_pattern
 from fsi.fluid.periodic import PeriodicField, PeriodicPairs
+from fsi.fluid.rigid_unknowns import RigidUnknowns
 from fsi.mesh import remesh
 from fsi.physics.flows import BackgroundFlow
 from fsi.runtime.linalg import mumps_lu, solve_columns
@@ -51,11 +52,20 @@ class StokesSolver:
         prefix: str = "fsi_stokes_",
         petsc_options: Mapping[str, OptionValue] | None = None,
         free_petsc_options: Mapping[str, OptionValue] | None = None,
+        rigid_resistance: str = "auto",
     ) -> None:
         """``body_force(x)`` (2, n) -> (2, n) is optional (manufactured solutions).
         PETSc options for its factorisations go under ``prefix`` (and ``prefix``
-        + "free_" for the free-interface one), e.g. -fsi_stokes_mat_mumps_icntl_7."""
+        + "free_" for the free-interface one), e.g. -fsi_stokes_mat_mumps_icntl_7.
+        ``rigid_resistance``: how the rigid bodies' resistance is formed, "solves" (one
+        solve per unit mode), "schur" (the Schur complement of the factorisation,
+        :mod:`fsi.fluid.rigid_unknowns`; one rank) or "auto" (:meth:`uses_schur`)."""
         self.comm = comm
+        if rigid_resistance not in ("auto", "solves", "schur"):
+            raise ValueError(f"rigid_resistance = {rigid_resistance!r}; allowed: auto, "
+                             "solves, schur")
+        self.rigid_resistance = rigid_resistance
+        self.rigid_u: RigidUnknowns | None = None
         self.flow = flow
         self.body_force = body_force
         self.timings = timings if timings is not None else Timings()
@@ -123,6 +133,22 @@ class StokesSolver:
         return {"ksp_type": "preonly", "pc_type": "cholesky" if symmetric else "lu",
                 "pc_factor_mat_solver_type": "mumps", "mat_mumps_icntl_7": 2}
 
+    # the rigid bodies from which the Schur complement costs less than the mode solves
+    # ("auto"; benchmarks/suspension_cost.py --resistance)
+    SCHUR_FROM = 4
+
+    def uses_schur(self, n_rigid: int) -> bool:
+        """Whether a mesh with ``n_rigid`` rigid bodies has their resistance from the
+        Schur complement: "schur", or "auto" on one rank from :attr:`SCHUR_FROM` bodies."""
+        if n_rigid == 0 or self.rigid_resistance == "solves":
+            return False
+        if self.rigid_resistance == "schur":
+            if self.comm.size > 1:
+                raise ValueError("rigid_resistance = 'schur' runs on one rank "
+                                 f"(this run has {self.comm.size})")
+            return True
+        return self.comm.size == 1 and n_rigid >= self.SCHUR_FROM
+
     def close(self) -> None:
         """Free this mesh's objects and the solver's PETSc options."""
         self.destroy()
@@ -133,6 +159,7 @@ class StokesSolver:
     def set_mesh(
         self, mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray], window: tuple[float, float],
         pressure_datum: float | None = None,
+        rigid: list[tuple[int, np.ndarray]] | None = None,
     ) -> None:
         """Bind the forms to a new mesh, assemble, eliminate BCs and factorise.
 
@@ -144,6 +171,9 @@ class StokesSolver:
         particles (gauge pressure relative to the undisturbed flow there).
         Boundary dofs are found from their coordinates (read off the P2 geometry,
         whose nodes are the velocity dofs), so no facet tags are needed.
+        ``rigid``: the rigid bodies, (loop index, centre) each; when their resistance
+        comes from the Schur complement (:meth:`uses_schur`) their velocities are
+        unknowns of the factorised system (:mod:`fsi.fluid.rigid_unknowns`).
         """
         t0 = time.perf_counter()
         self.destroy()
@@ -285,11 +315,20 @@ class StokesSolver:
             self.K_red = self.pairs.reduce_matrix(K)
             self.b_red = K.createVecLeft()
         rows = imap.local_to_global(self.bc_owned).astype(PETSc.IntType)
-        K_bc = self.K_red.duplicate(copy=True)
-        K_bc.zeroRowsColumns(rows, 1.0)
-        self.K_bc = K_bc
-        t3 = time.perf_counter()
-        self.ksp = mumps_lu(self.comm, K_bc, self.prefix, "Stokes")
+        rigid = rigid or []
+        self.rigid_idx = [k for k, _ in rigid]
+        if self.uses_schur(len(rigid)):
+            t3 = time.perf_counter()
+            self.rigid_u = RigidUnknowns(
+                self.comm, self.K_red, rows, [self.interfaces[k] for k, _ in rigid],
+                [loops[k] for k, _ in rigid], [c for _, c in rigid], self.prefix)
+            self.ksp = self.rigid_u.ksp
+        else:
+            K_bc = self.K_red.duplicate(copy=True)
+            K_bc.zeroRowsColumns(rows, 1.0)
+            self.K_bc = K_bc
+            t3 = time.perf_counter()
+            self.ksp = mumps_lu(self.comm, K_bc, self.prefix, "Stokes")
         t4 = time.perf_counter()
         self.x = dolfinx.fem.Function(W)
         self.D_form = dolfinx.fem.create_form(self.compiled_D, [], mesh, {},
@@ -311,7 +350,7 @@ class StokesSolver:
     # ------------------------------------------------------------------ solves
     def _rhs(self, velocities: list[np.ndarray | None], walls: bool, out: np.ndarray,
              forces: dict[int, np.ndarray] | None = None,
-             bc_owned: np.ndarray | None = None) -> None:
+             bc_owned: np.ndarray | None = None, v_rows: np.ndarray | None = None) -> None:
         """Right-hand side -K g (g on the Dirichlet dofs) into ``out`` (owned entries).
 
         ``forces`` {particle: (n, 2)}: particles whose interface is free (velocities
@@ -356,6 +395,9 @@ class StokesSolver:
             for c in range(2):
                 own = itf.owned[c]
                 arr[itf.dofs[c][own]] -= f[itf.point[c][own], c]
+        if v_rows is not None:
+            assert self.rigid_u is not None
+            v_rows[:] = self.rigid_u.wrench_rows(arr)
         bc = self.bc_owned if bc_owned is None else bc_owned
         arr[bc] = g[bc]
         out[:] = arr
@@ -370,18 +412,28 @@ class StokesSolver:
         return self.solve_many([(velocities, walls)])[0]
 
     def solve_many(
-        self, problems: list[tuple[list[np.ndarray | None], bool]], keep: bool = False
+        self, problems: list[tuple[list[np.ndarray | None], bool]], keep: bool = False,
+        targets: list[np.ndarray] | None = None,
     ) -> list[list[np.ndarray]]:
         """Several solves on the one factorisation, as one multi-right-hand-side solve.
 
         ``problems`` holds (velocities, walls) pairs as for :meth:`solve`; ``self.x``
         ends up holding the last solution. With ``keep`` the solutions are kept
         (``self.kept``, owned entries, one column per problem) for :meth:`combine`.
+        ``targets`` (Schur complement only, :meth:`uses_schur`): per problem, the rigid
+        bodies' velocities (3 each, in ``set_mesh``'s order) added to their loops'.
         """
         assert self.ksp is not None
-        xarr = solve_columns(self.comm, self.ksp, self.b, len(problems),
-                             lambda j, col: self._rhs(*problems[j], col), "Stokes solve",
-                             self.timings)
+        if self.rigid_u is not None:
+            xarr = self._solve_rigid(problems, targets)
+            if keep:
+                self._kept_problems = (problems, targets)
+        else:
+            if targets is not None:
+                raise ValueError("targets need the rigid bodies' Schur complement")
+            xarr = solve_columns(self.comm, self.ksp, self.b, len(problems),
+                                 lambda j, col: self._rhs(*problems[j], col),
+                                 "Stokes solve", self.timings)
         t0 = time.perf_counter()
         if self.pairs is not None:  # x = Q y + c
             for j, (_, walls) in enumerate(problems):
@@ -404,9 +456,55 @@ class StokesSolver:
         self.timings.add("transfer", time.perf_counter() - t0)
         return out
 
+    def _solve_rigid(self, problems: list[tuple[list[np.ndarray | None], bool]],
+                     targets: list[np.ndarray] | None) -> np.ndarray:
+        """The solves with the rigid bodies' velocities as unknowns: the force-free
+        bodies (V*), then the bodies moved to the targets (zero by default) by a second
+        multi-right-hand-side solve; (owned dofs, one column per problem)."""
+        ru = self.rigid_u
+        assert ru is not None and self.ksp is not None
+        n, p = ru.n, len(problems)
+
+        def free(j: int, col: np.ndarray) -> None:
+            self._rhs(*problems[j], col[:n], v_rows=col[n:])
+
+        z = solve_columns(self.comm, self.ksp, ru.vec, p, free, "Stokes solve", self.timings)
+        goal = (np.zeros((ru.m, p)) if targets is None
+                else np.column_stack(targets).reshape(ru.m, p))
+        self.v_free = z[n:].copy()
+        w = ru.target_rhs(self.v_free, goal)
+
+        def move(j: int, col: np.ndarray) -> None:
+            col[:] = 0.0
+            col[n:] = w[:, j]
+
+        z += solve_columns(self.comm, self.ksp, ru.vec, p, move, "Stokes solve",
+                           self.timings)
+        z[n:] = goal  # the bodies' velocities exactly (the solve's to round-off)
+        return ru.expand(z)
+
+    def resistance(self) -> tuple[np.ndarray, np.ndarray]:
+        """Schur complement only: the rigid bodies' wrench when held still, F0 (of the
+        first problem of the last :meth:`solve_many`), and their resistance A (F = F0 +
+        A V, 3 per body in ``set_mesh``'s order): F0 = S V*, A = -S."""
+        assert self.rigid_u is not None
+        S = self.rigid_u.S
+        return S @ self.v_free[:, 0], -S
+
     def combine(self, weights: np.ndarray) -> None:
-        """``self.x`` = sum of the kept solutions with these weights (Stokes is linear)."""
-        self.x.x.petsc_vec.array[:] = self.kept @ weights
+        """``self.x`` = sum of the kept solutions with these weights (Stokes is linear).
+        With the Schur complement the one kept problem is solved again with its rigid
+        bodies at ``weights[1:]``, unless those are the velocities it was solved at."""
+        if self.rigid_u is not None:
+            problems, targets = self._kept_problems
+            assert len(problems) == 1 and weights[0] == 1.0
+            v = np.asarray(weights[1:], dtype=float)
+            if targets is None or not np.array_equal(targets[0], v):
+                self.solve_many(problems, keep=True, targets=[v])
+                return
+            self.x.x.petsc_vec.array[:] = self.kept[:, 0]
+        else:
+            self.x.x.petsc_vec.array[:] = self.kept @ weights
         self.x.x.scatter_forward()
 
     def wall_shear(self) -> tuple[float, float]:
@@ -531,6 +629,10 @@ class StokesSolver:
             if self.K_red is not None:
                 self.K_red.destroy()
         self.K_red = None
+        if self.rigid_u is not None:
+            self.rigid_u.destroy()
+            self.rigid_u = None
+            self.ksp = None
         for name in ("ksp_free", "K_free", "ksp", "K", "K_bc", "b", "r", "b_body", "b_out",
                      "b_red", "K_I", "_r_I", "K_cols", "_g_I"):
             obj = getattr(self, name, None)

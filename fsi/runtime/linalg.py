@@ -3,6 +3,8 @@ right-hand sides in one solve."""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import time
 from collections.abc import Callable
 
@@ -38,6 +40,72 @@ def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
         ksp.destroy()
         raise SolverError(f"MUMPS factorisation ({what}) failed, INFOG(1) = {info}")
     return ksp
+
+
+def _petsc_library() -> ctypes.CDLL:
+    """The PETSc library petsc4py runs on (for the calls petsc4py does not wrap)."""
+    with open("/proc/self/maps") as maps:
+        for line in maps:
+            path = line.split()[-1]
+            if "/libpetsc.so" in path:
+                return ctypes.CDLL(path)
+    found = ctypes.util.find_library("petsc")
+    if found is None:
+        raise SolverError("the PETSc library is not loaded")
+    return ctypes.CDLL(found)
+
+
+def _petsc_call(err: int, what: str) -> None:
+    if err != 0:
+        raise SolverError(f"PETSc {what} failed, error code {err}")
+
+
+def mumps_schur(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str, schur: np.ndarray
+                ) -> tuple[PETSc.KSP, np.ndarray]:
+    """As :func:`mumps_lu`, with MUMPS also forming the Schur complement of ``A`` onto
+    the rows ``schur`` (ICNTL(19), one rank): the KSP, whose solves are of the whole
+    system (PETSc solves the Schur block with a dense factorisation of it), and the
+    Schur complement, dense (k, k)."""
+    lib = _petsc_library()
+    ksp = PETSc.KSP().create(comm)  # type: ignore[arg-type]  # petsc4py takes mpi4py comms
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType("mumps")
+    ksp.setFromOptions()
+    pc.setFactorSetUpSolverType()
+    F = pc.getFactorMatrix()
+    index = PETSc.IS().createGeneral(schur.astype(PETSc.IntType),  # type: ignore[arg-type]  # stubs: sequences
+                                     comm=PETSc.COMM_SELF)
+    try:
+        _petsc_call(lib.MatFactorSetSchurIS(ctypes.c_void_p(F.handle),
+                                            ctypes.c_void_p(index.handle)),
+                    "MatFactorSetSchurIS")
+        ksp.setUp()
+        info = F.getMumpsInfog(1)
+        if info < 0:
+            raise SolverError(f"MUMPS factorisation ({what}) failed, INFOG(1) = {info}")
+        S = ctypes.c_void_p()
+        status = ctypes.c_int()
+        _petsc_call(lib.MatFactorCreateSchurComplement(
+            ctypes.c_void_p(F.handle), ctypes.byref(S), ctypes.byref(status)),
+            "MatFactorCreateSchurComplement")
+        k = len(schur)
+        data = ctypes.POINTER(ctypes.c_double)()
+        _petsc_call(lib.MatDenseGetArrayRead(S, ctypes.byref(data)), "MatDenseGetArrayRead")
+        out = (np.ctypeslib.as_array(data, shape=(k * k,)).reshape(k, k, order="F").copy()
+               if k else np.zeros((0, 0)))
+        _petsc_call(lib.MatDenseRestoreArrayRead(S, ctypes.byref(data)),
+                    "MatDenseRestoreArrayRead")
+        _petsc_call(lib.MatDestroy(ctypes.byref(S)), "MatDestroy")
+    except SolverError:
+        ksp.destroy()
+        raise
+    finally:
+        index.destroy()
+    return ksp, out
 
 
 def check(ksp: PETSc.KSP, what: str) -> None:

@@ -1,7 +1,9 @@
 """The fluid's loads of a step on its mesh (paper Fig. 3.2, step 3): a solve with the
 walls moving, the rigid bodies held still (but for a surface velocity of their own) and
 the deformable particles at their nodes' velocity (F0), one solve per rigid mode (the
-resistance A), F_rigid(v) = F0 + A v; and each particle's fluid Dirichlet data."""
+resistance A), F_rigid(v) = F0 + A v, or, with many bodies, A from the factorisation's
+Schur complement (:mod:`fsi.fluid.rigid_unknowns`); and each particle's fluid Dirichlet
+data."""
 
 from __future__ import annotations
 
@@ -55,6 +57,13 @@ def fluid_loads(fluid: StokesSolver, particles: Sequence[Particle], rigid_idx: l
     """The solves on the fluid's current mesh (kept for the rigid velocities'
     combination): the nodal forces at the current velocities, the rigid bodies' F0, A."""
     vel = [held(p, lp) for p, lp in zip(particles, loops, strict=True)]
+    if getattr(fluid, "rigid_u", None) is not None:  # a StokesSolver (tests pass fakes)
+        # the resistance is the factorisation's Schur complement: one solve, the bodies
+        # moved to their velocities by a second (fsi.fluid.rigid_unknowns)
+        v = np.concatenate([particles[k].v for k in rigid_idx])  # type: ignore[attr-defined]
+        [forces] = fluid.solve_many([(vel, True)], keep=True, targets=[v])
+        F0_s, A_s = fluid.resistance()
+        return FluidLoads(forces, F0_s, A_s)
     problems = [(vel, True), *mode_problems(((i, particles[i]) for i in rigid_idx), loops)]
     results = fluid.solve_many(problems, keep=True)
     forces = results[0]

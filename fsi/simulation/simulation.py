@@ -122,7 +122,8 @@ class Simulation:
         options = case.solver  # the case's [solver] tables
         self.fluid = StokesSolver(comm, self.flow, self.timings,
                                   petsc_options=options.stokes,
-                                  free_petsc_options=options.stokes_free)
+                                  free_petsc_options=options.stokes_free,
+                                  rigid_resistance=options.rigid_resistance)
         self.particles = (models.make(case, self._solid_should_stop) if particles is None
                           else particles)
         self.rigid_idx = [k for k, p in enumerate(self.particles) if p.coupling == "rigid"]
@@ -216,7 +217,8 @@ class Simulation:
         # Poiseuille: undisturbed pressure zero at the particles' mean abscissa
         # (snapped like the geometry, so that round-off cannot change it)
         datum = float(self.domain.snap(np.mean([p.center[0] for p in self.particles])))
-        self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum)
+        self.fluid.set_mesh(mesh, loops, (x0, x1), pressure_datum=datum,
+                            rigid=[(k, self.particles[k].center) for k in self.rigid_idx])
         self.loops_now = loops
         loads = fluid_loads.fluid_loads(self.fluid, self.particles, self.rigid_idx, loops)
         if self.dt_stable is None and self.inertia_time == np.inf:  # not yet estimated
