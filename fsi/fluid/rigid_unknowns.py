@@ -59,31 +59,71 @@ class RigidUnknowns:
         self.R_rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
         self.R_cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
         self.R_vals = np.concatenate(vals) if vals else np.zeros(0)
-        # T = [I | R], row by row
-        per_row = np.bincount(self.R_rows, minlength=n) + 1
-        indptr = np.concatenate([[0], np.cumsum(per_row)]).astype(PETSc.IntType)
-        t_cols = np.empty(indptr[-1], dtype=PETSc.IntType)
-        t_vals = np.empty(indptr[-1])
-        t_cols[indptr[:-1]] = np.arange(n)
-        t_vals[indptr[:-1]] = 1.0
-        order = np.lexsort((self.R_cols, self.R_rows))
-        r_sorted = self.R_rows[order]
-        first = np.searchsorted(r_sorted, r_sorted, side="left")
-        slot = indptr[r_sorted] + 1 + (np.arange(len(order)) - first)
-        t_cols[slot] = n + self.R_cols[order]
-        t_vals[slot] = self.R_vals[order]
-        T = PETSc.Mat().createAIJ(((n, n), (n + self.m, n + self.m)),
-                                  csr=(indptr, t_cols, t_vals),  # type: ignore[arg-type]  # stubs: sequences
-                                  comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
-        T.assemble()
-        M = K.PtAP(T)
-        T.destroy()
+        M = self._augmented(comm, K)
         M.zeroRowsColumns(bc_rows.astype(PETSc.IntType), 1.0)  # type: ignore[arg-type]  # stubs: sequences
         self.M = M
         schur = np.arange(n, n + self.m, dtype=PETSc.IntType)
         self.ksp, self.S = mumps_schur(comm, M, prefix, "Stokes with the rigid bodies' "
                                        "velocities", schur)
         self.vec = M.createVecLeft()
+
+    def _augmented(self, comm: MPI.Comm, K: PETSc.Mat) -> PETSc.Mat:
+        """T^T K T, T = [I | R], as K bordered by R's rows and columns: K's rows and
+        columns at the bodies' dofs, times R, summed by PETSc's COO assembly, added
+        to K widened by m empty rows and columns (as PtAP gives it, at a third of
+        its cost)."""
+        n, m = self.n, self.m
+        dofs = np.unique(self.R_rows)
+        where = np.searchsorted(dofs, self.R_rows)  # each entry of R: its row in ``dofs``
+        rows_is = PETSc.IS().createGeneral(dofs.astype(PETSc.IntType),  # type: ignore[arg-type]  # stubs: sequences
+                                           comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+        all_is = PETSc.IS().createStride(n, 0, 1, comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+        K_rows = K.createSubMatrix(rows_is, all_is)
+        K_cols = K.createSubMatrix(all_is, rows_is)
+        K_colsT = K_cols.transpose()
+        rows_is.destroy()
+        all_is.destroy()
+
+        def expand(csr: tuple[np.ndarray, np.ndarray, np.ndarray]
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """(entry of R, column, value) of every nonzero of the rows ``where``."""
+            ia, ja, a = csr
+            lens = (ia[where + 1] - ia[where]).astype(np.int64)
+            e = np.repeat(np.arange(len(where)), lens)
+            k = np.repeat(ia[where].astype(np.int64) - np.cumsum(lens) + lens, lens)
+            k += np.arange(len(e))
+            return e, ja[k].astype(np.int64), a[k]
+
+        # rows of V: R^T K (row d of K times R's entry at d); columns: K R
+        e, col, a = expand(K_rows.getValuesCSR())
+        v_rows = (n + self.R_cols[e], col, self.R_vals[e] * a)
+        e2, row2, a2 = expand(K_colsT.getValuesCSR())
+        v_cols = (row2, n + self.R_cols[e2], self.R_vals[e2] * a2)
+        # the corner R^T K R: the rows of V at the bodies' dofs, times R there
+        order = np.argsort(self.R_rows, kind="stable")
+        by_dof = self.R_rows[order]
+        lo = np.searchsorted(by_dof, col, side="left")
+        hi = np.searchsorted(by_dof, col, side="right")
+        cnt = hi - lo
+        i = np.repeat(np.arange(len(col)), cnt)
+        f = order[np.repeat(lo - np.cumsum(cnt) + cnt, cnt) + np.arange(len(i))]
+        corner = (v_rows[0][i], n + self.R_cols[f], v_rows[2][i] * self.R_vals[f])
+        r, c, v = (np.concatenate(x) for x in zip(v_rows, v_cols, corner, strict=True))
+        for mat in (K_rows, K_cols, K_colsT):
+            mat.destroy()
+        size = ((n + m, n + m), (n + m, n + m))
+        E = PETSc.Mat().createAIJ(size, comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+        E.setPreallocationCOO(r.astype(PETSc.IntType), c.astype(PETSc.IntType))  # type: ignore[arg-type]  # stubs: sequences
+        E.setValuesCOO(v, addv=PETSc.InsertMode.ADD_VALUES)  # type: ignore[arg-type]  # stubs: modes are int
+        E.assemble()
+        ia, ja, a = K.getValuesCSR()
+        ia = np.concatenate([ia, np.full(m, ia[-1], dtype=ia.dtype)])
+        M = PETSc.Mat().createAIJ(size, csr=(ia, ja, a),  # type: ignore[arg-type]  # stubs: sequences
+                                  comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+        M.assemble()
+        M.axpy(1.0, E, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)  # type: ignore[arg-type]  # stubs: int
+        E.destroy()
+        return M
 
     def wrench_rows(self, residual: np.ndarray) -> np.ndarray:
         """R^T r (m,): the rows of V of the right-hand side T^T r."""
