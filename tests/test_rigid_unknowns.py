@@ -114,10 +114,12 @@ def test_schur_complement_is_the_resistance(tmp_path: Path, periodic: bool, kind
             sim.close()
 
 
-def test_schur_run_matches_solves(tmp_path: Path):
-    """Two steps of the five bodies in the periodic channel: the time series agree to
-    solver tolerance."""
-    case = load_case(tmp_path, suspension(True))
+@pytest.mark.parametrize("kind,svk", [("double_couette", False), ("poiseuille", True)])
+def test_schur_run_matches_solves(tmp_path: Path, kind: str, svk: bool):
+    """Two steps of the five bodies in the periodic channel, or of four and an svk
+    ellipse (strong coupling: its Dirichlet solves inside the coupling iterations, the
+    bodies at given velocities): the time series agree to solver tolerance."""
+    case = load_case(tmp_path, suspension(True, kind, svk))
     series = {}
     for how in ("solves", "schur"):
         sim = Simulation(replace(case, solver=replace(case.solver, rigid_resistance=how)),

@@ -1,6 +1,7 @@
 """Quasi-static Stokes flow on the current mesh (paper §3.1): P2-P1 Taylor-Hood, one MUMPS
 factorisation per mesh and many right-hand sides, and the loads it puts on each particle
-boundary; a periodic channel's constraint on the assembled system."""
+boundary; a periodic channel's constraint on the assembled system; the rigid bodies'
+velocities as unknowns of it, their resistance its Schur complement."""
 
 from fsi.lazy import exports
 
@@ -13,6 +14,8 @@ _HOME = {
     "loop_length": "interface",
     "periodic": "periodic",
     "PeriodicPairs": "periodic",
+    "rigid_unknowns": "rigid_unknowns",
+    "RigidUnknowns": "rigid_unknowns",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -63,8 +63,12 @@ class RigidUnknowns:
         M.zeroRowsColumns(bc_rows.astype(PETSc.IntType), 1.0)  # type: ignore[arg-type]  # stubs: sequences
         self.M = M
         schur = np.arange(n, n + self.m, dtype=PETSc.IntType)
-        self.ksp, self.S = mumps_schur(comm, M, prefix, "Stokes with the rigid bodies' "
-                                       "velocities", schur)
+        try:
+            self.ksp, self.S = mumps_schur(comm, M, prefix, "Stokes with the rigid "
+                                           "bodies' velocities", schur)
+        except Exception:
+            M.destroy()
+            raise
         self.vec = M.createVecLeft()
 
     def _augmented(self, comm: MPI.Comm, K: PETSc.Mat) -> PETSc.Mat:

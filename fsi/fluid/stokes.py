@@ -427,7 +427,11 @@ class StokesSolver:
         if self.rigid_u is not None:
             xarr = self._solve_rigid(problems, targets)
             if keep:
-                self._kept_problems = (problems, targets)
+                self._kept_problems = (
+                    [([None if v is None else v.copy() for v in vel], walls)
+                     for vel, walls in problems],
+                    None if targets is None else [t.copy() for t in targets])
+                self._kept_v_free = self.v_free.copy()
         else:
             if targets is not None:
                 raise ValueError("targets need the rigid bodies' Schur complement")
@@ -485,11 +489,13 @@ class StokesSolver:
 
     def resistance(self) -> tuple[np.ndarray, np.ndarray]:
         """Schur complement only: the rigid bodies' wrench when held still, F0 (of the
-        first problem of the last :meth:`solve_many`), and their resistance A (F = F0 +
-        A V, 3 per body in ``set_mesh``'s order): F0 = S V*, A = -S."""
-        assert self.rigid_u is not None
+        first problem of the last :meth:`solve_many` with ``keep``), and their
+        resistance A (F = F0 + A V, 3 per body in ``set_mesh``'s order): F0 = S V*,
+        A = -S."""
+        if self.rigid_u is None:
+            raise RuntimeError("resistance() needs the rigid bodies' Schur complement")
         S = self.rigid_u.S
-        return S @ self.v_free[:, 0], -S
+        return S @ self._kept_v_free[:, 0], -S
 
     def combine(self, weights: np.ndarray) -> None:
         """``self.x`` = sum of the kept solutions with these weights (Stokes is linear).
@@ -497,7 +503,9 @@ class StokesSolver:
         bodies at ``weights[1:]``, unless those are the velocities it was solved at."""
         if self.rigid_u is not None:
             problems, targets = self._kept_problems
-            assert len(problems) == 1 and weights[0] == 1.0
+            if len(problems) != 1 or weights[0] != 1.0:
+                raise ValueError("with the Schur complement combine() takes one kept "
+                                 "problem and weights (1, the bodies' velocities)")
             v = np.asarray(weights[1:], dtype=float)
             if targets is None or not np.array_equal(targets[0], v):
                 self.solve_many(problems, keep=True, targets=[v])

@@ -4,7 +4,6 @@ right-hand sides in one solve."""
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import time
 from collections.abc import Callable
 
@@ -43,16 +42,9 @@ def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
 
 
 def _petsc_library() -> ctypes.CDLL:
-    """The PETSc library petsc4py runs on (for the calls petsc4py does not wrap)."""
-    with open("/proc/self/maps") as maps:
-        for line in maps:
-            path = line.split()[-1]
-            if "/libpetsc.so" in path:
-                return ctypes.CDLL(path)
-    found = ctypes.util.find_library("petsc")
-    if found is None:
-        raise SolverError("the PETSc library is not loaded")
-    return ctypes.CDLL(found)
+    """The PETSc library petsc4py runs on (for the calls petsc4py does not wrap): its
+    extension module, through which the loader finds that library's symbols."""
+    return ctypes.CDLL(PETSc.__file__)
 
 
 def _petsc_call(err: int, what: str) -> None:
@@ -75,8 +67,12 @@ def mumps_schur(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str, schur: np.
     pc.setType("lu")
     pc.setFactorSolverType("mumps")
     ksp.setFromOptions()
+    pc.setFactorSolverType("mumps")  # PETSc forms Schur complements with MUMPS only
     pc.setFactorSetUpSolverType()
     F = pc.getFactorMatrix()
+    if F.getType() != "mumps":
+        ksp.destroy()
+        raise SolverError(f"{what}: the Schur complement needs MUMPS, not {F.getType()}")
     index = PETSc.IS().createGeneral(schur.astype(PETSc.IntType),  # type: ignore[arg-type]  # stubs: sequences
                                      comm=PETSc.COMM_SELF)
     try:
@@ -100,7 +96,7 @@ def mumps_schur(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str, schur: np.
         _petsc_call(lib.MatDenseRestoreArrayRead(S, ctypes.byref(data)),
                     "MatDenseRestoreArrayRead")
         _petsc_call(lib.MatDestroy(ctypes.byref(S)), "MatDestroy")
-    except SolverError:
+    except (SolverError, PETSc.Error):
         ksp.destroy()
         raise
     finally:
