@@ -21,7 +21,7 @@
 # tensor; the run's last lines average them past the first 20 % of the strain.
 #
 # From the shell: `fsi run demos/suspension/ellipses.toml -o results/ellipses` (about
-# 22 minutes on one core), then `fsi animate results/ellipses`.
+# 13 minutes on one core), then `fsi animate results/ellipses`.
 # `FSI_DEMO_COARSE=1`: ten ellipses for four steps (the tests).
 
 # %%
