@@ -253,18 +253,22 @@ class Remesher:
 
 def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
     """Move each interface edge's midside node (at the chord midpoint after
-    :func:`dolfinx.fem.interpolate_geometry`) onto the loop midpoint.
+    :func:`dolfinx.fem.interpolate_geometry`) onto the loop midpoint: one search
+    against every loop's chords.
 
     A no-op for straight loops (midpoints already at the chord midpoints).
     """
+    if not loops:
+        return
     x = mesh.geometry.x
-    for k, loop in enumerate(loops):
-        v = loop[0::2]
-        chord = 0.5 * (v + np.roll(v, -1, axis=0))
-        iq, ir = match_points(x[:, :2], chord)
-        x[iq, :2] = loop[1::2][ir]
-        if mesh.comm.allreduce(len(iq), op=MPI.SUM) == 0:
-            raise RuntimeError(f"particle {k}: no interface midside nodes found")
+    chords = [0.5 * (lp[0::2] + np.roll(lp[0::2], -1, axis=0)) for lp in loops]
+    iq, ir = match_points(x[:, :2], np.concatenate(chords))
+    x[iq, :2] = np.concatenate([lp[1::2] for lp in loops])[ir]
+    owner = np.repeat(np.arange(len(loops)), [len(c) for c in chords])
+    found = mesh.comm.allreduce(np.bincount(owner[ir], minlength=len(loops)), op=MPI.SUM)
+    if found.min() == 0:
+        raise RuntimeError(f"particle {int(np.argmin(found))}: no interface midside "
+                           "nodes found")
 
 
 # P2 triangle (basix order: vertices, then edges (1,2), (0,2), (0,1)): the reference
