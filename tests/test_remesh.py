@@ -103,3 +103,23 @@ def test_curved_elements_are_checked_for_inversion():
         bad[1] = 0.5 * (v[0] + v[1]) - 3.0 * normal  # far inside the particle
         with pytest.raises(MeshingError, match="inverted"):
             rm.build(-0.03, 0.03, 0.01, [bad])
+
+
+def test_every_particle_gets_its_curved_edges():
+    """Two ellipses: both loops' midside nodes moved onto them by the one search (the
+    fluid area is the curved one's, not the straight one's), and a loop the mesh does
+    not have is named."""
+    from fsi.mesh.remesh import curve_interface
+
+    a, particle_area = ellipse_loop(40)
+    b = a + np.array([0.015, 0.0])
+    exact = 0.06 * 0.02 - 2 * particle_area
+    with Remesher(MPI.COMM_WORLD, MeshSizes(5e-4, 2e-3, 0.01)) as rm:
+        curved = abs(fluid_area(rm.build(-0.03, 0.03, 0.01, [a, b])) - exact)
+        one = abs(fluid_area(rm.build(-0.03, 0.03, 0.01, [a, straighten(b)]))
+                  - exact)
+        # straight edges: their midside nodes are at the chords' midpoints
+        mesh = rm.build(-0.03, 0.03, 0.01, [straighten(a)])
+    assert curved < 1e-2 * one  # the second loop's edges are curved too
+    with pytest.raises(RuntimeError, match="particle 1: no interface midside nodes"):
+        curve_interface(mesh, [straighten(a), b])
