@@ -175,6 +175,26 @@ def test_failed_load_split_step_suggests_the_motion_split(tmp_path: Path):
     assert "4 mu / (E dt) = 0.92" in summary.stopped
 
 
+def test_a_stop_in_the_first_step_still_draws_the_figures(tmp_path: Path, capsys):
+    """The same stop in the first step, with no fluid field written (output.every = 0)
+    but the solid's at the stop: the figures are drawn without the snapshot sequence,
+    and no figure fails."""
+    from fsi.app.runner import run_case
+    from fsi.io.plots import snapshot_sequence
+
+    case = case_mod.load(DEMOS / "flexible_fibre" / "bending.toml",
+                         ["coupling.split=auto", "time.dt=0.2", "time.end=0.4",
+                          "output.every=0", "output.figures=true", "output.progress=false"])
+    out = tmp_path / "out"
+    summary = run_case(case, out, MPI.COMM_WORLD, progress=False)
+    assert summary.stopped is not None
+    assert list((out / "fields").glob("solid_0_*.vtu"))
+    assert not (out / "fields" / "fluid.pvd").exists()
+    assert "figures failed" not in capsys.readouterr().err
+    assert (out / "figures" / "angle.png").is_file()
+    assert snapshot_sequence(out) is None
+
+
 def test_ctrl_c_keeps_the_results_and_draws_the_figures(tmp_path: Path, monkeypatch):
     """Ctrl-C (KeyboardInterrupt) in the third step of a serial run: a clean stop, the
     rows so far and the figures."""

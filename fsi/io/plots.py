@@ -196,6 +196,8 @@ def snapshot_sequence(results: str | Path, n: int = 6, zoom: float = 1.6) -> Pat
     if not solids:
         return None
     steps = sorted({f.name.rsplit("_r", 1)[0] for f in fdir.glob("fluid_*_r*.vtu")})
+    if not steps or not (fdir / "fluid.pvd").is_file():
+        return None  # no fluid field written (a run stopped in its first step)
     times = _pvd_times(fdir / "fluid.pvd")
     n = min(n, len(steps))
     picks = [int(j) for j in np.unique(np.linspace(0, len(steps) - 1, n).round().astype(int))]
