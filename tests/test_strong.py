@@ -18,7 +18,7 @@ from fsi.geometry.kinematics import wrench
 from fsi.io import plots
 from fsi.simulation.simulation import Simulation
 
-from conftest import BOUNDED_COUETTE, load_case, run_cli, run_to_end
+from conftest import BOUNDED_COUETTE, DEMOS, load_case, run_cli, run_to_end
 
 # the bounded-Couette ellipse at its physical density, strongly coupled
 STRONG = ["particles.0.density=1300.0", "coupling.scheme=strong", "time.dt=0.25"]
@@ -226,3 +226,27 @@ def test_slow_step_says_where_it_is(tmp_path: Path, capsys):
     log = np.loadtxt(tmp_path / "out" / "coupling.csv", delimiter=",", skiprows=1)
     assert len(said) == int(log[:, 1].sum())  # one line per coupling iteration
     assert "coupling iteration 1 (max" in said[0] and "Newton took" in said[0]
+
+
+def test_two_deformable_particles_feel_each_others_motion(tmp_path: Path):
+    """Two nearly rigid svk disks (E = 2.55e5 Pa, load split) 1.5 diameters apart move
+    as the same two rigid bodies: each one's geometric load change includes how the
+    forces the other's rigid modes put on it change with the configuration. Measured
+    at t = 1.5 s, dt = 0.5 s: particle 0's vx 1.8 % off the rigid bodies' (0.9 % at
+    dt = 0.25 s); without the cross terms 10.8 % (5.7 %), the first-order error of the
+    other's motion left out."""
+    runs = {}
+    for model in ("svk", "rigid"):
+        case = case_mod.load(DEMOS / "suspension" / "soft.toml", [
+            "suspension.count=2", "particles.youngs_modulus=2.55e5", "time.end=1.5",
+            f"particles.model={model}", "output.figures=false", "output.progress=false"])
+        sim = Simulation(case, MPI.COMM_WORLD)
+        rows: list = []
+        try:
+            sim.run(lambda rec, s, rows=rows: rows.append(rec.rows[0].velocity[0]))
+        finally:
+            sim.close()
+        runs[model] = rows[-1]
+    err = abs(runs["svk"] - runs["rigid"]) / abs(runs["rigid"])
+    print("svk against rigid, vx at t = 1.5 s:", runs, err)
+    assert err < 0.03

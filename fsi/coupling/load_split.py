@@ -50,7 +50,7 @@ class LoadSplit(StrongScheme):
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
             c = step.contact_load(j)  # contact, explicit
             # the implicit part acts on the rigid rates only, which the two frames share
-            half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]))
+            half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]), (vh, v1))
             taken.append((half, full))
             loads = InterfaceLoads(half + c, full + c, modes.loads[j], (vh[j], v1[j]))
             x0, v0 = p.loop_points(), p.loop_velocity()
@@ -77,15 +77,18 @@ class LoadSplit(StrongScheme):
 
     @staticmethod
     def turned(context: StepContext, j: int, forces: tuple[np.ndarray, np.ndarray],
-               v: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+               v: tuple[np.ndarray, np.ndarray],
+               every: tuple[list[np.ndarray], list[np.ndarray]] | None = None,
+               ) -> tuple[np.ndarray, np.ndarray]:
         """The fluid's forces (half, full) on the t_n mesh at the iterate's velocities v
         as solid j takes them at the substep times: the uniform pressure turned with
         the body (:meth:`Transfer.turn_load`), plus the extrapolated geometric change."""
         dh, d1 = context.transfer.turns(j, v[0], v[1])
+        oh, o1 = every if every is not None else (None, None)
         return (context.transfer.turn_load(j, forces[0], v[0], dh)
-                + context.geometric(j, 0.5, v[0]),
+                + context.geometric(j, 0.5, v[0], oh),
                 context.transfer.turn_load(j, forces[1], v[1], d1)
-                + context.geometric(j, 1.0, v[1]))
+                + context.geometric(j, 1.0, v[1], o1))
 
     def velocities(self, x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:

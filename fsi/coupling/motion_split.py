@@ -123,9 +123,9 @@ class MotionSplit(StrongScheme):
             applied_h.append(rh - c)
             applied_1.append(r1 - c)
             need_h.append(context.transfer.turn_load(
-                j, rh - geometric(j, 0.5, vh[j]), vh[j], -dh) - c)
+                j, rh - geometric(j, 0.5, vh[j], vh), vh[j], -dh) - c)
             need_1.append(context.transfer.turn_load(
-                j, r1 - geometric(j, 1.0, v1[j]), v1[j], -d1) - c)
+                j, r1 - geometric(j, 1.0, v1[j], v1), v1[j], -d1) - c)
         [new_h] = self.fluid.solve_free([(step.base, True, need_h)], reference=[list(vh)])
         # the second substep's reaction at the fluid's new half-step velocity (block
         # Gauss-Seidel: the half-step error would otherwise come back in it at ~O(1))

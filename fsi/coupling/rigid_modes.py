@@ -6,7 +6,7 @@ forces with their implicit rigid-mode loads (:func:`deformable_modes`)."""
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -35,13 +35,16 @@ class RigidModes:
     background: list[np.ndarray]  # fluid force with the solid held still (rigid bodies moving)
     modes: list[np.ndarray]  # (3, 2n, 2) forces of the unit rigid modes
     loads: list[Any]  # the particles' implicit rigid-mode loads
+    # cross[j][i] (3, 2n_j, 2): the forces on particle j of particle i's unit rigid modes
+    # (None for i = j)
+    cross: list[list[np.ndarray | None]] = field(default_factory=list)
 
 
 def deformable_modes(fluid: FluidSolves, solids: Sequence[StronglyCoupled], idx: list[int],
                      base: list[np.ndarray | None], loops: list[np.ndarray]) -> RigidModes:
     """Background force (walls and rigid bodies moving at ``base``) and rigid-mode
-    responses of every deformable particle on this mesh: one multi-right-hand-side
-    solve."""
+    responses of every deformable particle on this mesh, on itself and on the other
+    deformable particles: one multi-right-hand-side solve."""
     problems = [(base, True), *mode_problems(zip(idx, solids, strict=True), loops)]
     res = fluid.solve_many(problems)
     bg, mds, loads = [], [], []
@@ -50,4 +53,7 @@ def deformable_modes(fluid: FluidSolves, solids: Sequence[StronglyCoupled], idx:
         loads.append(p.rigid_mode_load(m, loops[k]))
         bg.append(res[0][k])
         mds.append(m)
-    return RigidModes(bg, mds, loads)
+    cross: list[list[np.ndarray | None]] = [
+        [None if i == j else np.stack([res[1 + 3 * i + c][k] for c in range(3)])
+         for i in range(len(idx))] for j, k in enumerate(idx)]
+    return RigidModes(bg, mds, loads, cross)

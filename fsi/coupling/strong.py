@@ -170,7 +170,7 @@ class StrongScheme(CouplingScheme):
         step, geometric = context.step, context.geometric
         out = CouplingResult(iterations, resid, [], background=list(context.modes.background))
         for j, k in enumerate(self.idx):
-            out.geometric.append(geometric(j, 1.0, new.full[j]))
+            out.geometric.append(geometric(j, 1.0, new.full[j], list(new.full)))
             applied_h, applied_1, wh, w1 = self.received(context, j, k, x, new)
             out.applied.append(applied_1)
             p0 = float(np.sum(step.forces[k] * v_now[j]))
@@ -191,14 +191,16 @@ class StrongScheme(CouplingScheme):
         (the extrapolated geometric change needs them)."""
         prev = self._prev
         modes = None if prev is None else {"background": list(prev.background),
-                                           "modes": list(prev.modes)}
+                                           "modes": list(prev.modes),
+                                           "cross": [list(c) for c in prev.cross]}
         return {"iqn": self.iqn.checkpoint(), "modes": modes}
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.iqn.restore_checkpoint(state["iqn"])
         m = state["modes"]
-        self._prev = None if m is None else RigidModes(list(m["background"]),
-                                                       list(m["modes"]), [])
+        self._prev = None if m is None else RigidModes(
+            list(m["background"]), list(m["modes"]), [],
+            [list(c) for c in m.get("cross", [])])
 
 
 def pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:

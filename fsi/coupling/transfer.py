@@ -25,7 +25,11 @@ class GeometricChange:
                  ratio: float = 1.0) -> None:
         self.solids, self.now, self.prev, self.ratio = solids, now, prev, ratio
 
-    def __call__(self, j: int, frac: float, v: np.ndarray) -> np.ndarray:
+    def __call__(self, j: int, frac: float, v: np.ndarray,
+                 others: list[np.ndarray] | None = None) -> np.ndarray:
+        """Particle j's load change at ``frac`` of the step, its loop at velocity ``v``;
+        ``others``: every deformable particle's loop velocity at the same time, whose
+        rigid rates move the forces the others' modes put on j too."""
         if self.prev is None:
             return np.zeros_like(self.now.background[j])
         d_bg = self.now.background[j] - self.prev.background[j]
@@ -33,7 +37,15 @@ class GeometricChange:
         q = self.solids[j].rigid_rates(self.now.loads[j], v)
         if self.ratio != 1.0:
             frac = frac * self.ratio
-        return frac * (d_bg + np.tensordot(q, d_modes, axes=1))
+        change = d_bg + np.tensordot(q, d_modes, axes=1)
+        if others is not None and self.now.cross and self.prev.cross:
+            for i, (now, prev) in enumerate(zip(self.now.cross[j], self.prev.cross[j],
+                                                strict=True)):
+                if now is None or prev is None:
+                    continue
+                qi = self.solids[i].rigid_rates(self.now.loads[i], others[i])
+                change = change + np.tensordot(qi, now - prev, axes=1)
+        return frac * change
 
 
 class Transfer:
