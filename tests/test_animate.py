@@ -141,3 +141,36 @@ def test_a_study_gives_one_animation_per_case(tmp_path: Path):
     (tmp_path / "anim").mkdir()
     gifs = animate.animate_dir(tmp_path / "st", tmp_path / "anim" / "a.gif")
     assert [g.name for g in gifs] == ["a-aspect_ratio=1.5.gif", "a-aspect_ratio=2.gif"]
+
+
+def test_periodic_suspension_frames_show_the_window(tmp_path: Path):
+    """Ten ellipses in a periodic channel whose window is cut elsewhere as they move:
+    each frame shows the whole window (always, in a periodic channel) with every
+    particle inside it (the time series' x is unwrapped, the frame's mesh is not),
+    and the camera is the frame's own (it showed the previous frame's: a window that
+    jumped was drawn off the picture)."""
+    from conftest import DEMOS
+
+    case = case_mod.load(DEMOS / "suspension" / "ellipses.toml", [
+        "suspension.area_fraction=0.0", "suspension.count=10", "channel.length=0.012",
+        "time.end=6.0", "output.every=1", "output.figures=false", "output.progress=false"])
+    out = tmp_path / "run"
+    run_case(case, out, MPI.COMM_WORLD, progress=False)
+    views = animate._Views(out, full=False, zoom=1.0)
+    assert views.full
+    lefts = []
+    for frame in animate.frames(out):
+        grid, parts, _ = views(frame)
+        lefts.append(grid.bounds[0])
+        for m in parts:
+            assert grid.bounds[0] - 1e-9 <= m.bounds[0] and m.bounds[1] <= grid.bounds[1] + 1e-9
+    assert max(lefts) - min(lefts) > 1e-3  # the window moved
+    video = animate.animate(out)
+    columns = []
+    for img in mp4_frames(video):
+        body = img[40:-40, :820].min(axis=2) < 245  # the window (the colour bar right)
+        cols = np.flatnonzero(body.any(axis=0))
+        columns.append((cols.min(), cols.max()))
+    lo, hi = np.array(columns).T
+    print("window's columns per frame:", columns)
+    assert np.ptp(lo) <= 4 and np.ptp(hi) <= 4

@@ -3,7 +3,8 @@
 One frame per output step of ``fields/fluid.pvd``: the pressure (or the speed |u|) on
 that step's mesh, the particles drawn (rigid ones from ``timeseries.csv``, svk ones
 deformed, from ``fields/solid_K.pvd``), the time in the title, one colour range for
-all frames. The view follows the particles (``full=True``: the whole window). MP4
+all frames. The view follows the particles (``full=True``, and always in a periodic
+channel: the whole window). MP4
 through imageio-ffmpeg (its wheel ships ffmpeg), GIF through imageio (pillow). A
 study directory gives one animation per case.
 """
@@ -107,7 +108,11 @@ class _Particles:
         return (np.array([self.ts["x"][m][i], self.ts["y"][m][i]]),
                 float(self.ts["angle"][m][i]))
 
-    def meshes(self, frame: Frame) -> list[Any]:
+    def meshes(self, frame: Frame, window: tuple[float, float] | None = None
+               ) -> list[Any]:
+        """The outlines at the frame's time; ``window`` (x0, period): a periodic
+        channel's, into which each rigid particle's unwrapped centre is moved by whole
+        periods (the frame's mesh is that window's)."""
         import pyvista as pv
 
         out = []
@@ -120,6 +125,9 @@ class _Particles:
                     out.append(g.warp_by_vector("displacement", factor=1.0))
                 continue
             c, a = self.rigid_state(k, frame.time)
+            if window is not None:
+                x0, period = window
+                c = c - np.array([np.floor((c[0] - x0) / period) * period, 0.0])
             poly = self.shapes[k].placed(c, a)
             pts = np.column_stack([poly, np.full(len(poly), 1e-6)])
             out.append(pv.PolyData(pts, faces=np.r_[len(poly), np.arange(len(poly))])
@@ -155,13 +163,17 @@ class _Views:
     def __init__(self, results: Path, full: bool, zoom: float) -> None:
         self.case = tomllib.loads((results / "case.toml").read_text())
         self.particles = _Particles(results, self.case)
-        self.full = full
+        channel = self.case.get("channel", {})
+        self.period = float(channel["length"]) if channel.get("periodic") else None
+        # a periodic channel's window holds all its particles: show all of it
+        self.full = full or self.period is not None
         self.half_h = zoom * max(p["length"] for p in self.case["particles"])
         self.half_w = self.half_h * SIZE[0] / SIZE[1]
 
     def __call__(self, frame: Frame) -> tuple[Any, list[Any], tuple[float, float]]:
         grid = _grid(frame)
-        parts = self.particles.meshes(frame)
+        window = None if self.period is None else (float(grid.bounds[0]), self.period)
+        parts = self.particles.meshes(frame, window)
         cx, cy = self.particles.center(parts)
         if not self.full:
             w, h = 1.2 * self.half_w, 1.2 * self.half_h
@@ -227,7 +239,7 @@ def animate(results: str | Path, output: str | Path | None = None, field: str = 
                 plotter.add_mesh(m, color="dimgray", name=f"particle{j}", lighting=False)
             plotter.add_text(f"{field}, t = {f.time:.4g} s", font_size=12, name="title")
             plotter.enable_parallel_projection()
-            if full:
+            if views.full:
                 b = grid.bounds
                 cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
                 scale = 0.55 * max(b[3] - b[2], (b[1] - b[0]) * SIZE[1] / SIZE[0] / 0.8)
@@ -236,6 +248,7 @@ def animate(results: str | Path, output: str | Path | None = None, field: str = 
                 scale = views.half_h
             plotter.camera_position = [(cx, cy, 1.0), (cx, cy, 0.0), (0.0, 1.0, 0.0)]
             plotter.camera.parallel_scale = scale
+            plotter.render()  # the camera of this frame (screenshot alone shows the last's)
             img = plotter.screenshot(return_img=True)
             writer.add(np.ascontiguousarray(img[:, :, :3]))
         writer.close()
