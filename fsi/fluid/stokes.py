@@ -316,7 +316,6 @@ class StokesSolver:
             self.b_red = K.createVecLeft()
         rows = imap.local_to_global(self.bc_owned).astype(PETSc.IntType)
         rigid = rigid or []
-        self.rigid_idx = [k for k, _ in rigid]
         if self.uses_schur(len(rigid)):
             t3 = time.perf_counter()
             self.rigid_u = RigidUnknowns(
