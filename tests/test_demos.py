@@ -32,8 +32,9 @@ def test_there_are_demo_cases():
     assert len(CASES) >= 6
 
 
-# the fifty-particle suspension's step (15 s) in make validate: make test < 10 min
-HEAVY = {"suspension/ellipses.toml"}
+# the fifty-particle and the eight-soft-particle suspensions' steps (15 s, 11 s) in
+# make validate: make test < 10 min
+HEAVY = {"suspension/ellipses.toml", "suspension/soft.toml"}
 
 
 @pytest.mark.parametrize("path", [
