@@ -138,3 +138,21 @@ def test_squirmer_swims_at_half_b1(tmp_path: Path):
         assert abs(speed - 1.0) < tol
         assert np.degrees(np.arctan2(v[1], v[0])) == pytest.approx(30.0, abs=0.1)
     assert 1.0 - np.hypot(*far[:2]) < (1.0 - np.hypot(*near[:2])) / 3.0
+
+
+def test_squirmer_slip_is_kept_by_the_schur_complement(tmp_path: Path):
+    """A body's own surface velocity rides on its Dirichlet data with its velocities
+    the unknowns (solver.rigid_resistance = "schur", fsi.fluid.rigid_unknowns): the
+    squirmer swims as with one solve per mode, to round-off."""
+    from dataclasses import replace
+
+    Squirmer = module("squirmer").Squirmer
+    out = {}
+    for how in ("solves", "schur"):
+        case = quiescent(tmp_path, 0.04)
+        case = replace(case, solver=replace(case.solver, rigid_resistance=how))
+        out[how] = np.array([r[3] for r in run(case, Squirmer(*placed(case), b1=1e-5))])
+    a, b = out["solves"], out["schur"]
+    print("velocities, solves against schur:", np.abs(a - b).max(), np.abs(a).max())
+    assert np.abs(a[-1, :2]).max() > 1e-6  # it swims
+    assert np.abs(a - b).max() < 1e-10 * np.abs(a).max()
