@@ -262,3 +262,21 @@ def test_case_keys(tmp_path: Path):
     # default stiffness: mu x shear rate x diameter here
     m = contact.from_case(load_case(tmp_path, text), [0.016, 0.016])
     assert m is not None and m.law.stiffness == pytest.approx(17.0 * 0.15 * D)
+
+
+@pytest.mark.validate  # two 14 s collisions (make test < 10 min)
+def test_collision_with_the_schur_complement(tmp_path: Path):
+    """The same collision with the bodies' resistance from the Schur complement
+    (solver.rigid_resistance = "schur"; two bodies alone would use the mode solves): the
+    gap down to 1.26 h, the implicit contact Jacobian on A = -S. Measured: the
+    trajectories agree to 3e-15 D over the 120 steps."""
+    from dataclasses import replace
+
+    out = {}
+    for how in ("solves", "schur"):
+        case = load_case(tmp_path, couette(tmp_path, "repulsive", 0.004, 0.001, 60.0))
+        case = replace(case, solver=replace(case.solver, rigid_resistance=how))
+        out[how], _ = run(Simulation(case, MPI.COMM_WORLD))
+    a, b = out["solves"], out["schur"]
+    assert a[:, 5].min() < 1.5 * H  # they came close
+    assert np.abs(a[:, 1:6] - b[:, 1:6]).max() < 1e-10 * D
