@@ -23,8 +23,8 @@ class SolverAborted(SolverError):
     """A solve stopped on request (a wall-clock limit, a signal), not a failure."""
 
 
-def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
-    """A KSP (preonly + MUMPS LU, options under ``prefix``) with ``A`` factorised."""
+def _mumps_ksp(comm: MPI.Comm, A: PETSc.Mat, prefix: str) -> PETSc.KSP:
+    """A KSP on ``A``: preonly + MUMPS LU, then the options under ``prefix`` (not set up)."""
     ksp = PETSc.KSP().create(comm)  # type: ignore[arg-type]  # petsc4py takes mpi4py comms
     ksp.setOptionsPrefix(prefix)
     ksp.setOperators(A)
@@ -33,11 +33,25 @@ def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
     pc.setType("lu")
     pc.setFactorSolverType("mumps")
     ksp.setFromOptions()
-    ksp.setUp()
-    info = pc.getFactorMatrix().getMumpsInfog(1)
+    return ksp
+
+
+def _check_factorisation(F: PETSc.Mat, what: str) -> None:
+    """Raise unless MUMPS's factorisation ``F`` reported no error (INFOG(1) >= 0)."""
+    info = F.getMumpsInfog(1)
     if info < 0:
-        ksp.destroy()
         raise SolverError(f"MUMPS factorisation ({what}) failed, INFOG(1) = {info}")
+
+
+def mumps_lu(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str) -> PETSc.KSP:
+    """A KSP (preonly + MUMPS LU, options under ``prefix``) with ``A`` factorised."""
+    ksp = _mumps_ksp(comm, A, prefix)
+    ksp.setUp()
+    try:
+        _check_factorisation(ksp.getPC().getFactorMatrix(), what)
+    except SolverError:
+        ksp.destroy()
+        raise
     return ksp
 
 
@@ -59,14 +73,8 @@ def mumps_schur(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str, schur: np.
     system (PETSc solves the Schur block with a dense factorisation of it), and the
     Schur complement, dense (k, k)."""
     lib = _petsc_library()
-    ksp = PETSc.KSP().create(comm)  # type: ignore[arg-type]  # petsc4py takes mpi4py comms
-    ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A)
-    ksp.setType("preonly")
+    ksp = _mumps_ksp(comm, A, prefix)
     pc = ksp.getPC()
-    pc.setType("lu")
-    pc.setFactorSolverType("mumps")
-    ksp.setFromOptions()
     pc.setFactorSolverType("mumps")  # PETSc forms Schur complements with MUMPS only
     pc.setFactorSetUpSolverType()
     F = pc.getFactorMatrix()
@@ -80,9 +88,7 @@ def mumps_schur(comm: MPI.Comm, A: PETSc.Mat, prefix: str, what: str, schur: np.
                                             ctypes.c_void_p(index.handle)),
                     "MatFactorSetSchurIS")
         ksp.setUp()
-        info = F.getMumpsInfog(1)
-        if info < 0:
-            raise SolverError(f"MUMPS factorisation ({what}) failed, INFOG(1) = {info}")
+        _check_factorisation(F, what)
         S = ctypes.c_void_p()
         status = ctypes.c_int()
         _petsc_call(lib.MatFactorCreateSchurComplement(
