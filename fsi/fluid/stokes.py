@@ -424,13 +424,13 @@ class StokesSolver:
         """
         assert self.ksp is not None
         if self.rigid_u is not None:
-            xarr = self._solve_rigid(problems, targets)
+            xarr, v_free = self._solve_rigid(problems, targets)
             if keep:
                 self._kept_problems = (
                     [([None if v is None else v.copy() for v in vel], walls)
                      for vel, walls in problems],
                     None if targets is None else [t.copy() for t in targets])
-                self._kept_v_free = self.v_free.copy()
+                self._kept_v_free = v_free
         else:
             if targets is not None:
                 raise ValueError("targets need the rigid bodies' Schur complement")
@@ -460,10 +460,11 @@ class StokesSolver:
         return out
 
     def _solve_rigid(self, problems: list[tuple[list[np.ndarray | None], bool]],
-                     targets: list[np.ndarray] | None) -> np.ndarray:
+                     targets: list[np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
         """The solves with the rigid bodies' velocities as unknowns: the force-free
         bodies (V*), then the bodies moved to the targets (zero by default) by a second
-        multi-right-hand-side solve; (owned dofs, one column per problem)."""
+        multi-right-hand-side solve. The solutions (owned dofs, one column per problem)
+        and V* (3 per body, one column per problem)."""
         ru = self.rigid_u
         assert ru is not None and self.ksp is not None
         n, p = ru.n, len(problems)
@@ -474,8 +475,8 @@ class StokesSolver:
         z = solve_columns(self.comm, self.ksp, ru.vec, p, free, "Stokes solve", self.timings)
         goal = (np.zeros((ru.m, p)) if targets is None
                 else np.column_stack(targets).reshape(ru.m, p))
-        self.v_free = z[n:].copy()
-        w = ru.target_rhs(self.v_free, goal)
+        v_free = z[n:].copy()
+        w = ru.target_rhs(v_free, goal)
 
         def move(j: int, col: np.ndarray) -> None:
             col[:] = 0.0
@@ -484,7 +485,7 @@ class StokesSolver:
         z += solve_columns(self.comm, self.ksp, ru.vec, p, move, "Stokes solve",
                            self.timings)
         z[n:] = goal  # the bodies' velocities exactly (the solve's to round-off)
-        return ru.expand(z)
+        return ru.expand(z), v_free
 
     def resistance(self) -> tuple[np.ndarray, np.ndarray]:
         """Schur complement only: the rigid bodies' wrench when held still, F0 (of the
