@@ -143,6 +143,7 @@ def test_a_study_gives_one_animation_per_case(tmp_path: Path):
     assert [g.name for g in gifs] == ["a-aspect_ratio=1.5.gif", "a-aspect_ratio=2.gif"]
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_periodic_suspension_frames_show_the_window(tmp_path: Path):
     """Ten ellipses in a periodic channel whose window is cut elsewhere as they move:
     each frame shows the whole window (always, in a periodic channel) with every

@@ -186,6 +186,7 @@ def test_two_svk_particles_converge_to_rigid(tmp_path: Path):
     assert errs[1] < 0.6 * errs[0]
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_explicit_limit_is_the_printed_3m_over_R(tmp_path: Path):
     """The stability study's rectangle at density 1.3e6, explicit: at 0.9 times the
     printed stable step (3 m/R, derived for Bathe with the load held over the step)

@@ -84,7 +84,10 @@ def peaks(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return (i + s) * dt, b - 0.25 * (a - c) * s
 
 
-@pytest.mark.parametrize("kind", ["mass", "rayleigh", "none"])
+@pytest.mark.parametrize("kind", [
+    # long: make test stays under 10 minutes
+    pytest.param("mass", marks=pytest.mark.validate), "rayleigh",
+    pytest.param("none", marks=pytest.mark.validate)])
 def test_deformation_mode_decays_at_the_rayleigh_rate(kind: str):
     """The lowest elastic mode (omega_1 = 66.5 rad/s), started at 1e-4 of the length,
     40 steps a period, 10 periods. "mass": alpha = 2 zeta omega_1, beta = 0 (zeta =

@@ -25,6 +25,7 @@ def run(tmp_path: Path, overrides: list[str]) -> dict[str, np.ndarray]:
     return read_timeseries(tmp_path / "timeseries.csv")
 
 
+@pytest.mark.validate  # (long; test_demos runs the coarse Jeffery demo in make test)
 def test_jeffery_half_turn_and_angle(tmp_path: Path):
     ts = run(tmp_path, [])
     r, shear = 3.0, 0.15

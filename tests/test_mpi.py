@@ -37,8 +37,11 @@ def run(tmp_path: Path, name: str, text: str, ranks: int, petsc_options: str = "
 
 
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
-@pytest.mark.parametrize("kind,model", [("poiseuille", "rigid"), ("double_couette", "svk"),
-                                        ("poiseuille", "soft")])
+@pytest.mark.parametrize("kind,model", [
+    # long: make test stays under 10 minutes
+    pytest.param("poiseuille", "rigid", marks=pytest.mark.validate),
+    pytest.param("double_couette", "svk", marks=pytest.mark.validate),
+    ("poiseuille", "soft")])
 def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     """rigid; svk (strong coupling, load split); soft: an svk ellipse at E = 20 Pa and
     density 1300 (strong coupling, motion split, free-interface factorisation)."""
@@ -128,6 +131,7 @@ def compare(serial: dict[str, np.ndarray], other: dict[str, np.ndarray], what: s
         assert err < tol
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_other_mumps_ordering_matches(tmp_path: Path):
     """Round-off alone (here: AMD instead of the default ordering, serial) must not
     change the mesh. With the geometry snapped to 1e-12 of the channel height a

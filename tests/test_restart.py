@@ -112,7 +112,9 @@ def test_finished_run_extended_is_the_longer_run(tmp_path: Path, name: str):
     same_results(tmp_path / "ref", tmp_path / "ext")
 
 
-@pytest.mark.parametrize("name", ["rigid", "soft"])
+@pytest.mark.parametrize("name", [
+    pytest.param("rigid", marks=pytest.mark.validate),  # long: make test < 10 min
+    "soft"])
 def test_kill_9_then_resume(tmp_path: Path, name: str):
     """kill -9 at a random step (checkpoint every step), `fsi run ... --resume`: the
     uninterrupted run's files to every digit."""

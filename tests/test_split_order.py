@@ -51,8 +51,8 @@ MEASURED = {("motion", 1300.0): ((-2.630e-04, -6.031e-05), 2.12),
 
 
 @pytest.mark.parametrize("split, density", [
-    ("motion", 1300.0),
     # long: make test stays under 10 minutes
+    pytest.param("motion", 1300.0, marks=pytest.mark.validate),
     pytest.param("motion", 1.3e7, marks=pytest.mark.validate),
     pytest.param("load", 1300.0, marks=pytest.mark.validate),
     pytest.param("load", 1.3e7, marks=pytest.mark.validate)])
