@@ -160,6 +160,12 @@ def run_case(case: Case, outdir: str | Path, comm: MPI.Intracomm = MPI.COMM_WORL
     ``resume``: continue from ``outdir``'s checkpoint. ``max_wall`` [s, 0: none]: stop
     cleanly past this wall time. ``signals``: SIGINT and SIGTERM stop the run at the
     next safe point with a checkpoint (main thread only)."""
+    if case.channel.depth > 0.0:
+        if resume:
+            raise ValueError("a 3D run does not resume yet: run it again without --resume")
+        from fsi.app.run3d import run_case_3d
+
+        return run_case_3d(case, Path(outdir), comm, progress)
     return CaseRun(case, Path(outdir), comm, progress, slow_step, resume, max_wall).run(signals)
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import geometries
-from fsi.config import mesh_sizes, schema, suspension
+from fsi.config import mesh_sizes, schema, suspension, three
 from fsi.config.schema import CaseError, Scalar, fail, option, section
 from fsi.geometry import layout
 from fsi.physics import flows
@@ -33,7 +33,7 @@ __all__ = [
 
 
 def _shapes() -> tuple[str, ...]:
-    return tuple(geometries.catalogue())
+    return tuple(sorted(set(geometries.catalogue()) | set(geometries.bodies())))
 
 
 @dataclass
@@ -68,19 +68,34 @@ class Channel:
             "one end comes back at the other; the time series' x stays continuous. Each "
             "step the window is cut through a gap between the particles (a vertical line "
             "at least mesh.size_near / 2 from every particle must exist). Not with follow")
+    depth: float = option(
+        0.0, help="> 0: a 3D case, a box length x height x depth (z from -depth/2)",
+        unit="m", ge=0.0,
+        doc="The box's faces all carry the undisturbed flow: the walls at y = +-h move "
+            "with it (double Couette), the other faces are the window's ends. Poiseuille "
+            "is the plane profile Vmax (1 - y^2/h^2), uniform in z. 3D particles are "
+            "rigid spheres, spheroids and fibres (`center` [x, y, z], `axis`)")
 
 
 @dataclass
 class ParticleSpec:
     shape: str = option(
-        "ellipse", help="outline, a file in geometries/", choices=_shapes,
-        doc="`fiber` is a stadium: a rectangle with semicircular ends")
+        "ellipse", help="outline (3D: body), a file in geometries/", choices=_shapes,
+        doc="2D: `ellipse`, `fiber` (a stadium: a rectangle with semicircular ends), "
+            "`rectangle`, `square`. 3D: `sphere`, `spheroid` (`length` along its axis), "
+            "`fiber` (a cylinder with hemispherical caps)")
     length: float = option(0.009, help="long axis", unit="m", gt=0.0,
                            also="short axis length / aspect_ratio >= 2 `mesh.size_near`")
     aspect_ratio: float = option(
-        3.0, help="long axis / short axis", ge=1.0, le=1000.0,
-        doc="A square has 1 (it may be omitted)")
-    center: list[float] = option(factory=lambda: [0.0, 0.0], help="centroid", unit="m")
+        3.0, help="long axis / short axis (3D: length / equatorial diameter)", gt=0.0,
+        le=1000.0, also=">= 1 but for an oblate 3D spheroid",
+        doc="A square and a sphere have 1 (it may be omitted); a 3D spheroid is oblate "
+            "below 1")
+    center: list[float] = option(factory=lambda: [0.0, 0.0], help="centroid", unit="m",
+                                 sizes=(2, 3))
+    axis: list[float] = option(
+        factory=lambda: [1.0, 0.0, 0.0], help="3D: the symmetry axis (normalised)",
+        doc="The direction of `length`; in 2D `angle` sets the orientation")
     angle: float = option(0.0, help="long axis from +x, counter-clockwise", unit="degrees",
                           ge=-1e6, le=1e6)
     density: float = option(1300.0, help="density (mass per unit depth = density x area)",
@@ -342,7 +357,7 @@ class Output:
 class Solver:
     stokes: dict[str, Scalar] = option(
         factory=dict, help="PETSc options of the Stokes factorisation (MUMPS LU)",
-        doc="Prefix `fsi_stokes_`")
+        doc="Prefix `fsi_stokes_` (3D: `fsi_stokes3d_`)")
     stokes_free: dict[str, Scalar] = option(
         factory=dict, help="PETSc options of the free-interface Stokes factorisation",
         doc="Strong coupling, motion split; prefix `fsi_stokes_free_`")
@@ -423,6 +438,11 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
             raise fail(src, f"{label}.velocity", part.velocity,
                        "only a rigid particle can start moving (model = \"rigid\")")
         case.particles.append(part)
+    if case.channel.depth > 0.0:
+        three.check(case, parts)
+        return case
+    for i, (part, p) in enumerate(zip(case.particles, parts, strict=True)):
+        _check_planar(src, f"particles[{i}]", part, p)
     sus = case.suspension
     placing = bool(sus.count or sus.area_fraction)
     if placing:
@@ -436,6 +456,23 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
     _check_case(case, shapes)
     _check_contact(case)
     return case
+
+
+def _check_planar(src: str, label: str, part: ParticleSpec, given: dict[str, Any]) -> None:
+    """A 2D particle's keys that 3D allows otherwise."""
+    if part.shape not in geometries.catalogue():
+        raise fail(src, f"{label}.shape", part.shape,
+                   f"a 3D body: needs channel.depth > 0 (2D shapes: "
+                   f"{', '.join(sorted(geometries.catalogue()))})")
+    if len(part.center) != 2:
+        raise fail(src, f"{label}.center", part.center,
+                   "must be two numbers [x, y] (three need channel.depth > 0)")
+    if "axis" in given:
+        raise fail(src, f"{label}.axis", part.axis,
+                   "a 2D particle's orientation is its angle (axis needs channel.depth > 0)")
+    if part.aspect_ratio < 1.0:
+        raise fail(src, f"{label}.aspect_ratio", part.aspect_ratio,
+                   "must be >= 1 in 2D (the long axis over the short one)")
 
 
 def _suspension_particles(case: Case) -> None:

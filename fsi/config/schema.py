@@ -52,6 +52,7 @@ class Spec:
     le: Bound = None
     note: str = ""  # appended to the message when the range is violated
     also: str = ""  # conditions checked elsewhere (several keys), for the doc
+    sizes: tuple[int, ...] = ()  # a list's allowed lengths (default: the default's)
 
     def allowed_choices(self) -> tuple[str, ...] | None:
         return self.choices() if callable(self.choices) else self.choices
@@ -134,10 +135,12 @@ def coerce(src: str, key: str, value: Any, kind: Any, default: Any, spec: Spec) 
         return value
     origin = typing.get_origin(kind)
     if origin is list:
-        n = len(default)
-        what = f"a list of {_count(n)} numbers" + (" [x, y]" if n == 2 else "")
+        sizes = spec.sizes or (len(default),)
+        what = "a list of " + " or ".join(_count(n) for n in sizes) + " numbers"
+        what += {(2,): " [x, y]", (2, 3): " ([x, y], or [x, y, z] in 3D)",
+                 (3,): " [x, y, z]"}.get(sizes, "")
         what += (f" in {spec.unit}" if spec.unit else "") + ", all finite"
-        if (not isinstance(value, list) or len(value) != n
+        if (not isinstance(value, list) or len(value) not in sizes
                 or not all(_number(v) and math.isfinite(v) for v in value)):
             raise fail(src, key, value, f"must be {what}")
         return [float(v) for v in value]
@@ -308,7 +311,7 @@ def _allowed(kind: Any, default: Any, spec: Spec) -> str:
     elif kind is str:
         text = "string"
     elif typing.get_origin(kind) is list:
-        text = f"{_count(len(default))} numbers"
+        text = " or ".join(_count(n) for n in spec.sizes or (len(default),)) + " numbers"
     elif typing.get_origin(kind) is dict:
         text = "PETSc options"
     else:

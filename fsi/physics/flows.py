@@ -75,6 +75,29 @@ class Poiseuille:
 BackgroundFlow = DoubleCouette | Poiseuille
 
 
+@dataclass(frozen=True)
+class Extruded:
+    """A planar background flow in a box (3D): the same velocity with w = 0, uniform in
+    z, and its pressure with the datum (zero) at x = 0."""
+
+    planar: BackgroundFlow
+
+    @property
+    def viscosity(self) -> float:
+        return self.planar.viscosity
+
+    @property
+    def shear_rate(self) -> float:
+        return self.planar.shear_rate if isinstance(self.planar, DoubleCouette) else 0.0
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        """Undisturbed velocity at points x (3, n) -> (3, n)."""
+        return np.vstack([self.planar.velocity(x[:2]), np.zeros_like(x[0])])
+
+    def pressure(self, x: np.ndarray) -> np.ndarray:
+        return self.planar.pressure(x[:2], 0.0)
+
+
 def make(kind: str, viscosity: float, height: float, wall_speed: float, max_speed: float,
          periodic: bool = False) -> BackgroundFlow:
     """The background flow named in the case file."""

@@ -1,0 +1,109 @@
+"""``fsi run`` of a 3D case (``channel.depth`` > 0): results written as the run goes.
+
+- ``case.toml``: the case as run (defaults and mesh sizes filled in);
+- ``timeseries.csv``: one row per step and particle (:data:`COLUMNS`, SI units): the
+  centre, velocity, angular velocity, the symmetry axis p, Jeffery's orbit constant
+  (:func:`fsi.physics.theory.orbit_constant`; nan for a sphere), and the fluid's force
+  and torque at the step's start;
+- ``fields/``: the fluid's velocity and pressure every ``output.every`` steps, one
+  ADIOS2 (VTX) file per mesh, ``fluid_<step>.bp`` (ParaView opens them);
+- ``figures/``: the axis against Jeffery's orbit, the orbit on the unit sphere
+  (:mod:`fsi.io.plots3d`).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+import dolfinx
+import dolfinx.io
+
+from fsi.app.runner import RunSummary, say
+from fsi.config.case import Case
+from fsi.io.output import case_toml, versions
+from fsi.io.progress import Progress
+from fsi.mesh.remesh import MeshingError
+from fsi.runtime.linalg import SolverError
+from fsi.simulation.simulation3d import LayoutError, Row3D, Simulation3D
+
+COLUMNS = ["time", "particle", "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
+           "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz"]
+
+
+def _line(r: Row3D) -> str:
+    vals = [r.time, r.particle, *r.x, *r.v, *r.axis, r.orbit_constant, *r.force]
+    return ",".join(str(int(v)) if i == 1 else repr(float(v)) for i, v in enumerate(vals))
+
+
+def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
+                progress: bool | None = None) -> RunSummary:
+    """Run the 3D ``case`` into ``outdir``."""
+    start = time.perf_counter()
+    outdir.mkdir(parents=True, exist_ok=True)
+    (outdir / "fields").mkdir(exist_ok=True)
+    if comm.rank == 0:
+        (outdir / "case.toml").write_text(case_toml(case, versions()))
+    show = case.output.progress if progress is None else progress
+    bar = Progress(case.time.end, enabled=show and comm.rank == 0)
+    sim = Simulation3D(case, comm)
+    dt, end = case.time.dt, case.time.end
+    n_steps = max(1, int(round(end / dt)))
+    stopped: str | None = None
+    ts = outdir / "timeseries.csv"
+
+    def write(rows: list[Row3D], mode: str = "a") -> None:
+        if comm.rank == 0:
+            with open(ts, mode, newline="") as fh:
+                if mode == "w":
+                    fh.write(",".join(COLUMNS) + "\r\n")
+                fh.writelines(_line(r) + "\r\n" for r in rows)
+
+    try:
+        write(sim.rows(), "w")
+        for k in range(n_steps):
+            h = min(dt, end - sim.t) if k == n_steps - 1 else dt
+            every = case.output.every
+            fields = bool(case.output.fields and every
+                          and (k % every == 0 or k == n_steps - 1))
+            try:
+                sim.step(h, fields)
+            except (LayoutError, MeshingError, SolverError) as err:
+                stopped = f"t = {sim.t:g} s: {err}"
+                break
+            write(sim.rows())
+            if fields:
+                _write_fields(sim, outdir / "fields" / f"fluid_{k:05d}.bp")
+            bar.update(sim.step_index, sim.t, f"{sim.dofs} dofs")
+    finally:
+        bar.done()
+        sim.close()
+    wall = time.perf_counter() - start
+    parts = ", ".join(f"{name} {v:.1f} s" for name, v in sim.timings.values.items())
+    say(comm, f"fsi: 3D, {sim.step_index} steps to t = {sim.t:g} s in {wall:.1f} s "
+              f"({sim.dofs} dofs, {sim.cells} tetrahedra on the last mesh; {parts})")
+    if stopped:
+        say(comm, f"stopped: {stopped} (results so far are in {outdir})")
+    if case.output.figures and comm.rank == 0:
+        from fsi.io import plots3d
+
+        try:
+            plots3d.draw(outdir)
+        except Exception as err:  # a figure must never lose the results
+            print(f"fsi: figures failed: {err}", file=sys.stderr)
+    comm.barrier()
+    return RunSummary(sim.step_index, sim.t, wall, stopped, None, dict(sim.timings.values))
+
+
+def _write_fields(sim: Simulation3D, path: Path) -> None:
+    """The last step's flow (:meth:`Simulation3D.step` with ``fields``), at the step's
+    start."""
+    u, p = sim.solver.velocity_pressure()
+    u.name = "velocity"
+    p2 = dolfinx.fem.Function(u.function_space.sub(0).collapse()[0], name="pressure")
+    p2.interpolate(p)
+    with dolfinx.io.VTXWriter(sim.comm, str(path), [u, p2], engine="BP4") as vtx:
+        vtx.write(sim.field_time)

@@ -1,0 +1,133 @@
+"""One 3D case's time loop: rigid particles in a box of Stokes flow.
+
+Each step: the fluid mesh is rebuilt around the particles where they are
+(:class:`fsi.mesh.box.BoxMesher`), the Stokes matrix factorised once, the resistance
+F = F0 + A V formed from 1 + 6N solves (:class:`fsi.fluid.stokes3d.Stokes3D`), and the
+bodies moved by the Bathe step on the rotation group
+(:class:`fsi.particles.rigid3d.RigidIntegrator3D`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fsi.config import three
+from fsi.config.case import Case
+from fsi.fluid.stokes3d import Stokes3D
+from fsi.mesh.box import Box, BoxMesher
+from fsi.mesh.remesh import MeshSizes
+from fsi.particles.rigid3d import RigidBody3D, RigidIntegrator3D
+from fsi.physics import flows, theory
+from fsi.runtime.timings import Timings
+
+
+class LayoutError(RuntimeError):
+    """The particles came too close to mesh the fluid between them."""
+
+
+@dataclass(frozen=True)
+class Row3D:
+    """One particle at one time (timeseries.csv's 3D row)."""
+
+    time: float
+    particle: int
+    x: np.ndarray
+    v: np.ndarray  # (V, omega)
+    axis: np.ndarray
+    orbit_constant: float
+    force: np.ndarray  # the fluid's force and torque on it at the step's start
+
+
+class Simulation3D:
+    """Rigid bodies in a box of Stokes flow, stepped one mesh a step."""
+
+    def __init__(self, case: Case, comm: MPI.Intracomm = MPI.COMM_WORLD) -> None:
+        self.case, self.comm = case, comm
+        self.timings = Timings()
+        ch, m = case.channel, case.mesh
+        self.box = Box(ch.length, ch.height, ch.depth)
+        self.flow = flows.Extruded(case.background_flow())
+        self.bodies = []
+        for p, b in zip(case.particles, three.bodies(case), strict=True):
+            c, R = three.pose(p)
+            self.bodies.append(RigidBody3D(b, p.density, c, R))
+        self.integrator = RigidIntegrator3D(self.bodies)
+        self.mesher = BoxMesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
+        self.solver = Stokes3D(comm, self.flow, self.timings,
+                               petsc_options=case.solver.stokes or None)
+        self.t = 0.0
+        self.step_index = 0
+        self.dofs = 0
+        self.cells = 0
+        self.last_dt: float | None = None
+        self.wrench = np.zeros(6 * len(self.bodies))
+        self.field_time = 0.0
+
+    def rows(self) -> list[Row3D]:
+        """The particles now."""
+        out = []
+        for k, b in enumerate(self.bodies):
+            r = b.body.aspect_ratio
+            C = (float(theory.orbit_constant(b.axis, r)[0])
+                 if b.body.name != "sphere" else float("nan"))
+            out.append(Row3D(self.t, k, b.x.copy(), b.v.copy(), b.axis, C,
+                             self.wrench[6 * k:6 * k + 6].copy()))
+        return out
+
+    def check_layout(self) -> None:
+        """Every particle in the box and clear of the others by mesh.size_near / 2."""
+        gap = 0.5 * self.case.mesh.size_near
+        half = self.box.half
+        for k, b in enumerate(self.bodies):
+            reach = b.body.reach(np.vstack([b.R.T, -b.R.T]))
+            if np.any(b.x + reach[:3] + gap > half) or np.any(b.x - reach[3:] - gap < -half):
+                raise LayoutError(f"t = {self.t:g} s: particle {k} reached the box's face "
+                                  f"(closer than mesh.size_near / 2 = {gap:g} m)")
+            for j in range(k):
+                o = self.bodies[j]
+                if three.overlap((b.body, b.x, b.R), (o.body, o.x, o.R), gap):
+                    raise LayoutError(f"t = {self.t:g} s: particles {j} and {k} are closer "
+                                      f"than mesh.size_near / 2 = {gap:g} m (no contact "
+                                      "model in 3D)")
+
+    def free_velocities(self) -> np.ndarray:
+        """The particles' force- and torque-free velocities (N, 6) where they are now,
+        -A^-1 F0 on a mesh built around them (the motion of inertia-free particles)."""
+        self.check_layout()
+        mesh, tags = self.mesher.build(self.box, [b.placed() for b in self.bodies],
+                                       self.timings)
+        self.solver.set_mesh(mesh, tags, np.array([b.x for b in self.bodies]))
+        self.dofs = self.solver.dofs
+        self.cells = mesh.topology.index_map(3).size_global
+        F0, A = self.solver.resistance()
+        return np.linalg.solve(A, -F0).reshape(-1, 6)
+
+    def step(self, dt: float, fields: bool = False) -> None:
+        """Mesh, factorise, form the resistance, and advance the bodies by dt.
+        ``fields``: leave in ``self.solver.x`` the flow on this step's mesh (time
+        :attr:`field_time`, the step's start) with the particles at their force- and
+        torque-free velocities -A^-1 F0 (what they move at, to their inertia)."""
+        self.check_layout()
+        mesh, tags = self.mesher.build(self.box, [b.placed() for b in self.bodies],
+                                       self.timings)
+        self.solver.set_mesh(mesh, tags, np.array([b.x for b in self.bodies]))
+        self.dofs = self.solver.dofs
+        self.cells = mesh.topology.index_map(3).size_global
+        F0, A = self.solver.resistance()
+        ratio = 1.0 if self.last_dt is None else dt / self.last_dt
+        self.wrench = F0 + A @ np.concatenate([b.v for b in self.bodies])
+        if fields:
+            self.solver.solve(np.linalg.solve(A, -F0).reshape(-1, 6))
+            self.field_time = self.t
+        self.integrator.step(F0, A, dt, self.t, ratio)
+        self.t += dt
+        self.step_index += 1
+        self.last_dt = dt
+
+    def close(self) -> None:
+        self.solver.close()
+        self.mesher.close()

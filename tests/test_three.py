@@ -1,0 +1,250 @@
+"""Three dimensions: rigid bodies in a box of Stokes flow, against Jeffery (1922)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+from test_mpi import BIN, MPIRUN
+
+import geometries
+from fsi.config import case as case_mod
+from fsi.config.schema import CaseError
+from fsi.geometry import rotation3d
+from fsi.io.timeseries import read_timeseries
+from fsi.particles.rigid3d import RigidBody3D, RigidIntegrator3D
+from fsi.physics import theory
+from fsi.simulation.simulation3d import Simulation3D
+
+from conftest import DEMOS, run_cli
+
+SPHERE = DEMOS / "jeffery_3d" / "sphere.toml"
+SPHEROID = DEMOS / "jeffery_3d" / "spheroid.toml"
+
+
+def test_exp_and_log_are_inverse_at_every_angle():
+    rng = np.random.default_rng(3)
+    for angle in (0.0, 1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-7, np.pi):
+        a = rng.normal(size=3)
+        theta = angle * a / np.linalg.norm(a)
+        R = rotation3d.exp(theta)
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-14)
+        assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
+        back = rotation3d.log(R)
+        # at a half turn theta and -theta are the same rotation
+        assert np.allclose(rotation3d.exp(back), R, atol=1e-12)
+        if angle < np.pi - 1e-6:
+            assert np.allclose(back, theta, atol=1e-12)
+    a = np.array([0.2, -0.5, 0.8])
+    assert np.allclose(rotation3d.aligning(a)[:, 0], a / np.linalg.norm(a))
+    assert np.allclose(rotation3d.aligning([-1.0, 0, 0])[:, 0], [-1.0, 0, 0])
+
+
+def test_rotation_integrator_is_second_order_on_an_exact_rotation():
+    """R(t) = exp(t a) exp(t b): its angular velocity a + exp(t a) b turns about an axis
+    that moves (the two do not commute), prescribed; the Bathe step on the rotation
+    group lands on R(2) with an error falling as dt^2 (measured orders 1.9987, 1.9997,
+    1.9999)."""
+    al, be = np.array([0.3, -0.2, 0.9]), np.array([0.5, 0.7, -0.1])
+
+    def omega(t: float) -> np.ndarray:
+        return np.concatenate([np.zeros(3), al + rotation3d.exp(t * al) @ be])
+
+    errs = []
+    for n in (10, 20, 40, 80):
+        dt = 2.0 / n
+        b = RigidBody3D(geometries.make_body("spheroid", 2.0, 2.0), 1.0, np.zeros(3),
+                        prescribed=omega)
+        it = RigidIntegrator3D([b])
+        it.impose(0.0)
+        for k in range(n):
+            it.step(np.zeros(6), -np.eye(6), dt, k * dt)
+        errs.append(np.linalg.norm(b.R - rotation3d.exp(2 * al) @ rotation3d.exp(2 * be)))
+        assert np.allclose(b.R @ b.R.T, np.eye(3), atol=1e-13)
+    order = np.log2(np.array(errs[:-1]) / errs[1:])
+    print("errors", errs, "orders", order)
+    assert order.min() >= 1.95
+
+
+def test_free_body_follows_jeffery_at_second_order():
+    """The whole step (the implicit velocities, F0 and A extrapolated from the last two
+    configurations, the group update) on a model resistance whose free motion is
+    Jeffery's: F0 = c (0, omega_J(p)), A = -c I. The axis after one period against the
+    closed form (measured orders 2.09, 1.99, 1.995; error 0.0106 at 80 steps)."""
+    r, G = 2.0, 1.0
+    T = theory.jeffery_period(r, G)
+    p0 = np.array([1.0, 1.0, 1.0]) / np.sqrt(3.0)
+    errs = []
+    for n in (20, 40, 80, 160):
+        dt = T / n
+        b = RigidBody3D(geometries.make_body("spheroid", 2.0, r), 1e-6, np.zeros(3),
+                        R=rotation3d.aligning(p0))
+        it = RigidIntegrator3D([b])
+        for k in range(n):
+            F0 = 10.0 * np.concatenate([np.zeros(3), theory.jeffery_spin(b.axis, r, G)])
+            it.step(F0, -10.0 * np.eye(6), dt, k * dt)
+        errs.append(np.linalg.norm(b.axis - theory.jeffery_axis([T], p0, r, G)[0]))
+    order = np.log2(np.array(errs[:-1]) / errs[1:])
+    print("errors", errs, "orders", order)
+    assert order.min() >= 1.95
+
+
+def test_jeffery_closed_form():
+    """The closed-form orbit solves Jeffery's equation, has his period, keeps its orbit
+    constant, and the spin's p x omega is the axis rate."""
+    r, G = 3.0, 2.0
+    p0 = np.array([0.3, 0.5, 0.8])
+    p0 /= np.linalg.norm(p0)
+    t = np.linspace(0.0, 5.0, 11)
+    p = theory.jeffery_axis(t, p0, r, G)
+    h = 1e-6
+    rate = (theory.jeffery_axis(t + h, p0, r, G) - theory.jeffery_axis(t - h, p0, r, G)) / (2 * h)
+    exact = np.array([theory.jeffery_axis_rate(q, r, G) for q in p])
+    assert np.abs(rate - exact).max() < 1e-8
+    spin = np.array([np.cross(theory.jeffery_spin(q, r, G), q) for q in p])
+    assert np.abs(spin - exact).max() < 1e-14
+    T = theory.jeffery_period(r, G)
+    assert np.allclose(theory.jeffery_axis([T], p0, r, G)[0], p0, atol=1e-12)
+    C = theory.orbit_constant(p, r)
+    assert np.ptp(C) < 1e-12 * C.mean()
+
+
+def test_bodies_volume_and_inertia():
+    """Closed forms against sums over a fine grid of each body's inside (measured to
+    2e-4 on 160^3 points)."""
+    n = 160
+    for name, ar in (("sphere", 1.0), ("spheroid", 2.5), ("spheroid", 0.5), ("fiber", 4.0)):
+        b = geometries.make_body(name, 2.0, ar)
+        ext = 0.5 * np.array([b.length, b.diameter, b.diameter])
+        axes = [(np.arange(n) + 0.5) / n * 2 * e - e for e in ext]
+        X = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        inside = b.inside(X)
+        dV = float(np.prod(2 * ext / n))
+        V = inside.sum() * dV
+        r2 = (X[inside] ** 2).sum(axis=1)
+        Ixx = (r2 - X[inside, 0] ** 2).sum() * dV
+        Iyy = (r2 - X[inside, 1] ** 2).sum() * dV
+        print(name, ar, V / b.volume() - 1, Ixx / b.inertia()[0] - 1, Iyy / b.inertia()[1] - 1)
+        assert pytest.approx(b.volume(), rel=1e-3) == V
+        assert Ixx == pytest.approx(b.inertia()[0], rel=1e-3)
+        assert Iyy == pytest.approx(b.inertia()[1], rel=1e-3)
+        n_dir = np.array([[1.0, 0, 0], [0, 1.0, 0], [0.6, 0.8, 0]])
+        pts = b.surface_points(48)
+        assert np.allclose(b.reach(n_dir), (pts @ n_dir.T).max(axis=0), rtol=5e-3)
+
+
+def test_sphere_turns_at_half_the_shear_rate():
+    """The demo's sphere (radius / size_near = 2.5, a box of 8 diameters): omega_z =
+    -G/2 to 1.5e-4 (measured -1.04e-4 ... see docs/verification.md for the
+    refinement), no translation, no turn about x or y."""
+    case = case_mod.load(SPHERE)
+    sim = Simulation3D(case, MPI.COMM_WORLD)
+    try:
+        v = sim.free_velocities()[0]
+    finally:
+        sim.close()
+    G = case.shear_rate
+    a = 0.5 * case.particles[0].length
+    err = v[5] / (-0.5 * G) - 1.0
+    print("dofs", sim.dofs, "omega", v[3:], "relative error", err, "V / (G a)", v[:3] / (G * a))
+    assert abs(err) < 1.5e-4
+    assert np.abs(v[:3]).max() < 1e-3 * G * a
+    assert np.abs(v[3:5]).max() < 1e-3 * G
+
+
+def test_3d_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    """`fsi run` on a 3D case: timeseries.csv with the 3D columns, the sphere turning
+    about z at G/2 from the first step, its centre kept, the fields and figures."""
+    text = SPHERE.read_text()
+    rc, out, printed = run_cli(tmp_path, text, capsys)
+    assert rc == 0, printed
+    ts = read_timeseries(out / "timeseries.csv")
+    for col in ("z", "vz", "px", "py", "pz", "wx", "wy", "wz", "orbit_constant"):
+        assert col in ts
+    assert list(ts["time"]) == [0.0, 0.25, 0.5]
+    assert np.allclose(ts["wz"][1:], -0.5, rtol=5e-4)
+    # the axis (x) turns about z at G/2 the whole way: angle -0.25 rad at t = 0.5 s
+    turn = np.arctan2(ts["py"][-1], ts["px"][-1])
+    assert turn == pytest.approx(-0.25, rel=1e-3)
+    assert np.abs(ts["pz"]).max() < 1e-3
+    assert np.abs([ts[c] for c in ("x", "y", "z")]).max() < 1e-3 * 0.0005
+    assert sorted(p.name for p in (out / "fields").iterdir()) == ["fluid_00000.bp",
+                                                                  "fluid_00001.bp"]
+    assert (out / "figures" / "axis_0.png").is_file()
+    assert "3D, 2 steps" in printed
+    # the case as run is a case: it runs again as it is
+    again = case_mod.load(out / "case.toml")
+    assert again.particles[0].center == [0.0, 0.0, 0.0]
+    assert again.channel.depth == 0.008
+
+
+@pytest.mark.parametrize("change, key, says", [
+    (("depth = 0.008", "depth = 0.0"), "particles[0].shape", "needs channel.depth > 0"),
+    (("center = [0.0, 0.0, 0.0]", "center = [0.0, 0.0, 0.0, 1.0]"), "particles[0].center",
+     "two or three numbers"),
+    (("center = [0.0, 0.0, 0.0]", "center = [0.0, 0.0, 0.0]\nangle = 30.0"),
+     "particles[0].angle", "axis"),
+    (("density = 1300.0", "density = 1300.0\nmodel = \"svk\""), "particles[0].model",
+     "rigid"),
+    (("center = [0.0, 0.0, 0.0]", "center = [0.0, 0.0, 0.0036]"), "particles[0].center",
+     "out of the box in z"),
+    (("[channel]", "[channel]\nperiodic = true"), "channel.periodic", "2D only"),
+    (("shape = \"sphere\"", "shape = \"sphere\"\naspect_ratio = 2.0"),
+     "particles[0].aspect_ratio", "a sphere has 1"),
+    (("shape = \"sphere\"", "shape = \"ellipse\""), "particles[0].shape",
+     "takes fiber, sphere, spheroid"),
+    (("size_near = 0.0002", "size_near = 0.00001"), "mesh.size_near", "tetrahedra"),
+])
+def test_3d_bad_input_is_refused(tmp_path: Path, change: tuple[str, str], key: str,
+                                 says: str):
+    text = SPHERE.read_text()
+    assert change[0] in text
+    f = tmp_path / "c.toml"
+    f.write_text(text.replace(change[0], change[1], 1))
+    with pytest.raises(CaseError) as err:
+        case_mod.load(f)
+    msg = str(err.value)
+    assert key in msg and says in msg, msg
+    assert str(f) in msg
+
+
+def test_3d_overlap_refused_and_two_bodies_accepted(tmp_path: Path):
+    text = SPHERE.read_text().replace("center = [0.0, 0.0, 0.0]", "center = [-0.0012, 0.0, 0.0]")
+    second = ("\n[[particles]]\nshape = \"spheroid\"\nlength = 0.0016\naspect_ratio = 0.5\n"
+              "center = [0.0012, 0.0, 0.0]\naxis = [0.0, 1.0, 1.0]\n")
+    f = tmp_path / "two.toml"
+    f.write_text(text.replace("[time]", second + "\n[time]"))
+    case = case_mod.load(f)  # an oblate spheroid beside the sphere
+    assert case.particles[1].axis == pytest.approx([0.0, 2 ** -0.5, 2 ** -0.5])
+    f.write_text(text.replace("[time]", second.replace("0.0012, 0.0", "0.0002, 0.0")
+                              + "\n[time]"))
+    with pytest.raises(CaseError, match=r"particles\[1\].center.*overlaps particles\[0\]"):
+        case_mod.load(f)
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_3d_two_ranks_match_serial(tmp_path: Path):
+    """The sphere case's first step on two ranks: the same time series to the solver's
+    round-off (measured: 2e-12 of the angular velocity)."""
+    rows = {}
+    for ranks in (1, 2):
+        out = tmp_path / f"r{ranks}"
+        cmd = [str(BIN / "fsi"), "run", str(SPHERE), "-o", str(out), "--quiet",
+               "--set", "time.end=0.25", "--set", "output.fields=false",
+               "--set", "output.figures=false"]
+        if ranks > 1:
+            cmd = [str(MPIRUN), "-n", "2", *cmd]
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
+                             env=dict(os.environ, OMP_NUM_THREADS="1"))
+        assert res.returncode == 0, res.stdout + res.stderr
+        rows[ranks] = read_timeseries(out / "timeseries.csv")
+    for col in ("wx", "wy", "wz", "px", "py", "pz", "x", "y", "z"):
+        scale = max(np.abs(rows[1][col]).max(), 1e-300)
+        diff = np.abs(rows[1][col] - rows[2][col]).max()
+        print(col, diff / scale)
+        assert diff <= 1e-8 * max(scale, 1e-3) + 1e-15, col
