@@ -227,10 +227,12 @@ def test_3d_overlap_refused_and_two_bodies_accepted(tmp_path: Path):
         case_mod.load(f)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_3d_two_ranks_match_serial(tmp_path: Path):
     """The sphere case's first step on two ranks: the same time series to the solver's
-    round-off (measured: 2e-12 of the angular velocity)."""
+    round-off (measured: 1.6e-12 of the largest angular velocity, 2.3e-11 of the
+    largest centre coordinate)."""
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"r{ranks}"

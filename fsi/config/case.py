@@ -467,7 +467,7 @@ def _check_planar(src: str, label: str, part: ParticleSpec, given: dict[str, Any
     if len(part.center) != 2:
         raise fail(src, f"{label}.center", part.center,
                    "must be two numbers [x, y] (three need channel.depth > 0)")
-    if "axis" in given:
+    if "axis" in given and part.axis != [1.0, 0.0, 0.0]:
         raise fail(src, f"{label}.axis", part.axis,
                    "a 2D particle's orientation is its angle (axis needs channel.depth > 0)")
     if part.aspect_ratio < 1.0:

@@ -24,9 +24,10 @@ if TYPE_CHECKING:
 
 ELEMENTS_THROUGH = 8  # across a body's smaller dimension
 ELEMENTS_ACROSS = 8  # across the box's smallest side
-# gmsh's tetrahedra per (size)^3 of volume, measured on the graded sphere meshes of
-# tests/test_three.py (the estimate is within ~30 % of the count)
-TETS_PER_SIZE3 = 7.0
+# gmsh's tetrahedra per (size)^3 of volume, from the demos' meshes (the sphere's 6201,
+# the spheroid's 9493 and 17994 at size_near 0.2 and 0.1 mm): the estimate is within
+# 20 % of those counts
+TETS_PER_SIZE3 = 4.5
 
 
 def bodies(case: Case) -> list[geometries.Body]:
@@ -66,7 +67,7 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
                        "must be three numbers [x, y, z] in a 3D case (channel.depth > 0)")
         if len(p.center) == 2:
             p.center = [*p.center, 0.0]
-        if "angle" in given:
+        if "angle" in given and p.angle != 0.0:
             raise fail(src, f"{label}.angle", p.angle,
                        "a 3D particle's orientation is its axis = [px, py, pz]")
         if not np.linalg.norm(p.axis) > 0.0:
@@ -143,16 +144,19 @@ def _sizes(case: Case, shapes: list[geometries.Body]) -> None:
 
 def estimate_tetrahedra(case: Case, shapes: list[geometries.Body]) -> float:
     """The fluid mesh's tetrahedra, estimated as TETS_PER_SIZE3 x int dV / size^3 over
-    the box (the size from the distance to the nearest particle's bounding sphere)."""
+    the box (the size from the radial distance to the nearest particle's surface)."""
     m, ch = case.mesh, case.channel
     n = 24
     axes = [(np.arange(n) + 0.5) / n * s - 0.5 * s for s in (ch.length, ch.height, ch.depth)]
     X = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     dist = np.full(len(X), np.inf)
     for p, b in zip(case.particles, shapes, strict=True):
-        r = 0.5 * max(b.length, b.diameter)
-        dist = np.minimum(dist, np.maximum(np.linalg.norm(X - np.array(p.center), axis=1)
-                                           - r, 0.0))
+        c, R = pose(p)
+        d = (X - c) @ R  # body frame
+        r = np.linalg.norm(d, axis=1)
+        # the distance along the ray from the centre to the surface
+        rho = np.linalg.norm(b.onto(d / np.maximum(r, 1e-300)[:, None]), axis=1)
+        dist = np.minimum(dist, np.maximum(r - rho, 0.0))
     slope = (m.size_far - m.size_near) / m.refine_distance if m.refine_distance else 0.0
     size = np.minimum(m.size_near + slope * dist, m.size_far)
     cell = ch.length * ch.height * ch.depth / len(X)
