@@ -14,6 +14,7 @@ nav:
   - Flexible fibre: flexible-fibre.md
   - Coupling stability: coupling-stability.md
   - Suspensions: suspensions.md
+  - Three dimensions: three-d.md
   - Performance: performance.md
   - Verification: verification.md
   - API:

@@ -20,6 +20,7 @@ from fsi.app.runner import run_case
 from fsi.config import case as case_mod
 from fsi.io import plots
 from fsi.io.output import read_timeseries
+from fsi.physics import theory
 
 from conftest import DEMOS
 
@@ -96,6 +97,24 @@ def test_jeffery_demo(tmp_path: Path):
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(movie))
     steps = len(list((out / "fields").glob("fluid_*_r0.vtu")))
     assert frames == steps >= 3
+
+
+def test_jeffery_3d_demo(tmp_path: Path):
+    """The 3D notebook, coarse (size_near 0.25 mm, two steps of 1 s): the spheroid's
+    axis against Jeffery's closed-form orbit (measured: within 0.09 deg, the orbit
+    constant 1.1180 moved by 0.05 %), its pyvista mid-plane picture."""
+    printed = run_demo("jeffery_3d/jeffery_3d.py", tmp_path)
+    out = tmp_path / "results" / "jeffery3d-spheroid-coarse-mode"
+    ts = read_timeseries(out / "timeseries.csv")
+    p = np.column_stack([ts["px"], ts["py"], ts["pz"]])
+    exact = theory.jeffery_axis(ts["time"], p[0], 2.0, 1.0)
+    dev = np.degrees(np.arccos(np.clip(np.sum(p * exact, axis=1), -1.0, 1.0))).max()
+    print(printed.splitlines()[-3:], "deviation", dev)
+    assert list(ts["time"]) == [0.0, 1.0, 2.0]
+    assert dev < 0.5
+    assert np.abs(ts["orbit_constant"] / ts["orbit_constant"][0] - 1).max() < 5e-3
+    assert (out / "figures" / "pressure_midplane.png").is_file()
+    assert (out / "figures" / "axis_0.png").is_file()
 
 
 @pytest.mark.validate  # (long: make test stays under 10 minutes)

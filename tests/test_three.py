@@ -173,8 +173,14 @@ def test_3d_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     assert turn == pytest.approx(-0.25, rel=1e-3)
     assert np.abs(ts["pz"]).max() < 1e-3
     assert np.abs([ts[c] for c in ("x", "y", "z")]).max() < 1e-3 * 0.0005
-    assert sorted(p.name for p in (out / "fields").iterdir()) == ["fluid_00000.bp",
-                                                                  "fluid_00001.bp"]
+    assert sorted(p.name for p in (out / "fields").iterdir()) == [
+        "fluid.pvd", "fluid_00000_r0.vtu", "fluid_00001_r0.vtu"]
+    import pyvista as pv
+
+    grid = pv.read(out / "fields" / "fluid_00001_r0.vtu")
+    # the undisturbed shear on the box's top face, u = (G h, 0, 0)
+    top = grid.points[:, 1] > 0.004 - 1e-9
+    assert np.allclose(grid.point_data["velocity"][top], [0.004, 0.0, 0.0], atol=1e-12)
     assert (out / "figures" / "axis_0.png").is_file()
     assert "3D, 2 steps" in printed
     # the case as run is a case: it runs again as it is

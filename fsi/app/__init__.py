@@ -5,6 +5,8 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "run3d": "run3d",
+    "run_case_3d": "run3d",
     "runner": "runner",
     "run_case": "runner",
     "RunSummary": "runner",

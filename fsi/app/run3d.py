@@ -5,8 +5,9 @@
   centre, velocity, angular velocity, the symmetry axis p, Jeffery's orbit constant
   (:func:`fsi.physics.theory.orbit_constant`; nan for a sphere), and the fluid's force
   and torque at the step's start;
-- ``fields/``: the fluid's velocity and pressure every ``output.every`` steps, one
-  ADIOS2 (VTX) file per mesh, ``fluid_<step>.bp`` (ParaView opens them);
+- ``fields/``: the fluid's velocity and pressure every ``output.every`` steps (at the
+  step's start, the particles at their free velocities), a quadratic VTK grid per mesh
+  and rank, ``fluid_<step>_r<rank>.vtu``, indexed by ``fluid.pvd`` (ParaView, pyvista);
 - ``figures/``: the axis against Jeffery's orbit, the orbit on the unit sphere
   (:mod:`fsi.io.plots3d`).
 """
@@ -19,12 +20,9 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import dolfinx
-import dolfinx.io
-
 from fsi.app.runner import RunSummary, say
 from fsi.config.case import Case
-from fsi.io.output import case_toml, versions
+from fsi.io.output import case_toml, versions, write_vtu
 from fsi.io.progress import Progress
 from fsi.mesh.remesh import MeshingError
 from fsi.runtime.linalg import SolverError
@@ -54,6 +52,7 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
     n_steps = max(1, int(round(end / dt)))
     stopped: str | None = None
     ts = outdir / "timeseries.csv"
+    index: list[tuple[float, str, int]] = []
 
     def write(rows: list[Row3D], mode: str = "a") -> None:
         if comm.rank == 0:
@@ -76,7 +75,7 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
                 break
             write(sim.rows())
             if fields:
-                _write_fields(sim, outdir / "fields" / f"fluid_{k:05d}.bp")
+                _write_fields(sim, outdir / "fields", k, index)
             bar.update(sim.step_index, sim.t, f"{sim.dofs} dofs")
     finally:
         bar.done()
@@ -98,12 +97,18 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
     return RunSummary(sim.step_index, sim.t, wall, stopped, None, dict(sim.timings.values))
 
 
-def _write_fields(sim: Simulation3D, path: Path) -> None:
+def _write_fields(sim: Simulation3D, fields: Path, step: int,
+                  index: list[tuple[float, str, int]]) -> None:
     """The last step's flow (:meth:`Simulation3D.step` with ``fields``), at the step's
-    start."""
+    start, and the index ``fluid.pvd``."""
     u, p = sim.solver.velocity_pressure()
-    u.name = "velocity"
-    p2 = dolfinx.fem.Function(u.function_space.sub(0).collapse()[0], name="pressure")
-    p2.interpolate(p)
-    with dolfinx.io.VTXWriter(sim.comm, str(path), [u, p2], engine="BP4") as vtx:
-        vtx.write(sim.field_time)
+    name = f"fluid_{step:05d}"
+    write_vtu(fields / f"{name}_r{sim.comm.rank}.vtu", u, {"pressure": p}, "velocity")
+    index += [(sim.field_time, f"{name}_r{r}.vtu", r) for r in range(sim.comm.size)]
+    if sim.comm.rank == 0:
+        lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">',
+                 "  <Collection>"]
+        lines += [f'    <DataSet timestep="{t:.10g}" part="{r}" file="{f}"/>'
+                  for t, f, r in index]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        (fields / "fluid.pvd").write_text("\n".join(lines))

@@ -8,6 +8,7 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "three": "three",
     "case": "case",
     "Case": "case",
     "load": "case",

@@ -7,6 +7,8 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "stokes3d": "stokes3d",
+    "Stokes3D": "stokes3d",
     "stokes": "stokes",
     "StokesSolver": "stokes",
     "interface": "interface",

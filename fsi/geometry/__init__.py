@@ -7,6 +7,7 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "rotation3d": "rotation3d",
     "kinematics": "kinematics",
     "rotation": "kinematics",
     "perp": "kinematics",

@@ -6,6 +6,7 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "plots3d": "plots3d",
     "output": "output",
     "timeseries": "timeseries",
     "read_timeseries": "timeseries",

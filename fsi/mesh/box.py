@@ -21,9 +21,11 @@ sets restored (:func:`fsi.mesh.remesh.gmsh_options`).
 
 from __future__ import annotations
 
+import os
+import sys
 import time
-from collections.abc import Sequence
-from contextlib import nullcontext
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 
 from mpi4py import MPI
@@ -68,6 +70,21 @@ class Placed:
 
     def local(self, x: np.ndarray) -> np.ndarray:
         return (x - self.center) @ self.R
+
+
+@contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """File descriptor 1 to /dev/null for the block (C++ code that prints there)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
 
 
 class BoxMesher:
@@ -180,7 +197,8 @@ class BoxMesher:
         # Netgen's optimiser removes the slivers with all four vertices on a particle,
         # which curving its surface would invert (measured: min det J ratio -4.9 on a
         # sphere at size_near = radius / 2.5 without it, 0.48 with it)
-        gmsh.model.mesh.optimize("Netgen")
+        with _quiet_stdout():  # Netgen prints "BFGS update error" lines of its own
+            gmsh.model.mesh.optimize("Netgen")
 
     @staticmethod
     def _owner(face: int, box: Box, particles: Sequence[Placed]) -> int:

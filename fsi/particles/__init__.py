@@ -6,6 +6,9 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "rigid3d": "rigid3d",
+    "RigidBody3D": "rigid3d",
+    "RigidIntegrator3D": "rigid3d",
     "protocols": "protocols",
     "rigid": "rigid",
     "deformable": "deformable",

@@ -6,6 +6,8 @@ from fsi.lazy import exports
 
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
+    "simulation3d": "simulation3d",
+    "Simulation3D": "simulation3d",
     "simulation": "simulation",
     "Simulation": "simulation",
     "StepRecord": "simulation",
