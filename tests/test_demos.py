@@ -34,8 +34,10 @@ def test_there_are_demo_cases():
 
 
 # the fifty-particle, the eight-soft-particle and the 76-disk suspensions' steps (15 s,
-# 11 s, 10 s) in make validate: make test < 10 min
-HEAVY = {"suspension/ellipses.toml", "suspension/soft.toml", "suspension/dense.toml"}
+# 11 s, 10 s) and the 3D spheroid's (22 s) in make validate: make test < 10 min (the 3D
+# sphere runs in tests/test_three.py, the spheroid's notebook coarse below)
+HEAVY = {"suspension/ellipses.toml", "suspension/soft.toml", "suspension/dense.toml",
+         "jeffery_3d/spheroid.toml", "jeffery_3d/sphere.toml"}
 
 
 @pytest.mark.parametrize("path", [
@@ -100,9 +102,9 @@ def test_jeffery_demo(tmp_path: Path):
 
 
 def test_jeffery_3d_demo(tmp_path: Path):
-    """The 3D notebook, coarse (size_near 0.25 mm, two steps of 1 s): the spheroid's
-    axis against Jeffery's closed-form orbit (measured: within 0.09 deg, the orbit
-    constant 1.1180 moved by 0.05 %), its pyvista mid-plane picture."""
+    """The 3D notebook, coarse (size_near 0.25 mm, four steps of 0.25 s): the
+    spheroid's axis against Jeffery's closed-form orbit, its pyvista mid-plane
+    picture."""
     printed = run_demo("jeffery_3d/jeffery_3d.py", tmp_path)
     out = tmp_path / "results" / "jeffery3d-spheroid-coarse-mode"
     ts = read_timeseries(out / "timeseries.csv")
@@ -110,7 +112,7 @@ def test_jeffery_3d_demo(tmp_path: Path):
     exact = theory.jeffery_axis(ts["time"], p[0], 2.0, 1.0)
     dev = np.degrees(np.arccos(np.clip(np.sum(p * exact, axis=1), -1.0, 1.0))).max()
     print(printed.splitlines()[-3:], "deviation", dev)
-    assert list(ts["time"]) == [0.0, 1.0, 2.0]
+    assert list(ts["time"]) == [0.0, 0.25, 0.5, 0.75, 1.0]
     assert dev < 0.5
     assert np.abs(ts["orbit_constant"] / ts["orbit_constant"][0] - 1).max() < 5e-3
     assert (out / "figures" / "pressure_midplane.png").is_file()

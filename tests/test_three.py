@@ -87,6 +87,8 @@ def test_free_body_follows_jeffery_at_second_order():
         it = RigidIntegrator3D([b])
         for k in range(n):
             F0 = 10.0 * np.concatenate([np.zeros(3), theory.jeffery_spin(b.axis, r, G)])
+            if k == 0:
+                it.start(F0, -10.0 * np.eye(6))
             it.step(F0, -10.0 * np.eye(6), dt, k * dt)
         errs.append(np.linalg.norm(b.axis - theory.jeffery_axis([T], p0, r, G)[0]))
     order = np.log2(np.array(errs[:-1]) / errs[1:])

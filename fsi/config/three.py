@@ -82,7 +82,8 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
                        "a fibre's length / diameter must be >= 1")
         if any(p.velocity):
             raise fail(src, f"{label}.velocity", p.velocity,
-                       "3D particles start at rest (Stokes flow has no memory)")
+                       "3D particles start at their force- and torque-free velocities "
+                       "(Stokes flow has no memory)")
     shapes = bodies(case)
     _sizes(case, shapes)
     m = case.mesh

@@ -119,6 +119,16 @@ class RigidIntegrator3D:
             g = b.given(t)
             b.v = np.where(np.isnan(g), b.v, g)
 
+    def start(self, F0: np.ndarray, A: np.ndarray, t: float = 0.0) -> None:
+        """The free bodies at their force- and torque-free velocities, F0 + A v = 0 (the
+        prescribed ones at theirs), no acceleration: where a Stokes-flow particle's
+        velocity is after its relaxation time m/R, far below a step (2 rho a^2 / (9 mu)
+        = 7 microseconds for a 1 mm sphere of density 1300 in a 10 Pa s fluid)."""
+        v = _solve(-A, F0, self._given(t))
+        for i, b in enumerate(self.bodies):
+            b.v = v[6 * i:6 * i + 6].copy()
+            b.a = np.zeros(6)
+
     def forget_history(self) -> None:
         self.previous = None
 

@@ -119,6 +119,8 @@ class Simulation3D:
         self.cells = mesh.topology.index_map(3).size_global
         F0, A = self.solver.resistance()
         ratio = 1.0 if self.last_dt is None else dt / self.last_dt
+        if self.step_index == 0:
+            self.integrator.start(F0, A, self.t)
         self.wrench = F0 + A @ np.concatenate([b.v for b in self.bodies])
         if fields:
             self.solver.solve(np.linalg.solve(A, -F0).reshape(-1, 6))
