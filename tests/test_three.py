@@ -29,7 +29,8 @@ SPHEROID = DEMOS / "jeffery_3d" / "spheroid.toml"
 
 def test_exp_and_log_are_inverse_at_every_angle():
     rng = np.random.default_rng(3)
-    for angle in (0.0, 1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-7, np.pi):
+    for angle in (0.0, 1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-5, np.pi - 2e-6,
+                  np.pi - 1e-7, np.pi):
         a = rng.normal(size=3)
         theta = angle * a / np.linalg.norm(a)
         R = rotation3d.exp(theta)
@@ -38,7 +39,7 @@ def test_exp_and_log_are_inverse_at_every_angle():
         back = rotation3d.log(R)
         # at a half turn theta and -theta are the same rotation
         assert np.allclose(rotation3d.exp(back), R, atol=1e-12)
-        if angle < np.pi - 1e-6:
+        if angle < np.pi - 1e-9:
             assert np.allclose(back, theta, atol=1e-12)
     a = np.array([0.2, -0.5, 0.8])
     assert np.allclose(rotation3d.aligning(a)[:, 0], a / np.linalg.norm(a))
@@ -148,15 +149,30 @@ def test_sphere_turns_at_half_the_shear_rate():
     sim = Simulation3D(case, MPI.COMM_WORLD)
     try:
         v = sim.free_velocities()[0]
+        F0, A = sim.solver.resistance()
     finally:
         sim.close()
     G = case.shear_rate
     a = 0.5 * case.particles[0].length
+    mu = case.flow.viscosity
     err = v[5] / (-0.5 * G) - 1.0
     print("dofs", sim.dofs, "omega", v[3:], "relative error", err, "V / (G a)", v[:3] / (G * a))
     assert abs(err) < 1.5e-4
     assert np.abs(v[:3]).max() < 1e-3 * G * a
     assert np.abs(v[3:5]).max() < 1e-3 * G
+    # the wrenches' signs and sizes (a free velocity -A^-1 F0 does not see them): the
+    # still sphere's torque -8 pi mu a^3 G / 2, the rotational resistance -8 pi mu a^3
+    # (the box adds to both), the translational -6 pi mu a (the box adds more); A
+    # symmetric (Lorentz reciprocity) and negative definite
+    T0 = -4.0 * np.pi * mu * a**3 * G
+    rot = -8.0 * np.pi * mu * a**3
+    print("torque", F0[5] / T0, "rotation", A[5, 5] / rot, "drag", A[0, 0] / (-6 * np.pi * mu * a),
+          "asymmetry", np.abs(A - A.T).max() / np.abs(A).max())
+    assert F0[5] / T0 == pytest.approx(1.0, abs=0.012)  # measured +0.0083
+    assert A[5, 5] / rot == pytest.approx(1.0, abs=0.012)  # measured +0.0082
+    assert 1.25 < A[0, 0] / (-6 * np.pi * mu * a) < 1.4  # measured 1.32
+    assert np.abs(A - A.T).max() < 1e-8 * np.abs(A).max()
+    assert np.linalg.eigvalsh(0.5 * (A + A.T)).max() < 0.0
 
 
 def test_3d_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
@@ -207,6 +223,12 @@ def test_3d_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     (("shape = \"sphere\"", "shape = \"ellipse\""), "particles[0].shape",
      "takes fiber, sphere, spheroid"),
     (("size_near = 0.0002", "size_near = 0.00001"), "mesh.size_near", "tetrahedra"),
+    (("size_near = 0.0002", "size_near = 0.0006"), "particles[0].length",
+     ">= 2 mesh.size_near"),
+    (("end = 0.5", "end = 0.5\nstop_after_turn = 90.0"), "time.stop_after_turn",
+     "goes to time.end"),
+    (("every = 1", "every = 1\ncheckpoint_every = 5"), "output.checkpoint_every",
+     "checkpoints"),
 ])
 def test_3d_bad_input_is_refused(tmp_path: Path, change: tuple[str, str], key: str,
                                  says: str):
@@ -239,8 +261,7 @@ def test_3d_overlap_refused_and_two_bodies_accepted(tmp_path: Path):
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_3d_two_ranks_match_serial(tmp_path: Path):
     """The sphere case's first step on two ranks: the same time series to the solver's
-    round-off (measured: 1.6e-12 of the largest angular velocity, 2.3e-11 of the
-    largest centre coordinate)."""
+    round-off, relative to the shear rate, the unit axis and the radius."""
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"r{ranks}"
@@ -253,8 +274,9 @@ def test_3d_two_ranks_match_serial(tmp_path: Path):
                              env=dict(os.environ, OMP_NUM_THREADS="1"))
         assert res.returncode == 0, res.stdout + res.stderr
         rows[ranks] = read_timeseries(out / "timeseries.csv")
-    for col in ("wx", "wy", "wz", "px", "py", "pz", "x", "y", "z"):
-        scale = max(np.abs(rows[1][col]).max(), 1e-300)
+    a, G = 0.0005, 1.0  # the sphere's radius, the shear rate
+    for col, scale in (("wx", G), ("wy", G), ("wz", G), ("px", 1.0), ("py", 1.0),
+                       ("pz", 1.0), ("x", a), ("y", a), ("z", a)):
         diff = np.abs(rows[1][col] - rows[2][col]).max()
         print(col, diff / scale)
-        assert diff <= 1e-8 * max(scale, 1e-3) + 1e-15, col
+        assert diff <= 1e-9 * scale, col

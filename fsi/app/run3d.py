@@ -3,8 +3,8 @@
 - ``case.toml``: the case as run (defaults and mesh sizes filled in);
 - ``timeseries.csv``: one row per step and particle (:data:`COLUMNS`, SI units): the
   centre, velocity, angular velocity, the symmetry axis p, Jeffery's orbit constant
-  (:func:`fsi.physics.theory.orbit_constant`; nan for a sphere), and the fluid's force
-  and torque at the step's start;
+  (:func:`fsi.physics.theory.orbit_constant`, a spheroid's; nan for the others), and
+  the fluid's force and torque at the step's start;
 - ``fields/``: the fluid's velocity and pressure every ``output.every`` steps (at the
   step's start, the particles at their free velocities), a quadratic VTK grid per mesh
   and rank, ``fluid_<step>_r<rank>.vtu``, indexed by ``fluid.pvd`` (ParaView, pyvista);
@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 
 from mpi4py import MPI
+
+import numpy as np
 
 from fsi.app.runner import RunSummary, say
 from fsi.config.case import Case
@@ -49,7 +51,7 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
     bar = Progress(case.time.end, enabled=show and comm.rank == 0)
     sim = Simulation3D(case, comm)
     dt, end = case.time.dt, case.time.end
-    n_steps = max(1, int(round(end / dt)))
+    n_steps = max(1, int(np.ceil(end / dt - 1e-9)))
     stopped: str | None = None
     ts = outdir / "timeseries.csv"
     index: list[tuple[float, str, int]] = []

@@ -2,7 +2,10 @@
 
 A 3D case has rigid particles of the bodies in ``geometries/`` (sphere, spheroid,
 fiber) in a box; what 3D does not have yet is refused by name (deformable particles,
-suspensions, the periodic channel, following the particles, adaptive steps, contact).
+suspensions, the periodic channel, following the particles, adaptive steps, stopping
+after a turn, checkpoints, a wall-clock limit per step). 3D has no contact model: the
+``[contact]`` table is not used, and a run stops when particles come within
+mesh.size_near / 2 of each other or of the box.
 
 Automatic sizes (as in 2D, :mod:`fsi.config.mesh_sizes`): ``size_near`` = min over the
 particles of (length, diameter) / 8, ``size_far`` = the box's smallest side / 8 (at
@@ -51,7 +54,13 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
             ("suspension.count", case.suspension.count,
              "3D suspensions are not placed yet: list the particles"),
             ("suspension.area_fraction", case.suspension.area_fraction,
-             "3D suspensions are not placed yet: list the particles")):
+             "3D suspensions are not placed yet: list the particles"),
+            ("time.stop_after_turn", case.time.stop_after_turn,
+             "a 3D run goes to time.end"),
+            ("time.max_wall_per_step", case.time.max_wall_per_step,
+             "a 3D run has no wall-clock guard yet"),
+            ("output.checkpoint_every", case.output.checkpoint_every,
+             "a 3D run does not write checkpoints yet")):
         if bad:
             raise fail(src, key, bad, f"not with channel.depth > 0 ({why})")
     names = sorted(geometries.bodies())
@@ -87,6 +96,11 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
     shapes = bodies(case)
     _sizes(case, shapes)
     m = case.mesh
+    for i, b in enumerate(shapes):
+        if min(b.length, b.diameter) < 2 * m.size_near:
+            raise fail(src, f"particles[{i}].length", case.particles[i].length,
+                       f"the body's smaller dimension {min(b.length, b.diameter):g} m must "
+                       f"be >= 2 mesh.size_near = {2 * m.size_near:g} m")
     est = estimate_tetrahedra(case, shapes)
     if est > m.max_elements:
         raise fail(src, "mesh.size_near", m.size_near,
@@ -99,7 +113,8 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
     placed = []
     for i, (p, b) in enumerate(zip(case.particles, shapes, strict=True)):
         c, R = pose(p)
-        reach = b.reach(np.vstack([R.T, -R.T]))  # along +-x, +-y, +-z (body frame)
+        # along world +-x, +-y, +-z: in the body frame the rows of R
+        reach = b.reach(np.vstack([R, -R]))
         for d, name in enumerate("xyz"):
             if c[d] + reach[d] + gap > half[d] or c[d] - reach[d + 3] - gap < -half[d]:
                 side = {"x": "channel.length", "y": "channel.height",

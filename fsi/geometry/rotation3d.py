@@ -28,20 +28,25 @@ def exp(theta: np.ndarray) -> np.ndarray:
 
 
 def log(R: np.ndarray) -> np.ndarray:
-    """The rotation vector theta (|theta| <= pi) with exp(hat(theta)) = R."""
-    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    angle = float(np.arccos(c))
+    """The rotation vector theta (|theta| <= pi) with exp(hat(theta)) = R, accurate at
+    every angle: the angle from atan2(|v| / 2, (tr R - 1) / 2), v the axial vector of R's
+    antisymmetric part, and near a half turn the axis from its symmetric part."""
     v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = 0.5 * float(np.linalg.norm(v))
+    c = 0.5 * (float(np.trace(R)) - 1.0)
+    angle = float(np.arctan2(s, c))
     if angle < 1e-6:
         return 0.5 * (1.0 + angle**2 / 6.0) * v
-    if np.pi - angle > 1e-6:
-        return angle / (2.0 * np.sin(angle)) * v
-    # near a half turn: the axis from the symmetric part, R + I = 2 a a^T (+ O(pi - angle))
-    B = 0.5 * (R + np.eye(3))
+    if np.pi - angle > 1e-3:
+        return angle / (2.0 * s) * v
+    # near a half turn: (R + R^T)/2 = cos I + (1 - cos) a a^T gives the axis, v its sign
+    B = 0.5 * (R + R.T) - c * np.eye(3)
     k = int(np.argmax(np.diag(B)))
     a = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
-    a *= np.sign(a @ v) if abs(a @ v) > 0.0 else 1.0
-    return angle * a / np.linalg.norm(a)
+    a /= np.linalg.norm(a)
+    if a @ v < 0.0:
+        a = -a
+    return angle * a
 
 
 def orthonormalize(R: np.ndarray) -> np.ndarray:

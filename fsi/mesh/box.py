@@ -255,31 +255,49 @@ def min_jacobian_ratio(mesh: dolfinx.mesh.Mesh) -> float:
 KEEP_STRAIGHT_BELOW = 0.05
 
 
+def _shared_sum(mesh: dolfinx.mesh.Mesh, values: np.ndarray) -> np.ndarray:
+    """Per geometry node (local, ghosts included), ``values`` (n, k) summed over every
+    rank that has the node: the ranks agree on each node shared across them."""
+    k = values.shape[1]
+    vec = dolfinx.la.vector(mesh.geometry.index_map(), bs=k)
+    vec.array[:] = values.ravel()
+    vec.scatter_reverse(dolfinx.la.InsertMode.add)
+    vec.scatter_forward()
+    return vec.array.reshape(-1, k).copy()
+
+
 def curve_surfaces(mesh: dolfinx.mesh.Mesh, tags: dolfinx.mesh.MeshTags,
                    particles: Sequence[Placed]) -> int:
     """Move each particle-surface edge's midside node onto the particle's surface, but
     in elements that it would leave with a det J ratio under KEEP_STRAIGHT_BELOW; the
-    number of surface edges kept straight (all ranks)."""
+    number of surface edges kept straight (all ranks). A node moved or kept straight
+    on one rank is so on every rank that has it (a rank may hold a surface edge without
+    its facet)."""
     x = mesh.geometry.x
     cells = mesh.geometry.dofmaps[0]
-    moved = np.zeros(len(x), dtype=bool)
-    chord = x.copy()
+    moved = np.zeros(len(x))
+    target = np.zeros((len(x), 3))
     for k, p in enumerate(particles):
         facets = tags.find(PARTICLE + k)
         if not len(facets):
             continue
         nodes = dolfinx.mesh.entities_to_geometry(mesh, 2, facets)
         mids = np.unique(np.asarray(nodes)[:, 3:])
-        x[mids] = p.world(p.body.onto(p.local(x[mids])))
-        moved[mids] = True
+        target[mids] = p.world(p.body.onto(p.local(x[mids])))
+        moved[mids] = 1.0
+    summed = _shared_sum(mesh, np.column_stack([target, moved]))
+    on = summed[:, 3] > 0.0
+    chord = x.copy()
+    x[on] = summed[on, :3] / summed[on, 3:]
     straight = np.zeros(len(x), dtype=bool)
     for _ in range(10):
-        bad = _ratios(x[cells]) < KEEP_STRAIGHT_BELOW
-        reset = np.unique(cells[bad])
-        reset = reset[moved[reset] & ~straight[reset]]
-        if not len(reset):
+        bad = _ratios(x[cells]) < KEEP_STRAIGHT_BELOW if len(cells) else np.zeros(0, bool)
+        flag = np.zeros((len(x), 1))
+        flag[np.unique(cells[bad])] = 1.0
+        reset = (_shared_sum(mesh, flag)[:, 0] > 0.0) & on & ~straight
+        if not mesh.comm.allreduce(int(reset.sum()), op=MPI.SUM):
             break
         x[reset] = chord[reset]
-        straight[reset] = True
+        straight |= reset
     n = int(straight[:mesh.geometry.index_map().size_local].sum())
     return int(mesh.comm.allreduce(n, op=MPI.SUM))

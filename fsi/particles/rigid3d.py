@@ -16,10 +16,15 @@ vectors, never by adding to a matrix:
 - substep 2: R_1 = exp(log(R_h R_0^T) / 3 + dt/3 omega_1) R_h,
 
 the group forms of q_h = q_0 + dt/4 (v_0 + v_h) and q_1 = q_h + (q_h - q_0)/3 +
-dt/3 v_1; both are exact for a steady rotation, and second order for any (their
-commutator terms are O(dt^3); ``tests/test_three.py`` measures the order).
-The gyroscopic torque -omega x (I omega) and M are taken at the step's start: terms
-of the particle's inertia, which Stokes-flow particles barely have.
+dt/3 v_1 (log(R_h R_0^T) is the first update's rotation vector). Both are exact for a
+steady rotation and second order for any (their commutator terms are O(dt^3);
+``tests/test_three.py`` measures the order on an exact rotation and on Jeffery's
+orbit).
+
+The particle's inertia is first order: M and the gyroscopic torque -omega x (I omega)
+are taken at the step's start (a torque-free spinning top drifts at O(dt)). Stokes-flow
+particles barely have inertia (their velocity relaxes in m/R, microseconds for the
+demos), so the motion is the force-free one to second order.
 """
 
 from __future__ import annotations
@@ -87,7 +92,9 @@ class RigidBody3D:
 
 class RigidIntegrator3D:
     """Bathe two-substep integration of all rigid bodies jointly (6N dofs); prescribed
-    velocities replace their equations, the others see them through A."""
+    velocities replace their equations, the others see them through A. Unlike the 2D
+    integrator it has no fallback for a resistance whose extrapolation is not
+    dissipative (bodies leaving a wall fast): 3D has no contact yet."""
 
     def __init__(self, bodies: list[RigidBody3D]) -> None:
         self.bodies = bodies
@@ -158,17 +165,18 @@ class RigidIntegrator3D:
         e = 0.25 * dt
         vh = _solve(M - e * Ah, M @ v0 + e * (F0 + A @ v0 + F0h + 2.0 * gyro),
                     self._given(t + 0.5 * dt))
-        xh, Rh = [], []
+        xh, Rh, turned = [], [], []
         for i in range(len(self.bodies)):
             s = slice(6 * i, 6 * i + 6)
             xh.append(x0[i] + e * (v0[s][:3] + vh[s][:3]))
-            Rh.append(rotation3d.exp(e * (v0[s][3:] + vh[s][3:])) @ R0[i])
+            turned.append(e * (v0[s][3:] + vh[s][3:]))  # R_h R_0^T's rotation vector
+            Rh.append(rotation3d.exp(turned[i]) @ R0[i])
         v1 = _solve(3.0 * M / dt - A1, F01 + gyro - M @ (v0 - 4.0 * vh) / dt,
                     self._given(t + dt))
         for i, b in enumerate(self.bodies):
             s = slice(6 * i, 6 * i + 6)
             b.x = (dt * v1[s][:3] - x0[i] + 4.0 * xh[i]) / 3.0
-            turn = rotation3d.log(Rh[i] @ R0[i].T) / 3.0 + dt / 3.0 * v1[s][3:]
+            turn = turned[i] / 3.0 + dt / 3.0 * v1[s][3:]
             b.R = rotation3d.orthonormalize(rotation3d.exp(turn) @ Rh[i])
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt

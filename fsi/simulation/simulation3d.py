@@ -72,8 +72,10 @@ class Simulation3D:
         out = []
         for k, b in enumerate(self.bodies):
             r = b.body.aspect_ratio
+            # Jeffery's orbit constant of a spheroid; a fibre's orbits have an effective
+            # aspect ratio of their own, which is not its geometric one
             C = (float(theory.orbit_constant(b.axis, r)[0])
-                 if b.body.name != "sphere" else float("nan"))
+                 if b.body.name == "spheroid" else float("nan"))
             out.append(Row3D(self.t, k, b.x.copy(), b.v.copy(), b.axis, C,
                              self.wrench[6 * k:6 * k + 6].copy()))
         return out
@@ -83,7 +85,7 @@ class Simulation3D:
         gap = 0.5 * self.case.mesh.size_near
         half = self.box.half
         for k, b in enumerate(self.bodies):
-            reach = b.body.reach(np.vstack([b.R.T, -b.R.T]))
+            reach = b.body.reach(np.vstack([b.R, -b.R]))
             if np.any(b.x + reach[:3] + gap > half) or np.any(b.x - reach[3:] - gap < -half):
                 raise LayoutError(f"t = {self.t:g} s: particle {k} reached the box's face "
                                   f"(closer than mesh.size_near / 2 = {gap:g} m)")
