@@ -261,7 +261,9 @@ def test_3d_overlap_refused_and_two_bodies_accepted(tmp_path: Path):
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_3d_two_ranks_match_serial(tmp_path: Path):
     """The sphere case's first step on two ranks: the same time series to the solver's
-    round-off, relative to the shear rate, the unit axis and the radius."""
+    round-off, relative to the shear rate, the unit axis and the radius (measured:
+    6e-16, 2e-16, 4e-16; 1e-12 before the curved surface nodes were made to agree
+    across ranks)."""
     rows = {}
     for ranks in (1, 2):
         out = tmp_path / f"r{ranks}"
