@@ -75,7 +75,7 @@ BAD = [
     ("bad model", edit(GOOD, "density = 1300.0", 'density = 1300.0\nmodel = "soft"'),
      ["particles[0].model", "'rigid', 'svk'"]),
     ("center not a pair", edit(GOOD, "center = [0.0, 0.0]", "center = [0.0]"),
-     ["particles[0].center", "two numbers"]),
+     ["particles[0].center", "two or three numbers"]),
     ("overlap", edit(GOOD, "center = [0.008, 0.003]", "center = [0.001, 0.0]"),
      ["particles[1].center", "overlaps particles[0]"]),
     ("touches wall", edit(GOOD, "center = [0.008, 0.003]", "center = [0.008, 0.0095]"),

@@ -59,6 +59,7 @@ def spin(zeta: float, dt: float, end: float = 2.0) -> tuple[float, float]:
     return float(np.abs(P1 - P0).max() / np.abs(P0).max()), L1 / L0 - 1.0
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_rigid_motion_is_not_damped():
     """zeta = 0.1 (alpha = 8.5 1/s): with the mass part on the absolute velocity the
     momenta decayed as exp(-alpha t), to 4e-8 of their start in 2 s. Relative to the

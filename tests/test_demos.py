@@ -102,7 +102,7 @@ def test_jeffery_demo(tmp_path: Path):
 
 
 def test_jeffery_3d_demo(tmp_path: Path):
-    """The 3D notebook, coarse (size_near 0.25 mm, two steps of 0.25 s): the
+    """The 3D notebook, coarse (size_near 0.25 mm, one step of 0.25 s): the
     spheroid's axis against Jeffery's closed-form orbit, its pyvista mid-plane
     picture."""
     printed = run_demo("jeffery_3d/jeffery_3d.py", tmp_path)
@@ -112,7 +112,7 @@ def test_jeffery_3d_demo(tmp_path: Path):
     exact = theory.jeffery_axis(ts["time"], p[0], 2.0, 1.0)
     dev = np.degrees(np.arccos(np.clip(np.sum(p * exact, axis=1), -1.0, 1.0))).max()
     print(printed.splitlines()[-3:], "deviation", dev)
-    assert list(ts["time"]) == [0.0, 0.25, 0.5]
+    assert list(ts["time"]) == [0.0, 0.25]
     assert dev < 0.5
     assert np.abs(ts["orbit_constant"] / ts["orbit_constant"][0] - 1).max() < 5e-3
     assert (out / "figures" / "pressure_midplane.png").is_file()

@@ -185,8 +185,9 @@ def test_curvature_only_for_svk(tmp_path: Path):
 
 
 @pytest.mark.parametrize("density, most", [
-    pytest.param(1.3e6, 6.0, marks=pytest.mark.validate),  # long: make test < 10 min
-    (1.3e7, 7.0)])
+    # long: make test stays under 10 minutes
+    pytest.param(1.3e6, 6.0, marks=pytest.mark.validate),
+    pytest.param(1.3e7, 7.0, marks=pytest.mark.validate)])
 def test_heavy_fibre_iterations(tmp_path: Path, density: float, most: float):
     """The paper fibre at 1000 and 10,000 times its density: the motion split's
     Robin fluid (the solid's substep Dirichlet-to-Neumann map, its second substep's

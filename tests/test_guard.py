@@ -11,6 +11,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
+import pytest
 
 from fsi.app.runner import run_case
 from fsi.io.output import read_timeseries
@@ -86,6 +87,7 @@ def test_step_limit_stops_a_spinning_solve(tmp_path: Path):
     assert (tmp_path / "r" / "checkpoint.npz").is_file()
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_disk_full_keeps_whole_rows(tmp_path: Path):
     """A file-size limit (what a full disk does to a write) mid-run: the run stops with
     the message, timeseries.csv holds whole rows only and `fsi plot` reads it."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import pytest
 from notebooks import execute_notebook, images, text
 
 from fsi.app.study import read_summary
@@ -14,6 +15,7 @@ DEMOS = Path(__file__).parents[1] / "demos"
 CIRCLE = -0.023684  # the coarse study's circle: mean angular velocity / (-G/2) - 1
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_study_example_notebook(tmp_path: Path):
     """The 2-case study runs from the notebook, its pyvista snapshot and figure are
     kept as images, its rotation-rate check (asserted in the notebook) passes, and the

@@ -146,6 +146,7 @@ def test_density_notebook(tmp_path: Path):
     near("density", dphi)
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_lateral_migration_notebook(tmp_path: Path):
     """No lateral migration: the square's max |y - y0| < 1 % of its side; it moves with
     the flow, at u(r0) - 0.12 % (r0 = 5 mm) and - 0.35 % (7 mm), and turns at half the

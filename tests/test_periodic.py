@@ -310,6 +310,7 @@ size_near = 0.0001
 """ + QUIET_OUTPUT
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_a_brick_wall_is_sheared_through_a_polyline_cut(tmp_path: Path):
     """The brick wall sheared for 3 s: the window is a polyline cut (no vertical line
     is free), the walls' viscosity equals stresslets + contacts to round-off (the

@@ -95,10 +95,9 @@ def wait_for_rows(proc: subprocess.Popen, d: Path, n: int, timeout: float = 300)
 
 
 @pytest.mark.parametrize("name", [
-    # make test < 10 min: rigid here; the others in make validate (kill -9 below resumes
-    # the soft one, tests/test_periodic.py the periodic channel)
-    pytest.param(n, marks=pytest.mark.validate) if n != "rigid" else n
-    for n in VARIANTS])
+    # make test < 10 min: all in make validate (kill -9 below resumes the soft one,
+    # tests/test_periodic.py the periodic channel)
+    pytest.param(n, marks=pytest.mark.validate) for n in VARIANTS])
 def test_finished_run_extended_is_the_longer_run(tmp_path: Path, name: str):
     """Run to t = 1 s, then `fsi resume DIR --set time.end=2`: the same files as one
     run to 2 s (rigid; svk explicit; strong load split; soft, motion split; the
@@ -158,8 +157,9 @@ def test_kill_9_then_resume_soft_fibre(tmp_path: Path):
 
 
 @pytest.mark.parametrize("sig,ranks", [
-    (signal.SIGTERM, 1),
-    pytest.param(signal.SIGINT, 1, marks=pytest.mark.validate),  # long: make test < 10 min
+    # long: make test stays under 10 minutes
+    pytest.param(signal.SIGTERM, 1, marks=pytest.mark.validate),
+    pytest.param(signal.SIGINT, 1, marks=pytest.mark.validate),
     pytest.param(signal.SIGTERM, 2, marks=pytest.mark.validate)])
 def test_signal_stops_cleanly_and_resumes(tmp_path: Path, sig: signal.Signals, ranks: int):
     """SIGTERM (a scheduler's time limit) or SIGINT mid-run: the "stopped" line, exit 1,

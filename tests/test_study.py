@@ -288,6 +288,7 @@ def test_kill_9_then_resume(tmp_path: Path):
         assert list(ts["time"]) == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
 
 
+@pytest.mark.validate  # (long: make test stays under 10 minutes)
 def test_dask_scheduler_gives_the_same_summary(tmp_path: Path):
     """The same study through a Dask LocalCluster (one worker process) and locally."""
     from distributed import LocalCluster

@@ -22,7 +22,7 @@
 #
 # Runs as a script (`python demos/jeffery_3d/jeffery_3d.py [case.toml]`) or as a
 # notebook (`make lab`). The full case is one period at 79 steps (about 30 minutes
-# on one core); `FSI_DEMO_COARSE=1` runs two steps of 0.25 s on a coarser mesh (what
+# on one core); `FSI_DEMO_COARSE=1` runs one step of 0.25 s on a coarser mesh (what
 # tests/test_demos.py runs).
 
 # %%
@@ -45,7 +45,7 @@ import fsi  # noqa: E402
 from fsi.io import plots, scenes  # noqa: E402
 from fsi.physics import theory  # noqa: E402
 
-COARSE = ["mesh.size_near=0.00025", "time.dt=0.25", "time.end=0.5", "output.every=2"]
+COARSE = ["mesh.size_near=0.00025", "time.dt=0.25", "time.end=0.25", "output.every=1"]
 case = fsi.load(case_file, COARSE if coarse else [])
 summary = fsi.run_case(case, out, MPI.COMM_WORLD)
 

@@ -6,10 +6,11 @@ from fsi.lazy import exports
 # public name -> the module of this package that defines it (a module names itself)
 _HOME = {
     "run3d": "run3d",
+    "summary": "summary",
     "run_case_3d": "run3d",
     "runner": "runner",
     "run_case": "runner",
-    "RunSummary": "runner",
+    "RunSummary": "summary",
     "study": "study",
     "run_study": "study",
     "load_study": "study",

@@ -22,7 +22,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi.app.runner import RunSummary, say
+from fsi.app.summary import RunSummary
 from fsi.config.case import Case
 from fsi.io.output import case_toml, versions, write_vtu
 from fsi.io.progress import Progress
@@ -32,6 +32,11 @@ from fsi.simulation.simulation3d import LayoutError, Row3D, Simulation3D
 
 COLUMNS = ["time", "particle", "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
            "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz"]
+
+
+def say(comm: MPI.Comm, text: str) -> None:
+    if comm.rank == 0:
+        print(text, flush=True)
 
 
 def _line(r: Row3D) -> str:

@@ -18,6 +18,7 @@ from mpi4py import MPI
 
 import numpy as np
 
+from fsi.app.summary import RunSummary
 from fsi.config.case import Case, with_mesh_sizes
 from fsi.io.output import ResultWriter, versions
 from fsi.io.progress import Progress, StepWatch
@@ -27,17 +28,6 @@ from fsi.runtime.guard import Guard
 from fsi.simulation import checkpoint
 from fsi.simulation.record import StepRecord
 from fsi.simulation.simulation import Simulation, SimulationStopped, with_solver_defaults
-
-
-@dataclass
-class RunSummary:
-    steps: int
-    time: float
-    wall: float
-    stopped: str | None
-    dt_stable: float | None
-    timings: dict[str, float]
-    retaken: int = 0  # adaptive: steps taken again shorter (error estimate or failure)
 
 
 class RunComplete(Exception):

@@ -14,7 +14,7 @@ least size_near), the size growing by ``mesh.growth`` per unit distance in betwe
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +22,8 @@ import geometries
 from fsi.config.schema import fail
 from fsi.geometry import rotation3d
 
-if TYPE_CHECKING:
-    from fsi.config.case import Case
+# a case is a fsi.config.case.Case (which imports this module: typed Any here)
+Case = Any
 
 ELEMENTS_THROUGH = 8  # across a body's smaller dimension
 ELEMENTS_ACROSS = 8  # across the box's smallest side
