@@ -50,20 +50,13 @@ class Body:
 
     def surface_points(self, n: int = 24) -> np.ndarray:
         """Points on the surface (about n^2, 3), body frame: rays from the centre on a
-        latitude-longitude grid, each cut at the surface by bisection on ``inside``."""
+        latitude-longitude grid, each taken onto the surface (:meth:`onto`)."""
         th = np.linspace(0.0, np.pi, n)
         ph = np.linspace(0.0, 2.0 * np.pi, 2 * n, endpoint=False)
         T, P = np.meshgrid(th, ph, indexing="ij")
         d = np.column_stack([np.cos(T).ravel(), (np.sin(T) * np.cos(P)).ravel(),
                              (np.sin(T) * np.sin(P)).ravel()])
-        lo = np.zeros(len(d))
-        hi = np.full(len(d), max(self.length, self.diameter))
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            inn = self.inside(d * mid[:, None])
-            lo = np.where(inn, mid, lo)
-            hi = np.where(inn, hi, mid)
-        return d * lo[:, None]
+        return self.onto(d)
 
     def onto(self, p: np.ndarray) -> np.ndarray:
         """Body-frame points p (n, 3) moved along their rays from the centre onto the

@@ -141,17 +141,17 @@ def test_a_resistance_extrapolated_past_dissipation_is_not_used():
 
 
 def test_prescribed_dofs_enter_the_free_equations():
-    """_solve with some velocities prescribed: the free rows of K v = b hold with the
+    """solve_prescribed with some velocities prescribed: the free rows of K v = b hold with the
     prescribed values moved to the right-hand side (a coupled, non-diagonal K)."""
-    from fsi.particles.rigid import _solve
+    from fsi.particles.rigid import solve_prescribed
 
     rng = np.random.default_rng(3)
     K = rng.normal(size=(6, 6)) + 6 * np.eye(6)
     b = rng.normal(size=6)
     given = np.full(6, np.nan)
     given[[2, 4]] = [0.7, -1.3]
-    v = _solve(K, b, given)
+    v = solve_prescribed(K, b, given)
     free = np.isnan(given)
     assert np.array_equal(v[~free], [0.7, -1.3])
     assert np.allclose((K @ v)[free], b[free], rtol=0, atol=1e-12)
-    assert np.array_equal(_solve(K, b, np.full(6, np.nan)), np.linalg.solve(K, b))
+    assert np.array_equal(solve_prescribed(K, b, np.full(6, np.nan)), np.linalg.solve(K, b))

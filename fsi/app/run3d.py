@@ -22,9 +22,9 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi.app.summary import RunSummary
+from fsi.app.summary import RunSummary, say
 from fsi.config.case import Case
-from fsi.io.output import case_toml, versions, write_vtu
+from fsi.io.output import case_toml, versions, write_pvd, write_vtu
 from fsi.io.progress import Progress
 from fsi.mesh.remesh import MeshingError
 from fsi.runtime.linalg import SolverError
@@ -32,11 +32,6 @@ from fsi.simulation.simulation3d import LayoutError, Row3D, Simulation3D
 
 COLUMNS = ["time", "particle", "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
            "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz"]
-
-
-def say(comm: MPI.Comm, text: str) -> None:
-    if comm.rank == 0:
-        print(text, flush=True)
 
 
 def _line(r: Row3D) -> str:
@@ -113,9 +108,4 @@ def _write_fields(sim: Simulation3D, fields: Path, step: int,
     write_vtu(fields / f"{name}_r{sim.comm.rank}.vtu", u, {"pressure": p}, "velocity")
     index += [(sim.field_time, f"{name}_r{r}.vtu", r) for r in range(sim.comm.size)]
     if sim.comm.rank == 0:
-        lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">',
-                 "  <Collection>"]
-        lines += [f'    <DataSet timestep="{t:.10g}" part="{r}" file="{f}"/>'
-                  for t, f, r in index]
-        lines += ["  </Collection>", "</VTKFile>", ""]
-        (fields / "fluid.pvd").write_text("\n".join(lines))
+        write_pvd(fields / "fluid.pvd", index)

@@ -18,7 +18,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from fsi.app.summary import RunSummary
+from fsi.app.summary import RunSummary, say
 from fsi.config.case import Case, with_mesh_sizes
 from fsi.io.output import ResultWriter, versions
 from fsi.io.progress import Progress, StepWatch
@@ -32,11 +32,6 @@ from fsi.simulation.simulation import Simulation, SimulationStopped, with_solver
 
 class RunComplete(Exception):
     """The run reached its stop criterion before time.end (not an error)."""
-
-
-def say(comm: MPI.Comm, text: str) -> None:
-    if comm.rank == 0:
-        print(text, flush=True)
 
 
 def _resumable(case: Case, outdir: Path) -> dict[str, Any]:

@@ -113,16 +113,14 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
     placed = []
     for i, (p, b) in enumerate(zip(case.particles, shapes, strict=True)):
         c, R = pose(p)
-        # along world +-x, +-y, +-z: in the body frame the rows of R
-        reach = b.reach(np.vstack([R, -R]))
-        for d, name in enumerate("xyz"):
-            if c[d] + reach[d] + gap > half[d] or c[d] - reach[d + 3] - gap < -half[d]:
-                side = {"x": "channel.length", "y": "channel.height",
-                        "z": "channel.depth"}[name]
-                raise fail(src, f"particles[{i}].center", p.center,
-                           f"the particle reaches out of the box in {name} ({side} = "
-                           f"{2 * half[d]:g} m), or within mesh.size_near = {gap:g} m "
-                           "of its face")
+        d = outside(b, c, R, half, gap)
+        if d is not None:
+            name = "xyz"[d]
+            side = ("channel.length", "channel.height", "channel.depth")[d]
+            raise fail(src, f"particles[{i}].center", p.center,
+                       f"the particle reaches out of the box in {name} ({side} = "
+                       f"{2 * half[d]:g} m), or within mesh.size_near = {gap:g} m "
+                       "of its face")
         placed.append((b, c, R))
     for i in range(len(placed)):
         for j in range(i):
@@ -130,6 +128,18 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
                 raise fail(src, f"particles[{i}].center", case.particles[i].center,
                            f"overlaps particles[{j}] (or is closer than mesh.size_near = "
                            f"{gap:g} m)")
+
+
+def outside(b: geometries.Body, c: np.ndarray, R: np.ndarray, half: np.ndarray,
+            gap: float) -> int | None:
+    """The first axis (0, 1, 2) along which body b at centre c, turned by R, comes
+    within ``gap`` of the box's faces at +-half, or None."""
+    # along world +-x, +-y, +-z: in the body frame the rows of R
+    reach = b.reach(np.vstack([R, -R]))
+    for d in range(3):
+        if c[d] + reach[d] + gap > half[d] or c[d] - reach[d + 3] - gap < -half[d]:
+            return d
+    return None
 
 
 def overlap(a: tuple[geometries.Body, np.ndarray, np.ndarray],

@@ -32,6 +32,7 @@ import numpy as np
 import ufl
 from petsc4py import PETSc
 
+from fsi.fluid.stokes import sym_grad
 from fsi.mesh.box import OUTER, PARTICLE
 from fsi.runtime.linalg import mumps_lu, solve_columns
 from fsi.runtime.petsc_options import OptionsScope, OptionValue, merged
@@ -73,10 +74,7 @@ class Stokes3D:
         v, q = ufl.TestFunctions(W)
         self.mu = ufl.Constant(self.domain)
 
-        def eps(w: ufl.core.expr.Expr) -> ufl.core.expr.Expr:
-            return ufl.sym(ufl.grad(w))
-
-        a = (2 * self.mu * ufl.inner(eps(u), eps(v)) * ufl.dx
+        a = (2 * self.mu * ufl.inner(sym_grad(u), sym_grad(v)) * ufl.dx
              - p * ufl.div(v) * ufl.dx - q * ufl.div(u) * ufl.dx)
         self.compiled = dolfinx.fem.compile_form(comm, a)
         self.K: PETSc.Mat | None = None

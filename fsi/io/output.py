@@ -216,14 +216,8 @@ class ResultWriter:
         self._on_root(write)
 
     def _write_index(self, name: str, entries: list[tuple[float, str, int]]) -> None:
-        if not self.root:
-            return
-        lines = ['<?xml version="1.0"?>',
-                 '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
-        lines += [f'    <DataSet timestep="{t:.10g}" part="{r}" file="{f}"/>'
-                  for t, f, r in entries]
-        lines += ["  </Collection>", "</VTKFile>", ""]
-        (self.fields_dir / name).write_text("\n".join(lines))
+        if self.root:
+            write_pvd(self.fields_dir / name, entries)
 
     def close(self) -> None:
         """Nothing is held open between rows."""
@@ -281,6 +275,16 @@ def _read_index(path: Path, before: float) -> list[tuple[float, str, int]]:
         if t < before:
             out.append((t, m.group(3), int(m.group(2))))
     return out
+
+
+def write_pvd(path: Path, entries: list[tuple[float, str, int]]) -> None:
+    """A ParaView collection of (time, file, rank part) entries."""
+    lines = ['<?xml version="1.0"?>',
+             '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
+    lines += [f'    <DataSet timestep="{t:.10g}" part="{r}" file="{f}"/>'
+              for t, f, r in entries]
+    lines += ["  </Collection>", "</VTKFile>", ""]
+    path.write_text("\n".join(lines))
 
 
 def write_vtu(path: Path, vec: dolfinx.fem.Function, scalars: dict[str, dolfinx.fem.Function],

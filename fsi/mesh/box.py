@@ -36,7 +36,13 @@ import gmsh
 import numpy as np
 from dolfinx.io import gmsh as dolfinx_gmsh
 
-from fsi.mesh.remesh import FLUID_OPTIONS, MeshingError, MeshSizes, gmsh_options
+from fsi.mesh.remesh import (
+    FLUID_OPTIONS,
+    GmshSession,
+    MeshingError,
+    MeshSizes,
+    gmsh_options,
+)
 from fsi.runtime.timings import Timings
 from geometries.body import Body
 
@@ -87,31 +93,16 @@ def _quiet_stdout() -> Iterator[None]:
         os.close(null)
 
 
-class BoxMesher:
+class BoxMesher(GmshSession):
     """Builds the fluid meshes of a box with particles; owns the gmsh session (rank 0)."""
 
     def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
-        self.comm = comm
+        super().__init__(comm)
         self.sizes = sizes
         self.count = 0
         self.straight_edges = 0  # surface edges the last mesh kept straight
         self._cmap = dolfinx.fem.coordinate_element(
             dolfinx.mesh.CellType.tetrahedron, 2, basix.LagrangeVariant.equispaced)
-        self._owns_gmsh = False
-        if comm.rank == 0 and not gmsh.isInitialized():
-            gmsh.initialize(interruptible=False)
-            self._owns_gmsh = True
-
-    def close(self) -> None:
-        if self._owns_gmsh and gmsh.isInitialized():
-            gmsh.finalize()
-            self._owns_gmsh = False
-
-    def __enter__(self) -> BoxMesher:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def build(self, box: Box, particles: Sequence[Placed], timings: Timings | None = None
               ) -> tuple[dolfinx.mesh.Mesh, dolfinx.mesh.MeshTags]:

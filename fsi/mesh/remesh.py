@@ -20,6 +20,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Self
 
 from mpi4py import MPI
 
@@ -33,7 +34,7 @@ from fsi.geometry.cut import PeriodicCut
 from fsi.geometry.matching import match_points
 from fsi.runtime.timings import Timings
 
-__all__ = ["MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
+__all__ = ["GmshSession", "MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
            "gmsh_options", "straighten"]
 
 OUTLET = 2  # integration id of the outlet facets (Poiseuille do-nothing term)
@@ -97,17 +98,13 @@ FLUID_OPTIONS: Mapping[str, float] = MappingProxyType({
 })
 
 
-class Remesher:
-    """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
+class GmshSession:
+    """Owns the gmsh session on rank 0 (initialised here unless it already was,
+    finalised by :meth:`close`, or by leaving a ``with`` block, only if it was
+    initialised here)."""
 
-    def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
+    def __init__(self, comm: MPI.Comm) -> None:
         self.comm = comm
-        self.sizes = sizes
-        self._ufl_p1 = ufl.Mesh(basix.ufl.element(
-            "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
-        self._cmap = dolfinx.fem.coordinate_element(
-            dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
-        self.count = 0
         self._owns_gmsh = False
         if comm.rank == 0 and not gmsh.isInitialized():
             gmsh.initialize(interruptible=False)
@@ -118,11 +115,24 @@ class Remesher:
             gmsh.finalize()
             self._owns_gmsh = False
 
-    def __enter__(self) -> Remesher:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class Remesher(GmshSession):
+    """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
+
+    def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
+        super().__init__(comm)
+        self.sizes = sizes
+        self._ufl_p1 = ufl.Mesh(basix.ufl.element(
+            "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
+        self._cmap = dolfinx.fem.coordinate_element(
+            dolfinx.mesh.CellType.triangle, 2, basix.LagrangeVariant.equispaced)
+        self.count = 0
 
     def build(
         self,

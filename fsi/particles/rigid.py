@@ -199,23 +199,23 @@ class RigidIntegrator:
         c0 = None if contact is None else contact(q0)
         # substep 1: trapezoidal rule over dt/2
         if c0 is None:
-            vh = _solve(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h),
+            vh = solve_prescribed(M - 0.25 * dt * Ah, M @ v0 + 0.25 * dt * (F0 + A @ v0 + F0h),
                         self._prescribed(t + 0.5 * dt))
         else:  # Fc(q_h) ~ Fc0 + K dt/4 (v0 + v_h)
             Fc, K = c0
             e = 0.25 * dt
-            vh = _solve(M - e * Ah - e * e * K,
+            vh = solve_prescribed(M - e * Ah - e * e * K,
                         M @ v0 + e * (F0 + A @ v0 + F0h + 2.0 * Fc) + e * e * K @ v0,
                         self._prescribed(t + 0.5 * dt))
         qh = q0 + 0.25 * dt * (v0 + vh)
         # substep 2: three-point backward Euler over the whole step
         ch = None if contact is None else contact(qh)
         if ch is None:
-            v1 = _solve(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt,
+            v1 = solve_prescribed(3.0 * M / dt - A1, F01 - M @ (v0 - 4.0 * vh) / dt,
                         self._prescribed(t + dt))
         else:  # Fc(q1) ~ Fc(q_h) + K (q1 - q_h), q1 - q_h = dt/3 v1 + (q_h - q0)/3
             Fc, K = ch
-            v1 = _solve(3.0 * M / dt - A1 - dt / 3.0 * K,
+            v1 = solve_prescribed(3.0 * M / dt - A1 - dt / 3.0 * K,
                         F01 + Fc + K @ (qh - q0) / 3.0 - M @ (v0 - 4.0 * vh) / dt,
                         self._prescribed(t + dt))
         q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
@@ -232,7 +232,7 @@ def _dissipative(A: np.ndarray) -> bool:
     return bool(lam.max() <= 1e-12 * max(np.abs(lam).max(), 1e-300))
 
 
-def _solve(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:
+def solve_prescribed(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:
     """K v = b for the free dofs, v = prescribed where that is not NaN."""
     fixed = ~np.isnan(prescribed)
     if not fixed.any():

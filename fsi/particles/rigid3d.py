@@ -37,6 +37,7 @@ import numpy as np
 
 from fsi.geometry import rotation3d
 from fsi.mesh.box import Placed
+from fsi.particles.rigid import solve_prescribed
 from geometries.body import Body
 
 
@@ -131,7 +132,7 @@ class RigidIntegrator3D:
         prescribed ones at theirs), no acceleration: where a Stokes-flow particle's
         velocity is after its relaxation time m/R, far below a step (2 rho a^2 / (9 mu)
         = 7 microseconds for a 1 mm sphere of density 1300 in a 10 Pa s fluid)."""
-        v = _solve(-A, F0, self._given(t))
+        v = solve_prescribed(-A, F0, self._given(t))
         for i, b in enumerate(self.bodies):
             b.v = v[6 * i:6 * i + 6].copy()
             b.a = np.zeros(6)
@@ -163,7 +164,7 @@ class RigidIntegrator3D:
         x0 = [b.x.copy() for b in self.bodies]
         R0 = [b.R.copy() for b in self.bodies]
         e = 0.25 * dt
-        vh = _solve(M - e * Ah, M @ v0 + e * (F0 + A @ v0 + F0h + 2.0 * gyro),
+        vh = solve_prescribed(M - e * Ah, M @ v0 + e * (F0 + A @ v0 + F0h + 2.0 * gyro),
                     self._given(t + 0.5 * dt))
         xh, Rh, turned = [], [], []
         for i in range(len(self.bodies)):
@@ -171,7 +172,7 @@ class RigidIntegrator3D:
             xh.append(x0[i] + e * (v0[s][:3] + vh[s][:3]))
             turned.append(e * (v0[s][3:] + vh[s][3:]))  # R_h R_0^T's rotation vector
             Rh.append(rotation3d.exp(turned[i]) @ R0[i])
-        v1 = _solve(3.0 * M / dt - A1, F01 + gyro - M @ (v0 - 4.0 * vh) / dt,
+        v1 = solve_prescribed(3.0 * M / dt - A1, F01 + gyro - M @ (v0 - 4.0 * vh) / dt,
                     self._given(t + dt))
         for i, b in enumerate(self.bodies):
             s = slice(6 * i, 6 * i + 6)
@@ -181,15 +182,3 @@ class RigidIntegrator3D:
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt
 
-
-def _solve(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:
-    """K v = b for the free dofs, v = prescribed where that is not NaN."""
-    fixed = ~np.isnan(prescribed)
-    if not fixed.any():
-        return np.linalg.solve(K, b)
-    v = np.where(fixed, prescribed, 0.0)
-    free = ~fixed
-    if free.any():
-        v[free] = np.linalg.solve(K[np.ix_(free, free)],
-                                  b[free] - K[np.ix_(free, fixed)] @ v[fixed])
-    return v

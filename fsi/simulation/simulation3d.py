@@ -85,8 +85,7 @@ class Simulation3D:
         gap = 0.5 * self.case.mesh.size_near
         half = self.box.half
         for k, b in enumerate(self.bodies):
-            reach = b.body.reach(np.vstack([b.R, -b.R]))
-            if np.any(b.x + reach[:3] + gap > half) or np.any(b.x - reach[3:] - gap < -half):
+            if three.outside(b.body, b.x, b.R, half, gap) is not None:
                 raise LayoutError(f"t = {self.t:g} s: particle {k} reached the box's face "
                                   f"(closer than mesh.size_near / 2 = {gap:g} m)")
             for j in range(k):
@@ -96,16 +95,20 @@ class Simulation3D:
                                       f"than mesh.size_near / 2 = {gap:g} m (no contact "
                                       "model in 3D)")
 
-    def free_velocities(self) -> np.ndarray:
-        """The particles' force- and torque-free velocities (N, 6) where they are now,
-        -A^-1 F0 on a mesh built around them (the motion of inertia-free particles)."""
+    def _resistance(self) -> tuple[np.ndarray, np.ndarray]:
+        """(F0, A) on a mesh built around the particles where they are now."""
         self.check_layout()
         mesh, tags = self.mesher.build(self.box, [b.placed() for b in self.bodies],
                                        self.timings)
         self.solver.set_mesh(mesh, tags, np.array([b.x for b in self.bodies]))
         self.dofs = self.solver.dofs
         self.cells = mesh.topology.index_map(3).size_global
-        F0, A = self.solver.resistance()
+        return self.solver.resistance()
+
+    def free_velocities(self) -> np.ndarray:
+        """The particles' force- and torque-free velocities (N, 6) where they are now,
+        -A^-1 F0 on a mesh built around them (the motion of inertia-free particles)."""
+        F0, A = self._resistance()
         return np.linalg.solve(A, -F0).reshape(-1, 6)
 
     def step(self, dt: float, fields: bool = False) -> None:
@@ -113,13 +116,7 @@ class Simulation3D:
         ``fields``: leave in ``self.solver.x`` the flow on this step's mesh (time
         :attr:`field_time`, the step's start) with the particles at their force- and
         torque-free velocities -A^-1 F0 (what they move at, to their inertia)."""
-        self.check_layout()
-        mesh, tags = self.mesher.build(self.box, [b.placed() for b in self.bodies],
-                                       self.timings)
-        self.solver.set_mesh(mesh, tags, np.array([b.x for b in self.bodies]))
-        self.dofs = self.solver.dofs
-        self.cells = mesh.topology.index_map(3).size_global
-        F0, A = self.solver.resistance()
+        F0, A = self._resistance()
         ratio = 1.0 if self.last_dt is None else dt / self.last_dt
         if self.step_index == 0:
             self.integrator.start(F0, A, self.t)
