@@ -29,6 +29,7 @@ from fsi.io.progress import Progress
 from fsi.mesh.remesh import MeshingError
 from fsi.runtime.linalg import SolverError
 from fsi.simulation.simulation3d import LayoutError, Row3D, Simulation3D
+from fsi.simulation.stepper import StepFailed, TimeStepper
 
 COLUMNS = ["time", "particle", "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
            "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz"]
@@ -63,28 +64,39 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
                     fh.write(",".join(COLUMNS) + "\r\n")
                 fh.writelines(_line(r) + "\r\n" for r in rows)
 
+    clock = TimeStepper(case.time, case.output) if case.time.adaptive else None
     try:
         write(sim.rows(), "w")
-        for k in range(n_steps):
-            h = min(dt, end - sim.t) if k == n_steps - 1 else dt
-            every = case.output.every
-            fields = bool(case.output.fields and every
-                          and (k % every == 0 or k == n_steps - 1))
+        k = 0
+        while (k < n_steps if clock is None else clock.t < end - 1e-9 * dt):
+            if clock is None:
+                h = min(dt, end - sim.t) if k == n_steps - 1 else dt
+                every = case.output.every
+                fields = bool(case.output.fields and every
+                              and (k % every == 0 or k == n_steps - 1))
+            else:
+                fields = clock.fields_due()
             try:
-                sim.step(h, fields)
-            except (LayoutError, MeshingError, SolverError) as err:
+                if clock is None:
+                    sim.step(h, fields)
+                else:
+                    sim.advance(clock, fields)
+            except (LayoutError, MeshingError, SolverError, StepFailed) as err:
                 stopped = f"t = {sim.t:g} s: {err}"
                 break
             write(sim.rows())
             if fields:
                 _write_fields(sim, outdir / "fields", k, index)
             bar.update(sim.step_index, sim.t, f"{sim.dofs} dofs")
+            k += 1
     finally:
         bar.done()
         sim.close()
     wall = time.perf_counter() - start
     parts = ", ".join(f"{name} {v:.1f} s" for name, v in sim.timings.values.items())
-    say(comm, f"fsi: 3D, {sim.step_index} steps to t = {sim.t:g} s in {wall:.1f} s "
+    retaken = len(clock.rejected) if clock is not None else 0
+    again = f" ({retaken} taken again shorter)" if retaken else ""
+    say(comm, f"fsi: 3D, {sim.step_index} steps{again} to t = {sim.t:g} s in {wall:.1f} s "
               f"({sim.dofs} dofs, {sim.cells} tetrahedra on the last mesh; {parts})")
     if stopped:
         say(comm, f"stopped: {stopped} (results so far are in {outdir})")
@@ -96,7 +108,8 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
         except Exception as err:  # a figure must never lose the results
             print(f"fsi: figures failed: {err}", file=sys.stderr)
     comm.barrier()
-    return RunSummary(sim.step_index, sim.t, wall, stopped, None, dict(sim.timings.values))
+    return RunSummary(sim.step_index, sim.t, wall, stopped, None, dict(sim.timings.values),
+                      retaken=retaken)
 
 
 def _write_fields(sim: Simulation3D, fields: Path, step: int,

@@ -2,8 +2,8 @@
 
 A 3D case has rigid particles of the bodies in ``geometries/`` (sphere, spheroid,
 fiber) in a box; what 3D does not have yet is refused by name (deformable particles,
-suspensions, the periodic channel, following the particles, adaptive steps, stopping
-after a turn, checkpoints, a wall-clock limit per step). 3D has no contact model: the
+suspensions, the periodic channel, following the particles, stopping after a turn,
+checkpoints, a wall-clock limit per step). 3D has no contact model: the
 ``[contact]`` table is not used, and a run stops when particles come within
 mesh.size_near / 2 of each other or of the box.
 
@@ -50,7 +50,6 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
     for key, bad, why in (
             ("channel.periodic", ch.periodic, "the periodic channel is 2D only"),
             ("channel.follow", ch.follow, "a 3D box does not follow the particles"),
-            ("time.adaptive", case.time.adaptive, "3D steps are fixed (time.dt)"),
             ("suspension.count", case.suspension.count,
              "3D suspensions are not placed yet: list the particles"),
             ("suspension.area_fraction", case.suspension.area_fraction,

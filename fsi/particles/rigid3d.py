@@ -115,6 +115,10 @@ class RigidIntegrator3D:
         self.bodies = bodies
         # (time, F0, A) of the last meshes, oldest first
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
+        # the last step's error indicator e and mean velocity, both (6N,)
+        # (:func:`fsi.simulation.step3d.step_error`, :meth:`step`); after the first
+        # step, its change against its prediction's (:meth:`first_step`)
+        self.last_change: tuple[np.ndarray, np.ndarray] | None = None
 
     def _v(self) -> np.ndarray:
         return np.concatenate([b.v for b in self.bodies])
@@ -160,18 +164,29 @@ class RigidIntegrator3D:
         """The first step, from the free velocities: predicted with F0 and A held,
         ``resistance()`` called where it lands (F0 and A on a mesh there), and taken
         again with F0 and A interpolated between the two. The history keeps the mesh
-        at t only: the predicted configuration is not the one reached."""
+        at t only: the predicted configuration is not the one reached.
+
+        Its velocities are linear in time (two meshes), so the Bathe step's estimate
+        would not see their curvature: :attr:`last_change` is the change from the
+        prediction instead (centre, and rotation vector of R_1 R_pred^T), about
+        dt^2 v'/2: first order, an overestimate that keeps an adaptive first step
+        short."""
         self.start(F0, A, t)
         saved = [b.checkpoint() for b in self.bodies]
         self.forget_history()
         try:
             self.step(F0, A, dt, t)
+            predicted = [(b.x.copy(), b.R.copy()) for b in self.bodies]
             ahead = resistance()
         finally:  # where the predicted configuration cannot be meshed: back at t
             for b, state in zip(self.bodies, saved, strict=True):
                 b.restore_checkpoint(state)
             self.forget_history()
         self.step(F0, A, dt, t, ahead)
+        assert self.last_change is not None
+        shift = np.concatenate([np.concatenate([b.x - x, rotation3d.log(b.R @ R.T)])
+                                for b, (x, R) in zip(self.bodies, predicted, strict=True)])
+        self.last_change = (shift, self.last_change[1])
 
     def checkpoint(self) -> dict[str, Any]:
         return {"history": [(t, F0.copy(), A.copy()) for t, F0, A in self.history]}
@@ -193,7 +208,17 @@ class RigidIntegrator3D:
              ahead: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Advance every body from t by dt given F(v) = F0 + A v on the current
         configuration (the mesh at time t, added to the history); ``ahead``: F0 and A
-        at t + dt, if known (interpolated then, :meth:`first_step`)."""
+        at t + dt, if known (interpolated then, :meth:`first_step`).
+
+        :attr:`last_change`: e = dt/3 (v_0 + v_h + v_1) - dt/2 (v_0' + v_1), the step's
+        change against the trapezoidal rule's on the free velocities at both ends
+        (v_0' = -A^-1 F0 on this mesh), and (v_0' + v_1) / 2. It is dt/6 (2 v_h' - v_0'
+        - v_1), about dt^3/24 times the velocity's second derivative, v_h' = v_0 + v_h -
+        v_0' being the free velocity at the substep: an inertia-free body's v_0 is the
+        last step's extrapolated v_1, and v_h moves by as much as v_0 misses v_0' (the
+        trapezoid of the forces over the first substep is zero), so 2 v_h - v_0 - v_1
+        would carry 3 times the meshes' noise and the extrapolation's error, which the
+        step's own change, through v_0 + v_h, does not."""
         self.history = [*self.history, (t, F0.copy(), A.copy())][-self.HISTORY:]
         if ahead is not None:
             self.history.append((t + dt, *ahead))
@@ -224,6 +249,9 @@ class RigidIntegrator3D:
             b.R = rotation3d.orthonormalize(rotation3d.exp(turn) @ Rh[i])
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt
+        free = solve_prescribed(-A, F0, self._given(t))
+        self.last_change = (dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1),
+                            0.5 * (free + v1))
 
 
 def extrapolation_weights(times: list[float], s: float) -> np.ndarray:

@@ -4,7 +4,9 @@ Each step: the fluid mesh is rebuilt around the particles where they are
 (:class:`fsi.mesh.box.BoxMesher`), the Stokes matrix factorised once, the resistance
 F = F0 + A V formed from 1 + 6N solves (:class:`fsi.fluid.stokes3d.Stokes3D`), and the
 bodies moved by the Bathe step on the rotation group
-(:class:`fsi.particles.rigid3d.RigidIntegrator3D`).
+(:class:`fsi.particles.rigid3d.RigidIntegrator3D`). Adaptive steps (time.adaptive,
+:meth:`Simulation3D.advance`) retake a step shorter on the same mesh
+(:class:`fsi.simulation.step3d.RigidStep3D`).
 """
 
 from __future__ import annotations
@@ -20,10 +22,14 @@ from fsi.config import three
 from fsi.config.case import Case
 from fsi.fluid.stokes3d import Stokes3D
 from fsi.mesh.box import Box, BoxMesher
-from fsi.mesh.remesh import MeshSizes
+from fsi.mesh.remesh import MeshingError, MeshSizes
 from fsi.particles.rigid3d import RigidBody3D, RigidIntegrator3D
 from fsi.physics import flows, theory
+from fsi.runtime.linalg import SolverError
 from fsi.runtime.timings import Timings
+from fsi.simulation import scales
+from fsi.simulation.step3d import RigidStep3D
+from fsi.simulation.stepper import TimeStepper
 
 
 class LayoutError(RuntimeError):
@@ -121,6 +127,35 @@ class Simulation3D:
         torque-free velocities -A^-1 F0 (what they move at, to their inertia). After
         the first step the solver, :attr:`dofs` and :attr:`cells` hold the predicted
         configuration's mesh."""
+        F0, A = self._here(fields)
+        if not self.integrator.history:
+            self.integrator.first_step(F0, A, dt, self.t, self._resistance)
+        else:
+            self.integrator.step(F0, A, dt, self.t)
+        self.t += dt
+        self.step_index += 1
+
+    def advance(self, clock: TimeStepper, fields: bool = False) -> None:
+        """One step by ``clock`` (time.adaptive: retaken shorter on this step's mesh
+        while its estimate, :func:`fsi.simulation.step3d.step_error`, is over
+        time.tolerance, or while the first step's predicted configuration cannot be
+        meshed); ``fields`` as in :meth:`step`. The clock's time and step count become
+        this simulation's."""
+        F0, A = self._here(fields)
+        clock.advance(RigidStep3D(self.integrator, F0, A, self.t, self._resistance,
+                                  self.shear_rate(),
+                                  (LayoutError, MeshingError, SolverError)))
+        self.t, self.step_index = clock.t, clock.step_index
+
+    def shear_rate(self) -> float:
+        """The flow's rate [1/s]: its velocity scale over the box's half height (the
+        adaptive estimate's time scale, as in 2D)."""
+        return scales.velocity_scale(self.case.flow) / (0.5 * self.case.channel.height)
+
+    def _here(self, fields: bool) -> tuple[np.ndarray, np.ndarray]:
+        """F0 and A on a mesh where the particles are; the first time, the bodies
+        started at their free velocities; the wrench at the step's start and
+        (``fields``) the flow kept."""
         F0, A = self._resistance()
         if not self.integrator.history:
             self.integrator.start(F0, A, self.t)  # the free velocities
@@ -129,12 +164,7 @@ class Simulation3D:
             self.solver.solve(np.linalg.solve(A, -F0).reshape(-1, 6))
             self.fields = self.solver.velocity_pressure()
             self.field_time = self.t
-        if not self.integrator.history:
-            self.integrator.first_step(F0, A, dt, self.t, self._resistance)
-        else:
-            self.integrator.step(F0, A, dt, self.t)
-        self.t += dt
-        self.step_index += 1
+        return F0, A
 
     def close(self) -> None:
         self.solver.close()

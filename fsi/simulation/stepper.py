@@ -99,6 +99,7 @@ class TimeStepper:
     end: float = np.nan  # the run's end time (Simulation.run may change it)
     rejected: list[tuple[float, str]] = field(default_factory=list)  # (t_n, why) per retake
     local_errors: list[float] = field(default_factory=list)  # each accepted step's estimate
+    growth: float = 2.0  # adaptive: the most a step may grow over the last
 
     def __post_init__(self) -> None:
         if np.isnan(self.dt_next):
@@ -150,7 +151,7 @@ class TimeStepper:
         over the tolerance: by 0.9 tol/err, within 0.1-0.9, since the estimate goes as
         dt where the meshes' noise or a release dominates it); the accepted one sets
         the next step, 0.8 (tol/err)^(1/3) times it (the estimate's dt^3), within
-        0.2-2, not growing right after a retake, at most time.dt_max. A step at the
+        0.2 and :attr:`growth`, not growing right after a retake, at most time.dt_max. A step at the
         shortest one (:attr:`dt_min`) is accepted whatever its estimate, and its
         failure is final."""
         timing = self.time
@@ -176,7 +177,7 @@ class TimeStepper:
             if err <= timing.tolerance or dt <= dt_min * (1.0 + 1e-9):
                 landed = dt < self.dt_next * (1.0 - 1e-9)  # shortened to land on a time
                 # the estimate's dt^3 for growth; none right after a retaken step
-                grow = 1.0 if retaken else 2.0
+                grow = 1.0 if retaken else self.growth
                 new = dt * min(grow, max(0.2, 0.8 * ratio ** (1.0 / 3.0)))
                 if landed:
                     new = max(new, self.dt_next)
