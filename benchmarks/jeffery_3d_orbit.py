@@ -62,48 +62,13 @@ def orbit(results: Path) -> dict[str, float]:
 
 
 def model(n: int, r: float = 2.0, p0: list[float] | None = None, G: float = 1.0,
-          frac: float = 1.05, tolerance: float = 0.0, growth: float = 2.0
-          ) -> dict[str, float]:
-    """The model-resistance run at n steps a period, from p0, over ``frac`` periods;
-    ``tolerance`` > 0: adaptive steps from T / n (the step's growth at most
-    ``growth``)."""
-    import geometries
-    from fsi.config.case import Output, Time
-    from fsi.geometry import rotation3d
-    from fsi.particles.rigid3d import RigidBody3D, RigidIntegrator3D
-    from fsi.simulation.step3d import RigidStep3D
-    from fsi.simulation.stepper import TimeStepper
+          frac: float = 1.05, tolerance: float = 0.0) -> dict[str, float]:
+    """The model-resistance run at n steps a period (``tolerance`` > 0: adaptive steps
+    from T / n), from p0, over ``frac`` periods (:func:`fsi.analysis.jeffery_model.orbit`)."""
+    from fsi.analysis import jeffery_model
 
-    T = theory.jeffery_period(r, G)
-    dt = T / n
-    p0 = np.asarray(p0 if p0 is not None else np.ones(3), dtype=float)
-    p0 = p0 / np.linalg.norm(p0)
-    body = RigidBody3D(geometries.make_body("spheroid", 2.0, r), 1e-6, np.zeros(3),
-                       R=rotation3d.aligning(p0))
-    it = RigidIntegrator3D([body])
-
-    def resistance() -> tuple[np.ndarray, np.ndarray]:
-        F0 = 10.0 * np.concatenate([np.zeros(3), theory.jeffery_spin(body.axis, r, G)])
-        return F0, -10.0 * np.eye(6)
-
-    ps, ts = [body.axis], [0.0]
-    if tolerance > 0.0:
-        clock = TimeStepper(Time(dt=dt, end=frac * T, adaptive=True, tolerance=tolerance),
-                            Output(fields=False), growth=growth)
-        while clock.t < clock.end * (1.0 - 1e-12):
-            clock.advance(RigidStep3D(it, *resistance(), clock.t, resistance, G))
-            ps.append(body.axis)
-            ts.append(clock.t)
-    else:
-        for k in range(int(np.ceil(frac * n))):
-            if k == 0:
-                it.first_step(*resistance(), dt, 0.0, resistance)
-            else:
-                it.step(*resistance(), dt, k * dt)
-            ps.append(body.axis)
-            ts.append((k + 1) * dt)
-    p = np.array(ps)
-    return measures(r, G, np.array(ts), p, theory.orbit_constant(p, r))
+    t, p = jeffery_model.orbit(n, r, p0, G, frac, tolerance)
+    return measures(r, G, t, p, theory.orbit_constant(p, r))
 
 
 def main() -> None:

@@ -8,6 +8,7 @@ _HOME = {
     "mobility": "mobility",
     "free_velocities": "mobility",
     "half_turn_error": "mobility",
+    "jeffery_model": "jeffery_model",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)

@@ -115,10 +115,13 @@ class RigidIntegrator3D:
         self.bodies = bodies
         # (time, F0, A) of the last meshes, oldest first
         self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
-        # the last step's error indicator e and mean velocity, both (6N,)
-        # (:func:`fsi.simulation.step3d.step_error`, :meth:`step`); after the first
-        # step, its change against its prediction's (:meth:`first_step`)
-        self.last_change: tuple[np.ndarray, np.ndarray] | None = None
+        # the mesh before the history's (the cubic's fourth, for the error estimate)
+        self.older: tuple[float, np.ndarray, np.ndarray] | None = None
+        # the last step's error indicators (the quadrature's, the extrapolation's) and
+        # mean velocity, each (6N,) (:func:`fsi.simulation.step3d.step_error`,
+        # :meth:`step`); after the first step, its change against its prediction's
+        # (:meth:`first_step`)
+        self.last_change: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _v(self) -> np.ndarray:
         return np.concatenate([b.v for b in self.bodies])
@@ -158,6 +161,7 @@ class RigidIntegrator3D:
 
     def forget_history(self) -> None:
         self.history = []
+        self.older = None
 
     def first_step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float,
                    resistance: Callable[[], tuple[np.ndarray, np.ndarray]]) -> None:
@@ -186,22 +190,29 @@ class RigidIntegrator3D:
         assert self.last_change is not None
         shift = np.concatenate([np.concatenate([b.x - x, rotation3d.log(b.R @ R.T)])
                                 for b, (x, R) in zip(self.bodies, predicted, strict=True)])
-        self.last_change = (shift, self.last_change[1])
+        self.last_change = (shift, self.last_change[1], self.last_change[2])
 
     def checkpoint(self) -> dict[str, Any]:
-        return {"history": [(t, F0.copy(), A.copy()) for t, F0, A in self.history]}
+        return {"history": [(t, F0.copy(), A.copy()) for t, F0, A in self.history],
+                "older": [] if self.older is None else
+                [(self.older[0], self.older[1].copy(), self.older[2].copy())]}
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
         self.history = [(float(t), np.array(F0), np.array(A))
                         for t, F0, A in state.get("history", [])]
+        older = [(float(t), np.array(F0), np.array(A)) for t, F0, A in state.get("older", [])]
+        self.older = older[0] if older else None
 
-    def _extrapolated(self, s: float) -> tuple[np.ndarray, np.ndarray]:
-        """F0 and A at time s from the history's polynomial through its meshes."""
-        w = extrapolation_weights([h[0] for h in self.history], s)
-        F0 = sum((wi * h[1] for wi, h in zip(w, self.history, strict=True)),
-                 np.zeros_like(self.history[0][1]))
-        A = sum((wi * h[2] for wi, h in zip(w, self.history, strict=True)),
-                np.zeros_like(self.history[0][2]))
+    def _extrapolated(self, s: float,
+                      meshes: list[tuple[float, np.ndarray, np.ndarray]] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """F0 and A at time s from the polynomial through ``meshes`` (the history's)."""
+        meshes = self.history if meshes is None else meshes
+        w = extrapolation_weights([h[0] for h in meshes], s)
+        F0 = sum((wi * h[1] for wi, h in zip(w, meshes, strict=True)),
+                 np.zeros_like(meshes[0][1]))
+        A = sum((wi * h[2] for wi, h in zip(w, meshes, strict=True)),
+                np.zeros_like(meshes[0][2]))
         return F0, A
 
     def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0,
@@ -218,8 +229,13 @@ class RigidIntegrator3D:
         last step's extrapolated v_1, and v_h moves by as much as v_0 misses v_0' (the
         trapezoid of the forces over the first substep is zero), so 2 v_h - v_0 - v_1
         would carry 3 times the meshes' noise and the extrapolation's error, which the
-        step's own change, through v_0 + v_h, does not."""
-        self.history = [*self.history, (t, F0.copy(), A.copy())][-self.HISTORY:]
+        step's own change, through v_0 + v_h, does not. With a fourth mesh
+        (:attr:`older`), also the extrapolation's error: dt/3 (dv_h + dv_1), dv the
+        free velocities' change from the quadratic's F0 and A to the cubic's, the
+        quadratic's leading error (else zeros)."""
+        full = [*self.history, (t, F0.copy(), A.copy())]
+        self.older = full[-self.HISTORY - 1] if len(full) > self.HISTORY else self.older
+        self.history = full[-self.HISTORY:]
         if ahead is not None:
             self.history.append((t + dt, *ahead))
         F0h, Ah = self._extrapolated(t + 0.5 * dt)
@@ -250,7 +266,15 @@ class RigidIntegrator3D:
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt
         free = solve_prescribed(-A, F0, self._given(t))
-        self.last_change = (dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1),
+        off = np.zeros_like(v0)
+        if ahead is None and self.older is not None and len(self.history) == self.HISTORY:
+            cubic = [self.older, *self.history]
+            for s_, (F0q, Aq) in ((t + 0.5 * dt, (F0h, Ah)), (t + dt, (F01, A1))):
+                F0c, Ac = self._extrapolated(s_, cubic)
+                given = self._given(s_)
+                off += dt / 3.0 * (solve_prescribed(-Ac, F0c, given)
+                                   - solve_prescribed(-Aq, F0q, given))
+        self.last_change = (dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1), off,
                             0.5 * (free + v1))
 
 

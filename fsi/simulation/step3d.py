@@ -18,8 +18,8 @@ from fsi.particles.rigid3d import RigidIntegrator3D
 from fsi.simulation.stepper import StepFailed
 
 
-def step_error(e: np.ndarray, mid: np.ndarray, gamma: float, lengths: np.ndarray
-               ) -> float:
+def step_error(e: np.ndarray, off: np.ndarray, mid: np.ndarray, gamma: float,
+               lengths: np.ndarray) -> float:
     """The 3D step's local error estimate, as a time shift over the flow's time scale
     1/gamma (the 2D :func:`fsi.simulation.stepper.local_error`'s measure): the largest,
     over the bodies, of gamma |e| / |v_mid| for the centre and for the orientation.
@@ -27,7 +27,9 @@ def step_error(e: np.ndarray, mid: np.ndarray, gamma: float, lengths: np.ndarray
     ``e`` (6N,): the step's change against the trapezoidal rule's on the free
     velocities at both ends (:attr:`RigidIntegrator3D.last_change`), dt^3/24 times the
     velocity's second derivative for the Bathe step (Eq. 3.15; on the rotation group,
-    its exponentials' arguments): the size of its own second-order error. ``mid``
+    its exponentials' arguments): the size of its own second-order error. ``off``
+    (6N,): the change the F0 and A extrapolation's leading error makes (zeros where
+    not known), added in norm. ``mid``
     (6N,): the mean of the end velocities (V, omega). The orientation's error is over
     |omega_mid| (at least 0.01 gamma); the centre's over the body's speed, the larger
     of |V_mid| and its surface's |omega_mid| L / 2: a body turning in place (a
@@ -36,11 +38,12 @@ def step_error(e: np.ndarray, mid: np.ndarray, gamma: float, lengths: np.ndarray
     err = 0.0
     for i, length in enumerate(lengths):
         s = slice(6 * i, 6 * i + 6)
-        ei, mi = e[s], mid[s]
+        ei, oi, mi = e[s], off[s], mid[s]
         rate = max(float(np.linalg.norm(mi[3:])), 0.01 * gamma)
         speed = max(float(np.linalg.norm(mi[:3])), 0.5 * rate * float(length))
-        err = max(err, gamma * float(np.linalg.norm(ei[:3])) / speed,
-                  gamma * float(np.linalg.norm(ei[3:])) / rate)
+        centre = float(np.linalg.norm(ei[:3]) + np.linalg.norm(oi[:3]))
+        turn = float(np.linalg.norm(ei[3:]) + np.linalg.norm(oi[3:]))
+        err = max(err, gamma * centre / speed, gamma * turn / rate)
     return err
 
 
