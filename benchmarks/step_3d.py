@@ -8,7 +8,10 @@ what every step does once).
 
 Runs ``--repeat`` steps (each a new mesh and factorisation) of the spheroid demo and
 prints, from rank 0, the best step's wall time, its phases and the free angular
-velocity, which must agree across rank counts to the solver's tolerance. Compare
+velocity, which must agree across rank counts to the solver's tolerance, and, for
+the direct solver, how the factorisation splits into MUMPS's analysis (PETSc's
+MatLUFactorSym, the ordering) and its numerical factorisation (MatLUFactorNum),
+summed over the repeats. Compare
 the lines of a serial and a two-rank run for the speed-up. A benchmark, not a test:
 the machine is shared, so read the seconds as ratios of runs side by side.
 """
@@ -19,6 +22,8 @@ import argparse
 import time
 
 from mpi4py import MPI
+
+from petsc4py import PETSc
 
 from fsi.config import case as case_mod
 from fsi.simulation.simulation3d import Simulation3D
@@ -32,6 +37,7 @@ def main() -> None:
     args = ap.parse_args()
     comm = MPI.COMM_WORLD
     case = case_mod.load(args.case, args.set)
+    PETSc.Log.begin()
     best: tuple[float, dict[str, float]] | None = None
     for _ in range(args.repeat):
         sim = Simulation3D(case, comm)
@@ -49,6 +55,11 @@ def main() -> None:
         phases = ", ".join(f"{k} {t:.2f}" for k, t in best[1].items())
         print(f"{comm.size} rank(s), {case.solver.stokes3d}, {sim.dofs} dofs: step "
               f"{best[0]:.2f} s ({phases}); omega {v[3:]}", flush=True)
+    lu = {name: comm.allreduce(PETSc.Log.Event(name).getPerfInfo()["time"], MPI.MAX)
+          for name in ("MatLUFactorSym", "MatLUFactorNum")}
+    if comm.rank == 0 and any(lu.values()):
+        print(f"  over {args.repeat} repeat(s): analysis {lu['MatLUFactorSym']:.2f} s, "
+              f"numerical factorisation {lu['MatLUFactorNum']:.2f} s", flush=True)
 
 
 if __name__ == "__main__":

@@ -105,6 +105,138 @@ def test_free_body_follows_jeffery_at_second_order():
     assert errs[2] < 0.002
 
 
+def test_3d_estimate_tracks_the_local_error():
+    """The adaptive estimate against the step's true local error, one step of T / n
+    from Jeffery's exact state on the model resistance (``benchmarks/adaptive_3d.py``):
+    measured ratios 1.03, 1.22, 3.5, 11, 2.5, 1.58, 1.26 at n = 20 ... 1280 (11 where
+    the quadrature's and the extrapolation's errors cancel); the quadrature alone gave
+    0.24 at n = 20. Never under the true error, near it at both ends, and falling as
+    dt^3 once the extrapolation's dt^4 has gone."""
+    from fsi.analysis import jeffery_model
+
+    p0 = np.array([0.2, 0.9, 0.4])
+    rows = {n: jeffery_model.local_error(n, 4.0, p0) for n in (20, 40, 80, 160, 320, 640, 1280)}
+    ratios = {n: est / true for n, (true, est, _) in rows.items()}
+    print("ratios", ratios)
+    assert min(ratios.values()) > 1.0
+    assert ratios[20] < 1.1 and ratios[40] < 1.4 and ratios[1280] < 1.4
+    falls = rows[640][1] / rows[1280][1]
+    assert 7.0 < falls < 10.0
+    # the estimate the clock sees is a time shift: gamma |e| / |omega| on the axis's
+    # turn, of the same size as the true error over the axis's speed
+    true, est, shift = rows[80]
+    speed = np.linalg.norm(theory.jeffery_axis_rate(
+        theory.jeffery_axis(np.array([0.3 * theory.jeffery_period(4.0, 1.0)]),
+                            p0 / np.linalg.norm(p0), 4.0, 1.0)[0], 4.0, 1.0))
+    assert 0.2 < shift / (est / speed) < 5.0
+
+
+def test_3d_estimate_sees_the_first_steps():
+    """Steps 2 and 3 have fewer meshes than the cubic needs: their extrapolation's
+    indicator is the used polynomial against the one through a mesh fewer (the lower
+    one's error, larger). Measured estimate / true local error on steps 2, 3, 4 of the
+    r = 4 model from [1, 1, 1]: 2.04, 1.06, 1.72 (T/20), 3.31, 1.78, 3.73 (T/40), 6.15,
+    3.59, 5.49 (T/80); without it step 2's estimate was 1e-10, its error 1e-3."""
+    from fsi.analysis import jeffery_model
+
+    r, G = 4.0, 1.0
+    T = theory.jeffery_period(r, G)
+    for n in (20, 40, 80):
+        dt = T / n
+        body = jeffery_model.spheroid(np.ones(3), r)
+        it = RigidIntegrator3D([body])
+        it.estimating = True
+        here = jeffery_model.resistance(body, r, G)
+        ratios = []
+        for k in range(4):
+            p0 = body.axis
+            if k == 0:
+                it.first_step(*here(), dt, 0.0, here)
+            else:
+                it.step(*here(), dt, k * dt)
+            true = np.linalg.norm(body.axis - theory.jeffery_axis(np.array([dt]), p0, r, G)[0])
+            assert it.last_change is not None
+            e, off, _ = it.last_change
+            est = (np.linalg.norm(np.cross(e[3:], body.axis))
+                   + np.linalg.norm(np.cross(off[3:], body.axis)))
+            ratios.append(est / true)
+        print(n, ratios)
+        assert min(ratios[1:]) > 0.9
+
+
+def test_3d_estimate_ignores_the_start_velocity_mismatch():
+    """An inertia-free body's v_0 is the last step's extrapolated v_1, off the new mesh's
+    free velocity by the meshes' noise. The step does not see it (v_0 + v_h is what
+    moves the body), and neither does the estimate: over the trapezoid on the free
+    velocities, not 2 v_h - v_0 - v_1, which moved by 3 x the offset."""
+    from fsi.analysis import jeffery_model
+
+    r, G = 2.0, 1.0
+    T = theory.jeffery_period(r, G)
+    h = T / 80
+
+    def taken(offset: float) -> tuple[np.ndarray, float]:
+        p = theory.jeffery_axis(np.arange(4) * h, np.ones(3) / np.sqrt(3.0), r, G)
+        body = jeffery_model.spheroid(p[3], r)
+        it = RigidIntegrator3D([body])
+        it.estimating = True
+        it.older = (0.0, *jeffery_model.resistance_at(p[0], r, G))
+        it.history = [(k * h, *jeffery_model.resistance_at(p[k], r, G)) for k in (1, 2)]
+        F0, A = jeffery_model.resistance_at(p[3], r, G)
+        body.v = np.linalg.solve(A, -F0) * (1.0 + offset)
+        it.step(F0, A, h, 3 * h)
+        assert it.last_change is not None
+        e, off, mid = it.last_change
+        return body.axis, jeffery_model.step_error(e, off, mid, G, np.array([2.0]))
+
+    p_exact, err = taken(0.0)
+    p_off, err_off = taken(1e-3)
+    # dt/3 of the offset would move the axis by 3e-5; the body's residual inertia
+    # (density 1e-6) leaves 9e-12
+    assert np.linalg.norm(p_off - p_exact) < 1e-9
+    assert abs(err_off / err - 1.0) < 1e-5
+
+
+def test_3d_adaptive_steps_on_the_model():
+    """Adaptive steps over one period of the r = 4 model from T / 20: a tenth of the
+    tolerance cuts the orbit constant's drift and the axis's error (measured 0.326 ->
+    0.042 %, 0.677 -> 0.223 deg, 111 -> 204 steps), with steps of uneven size, each
+    accepted estimate within the tolerance."""
+    from fsi.analysis import jeffery_model
+    from fsi.config.case import Output, Time
+    from fsi.simulation.step3d import GROWTH, RigidStep3D
+    from fsi.simulation.stepper import TimeStepper
+
+    r = 4.0
+    out = {}
+    for tol in (1e-3, 1e-4):
+        t, p = jeffery_model.orbit(20, r, periods=1.0, tolerance=tol)
+        C = theory.orbit_constant(p, r)
+        exact = theory.jeffery_axis(t, p[0], r, 1.0)
+        dev = np.degrees(np.arccos(np.clip(np.sum(p * exact, axis=1), -1.0, 1.0))).max()
+        dts = np.diff(t)
+        out[tol] = (len(dts), float(np.abs(C / C[0] - 1.0).max()), dev)
+        assert dts.max() > 5.0 * dts.min()
+        assert t[-1] == pytest.approx(theory.jeffery_period(r, 1.0), rel=1e-12)
+    print(out)
+    (n3, drift3, dev3), (n4, drift4, dev4) = out[1e-3], out[1e-4]
+    assert n4 > 1.5 * n3
+    assert drift4 < 0.2 * drift3 and drift4 < 1e-3
+    assert dev4 < 0.5 * dev3 and dev4 < 0.3
+    # the clock's own record: every accepted estimate within the tolerance
+    T = theory.jeffery_period(r, 1.0)
+    body = jeffery_model.spheroid(np.ones(3), r)
+    it = RigidIntegrator3D([body])
+    here = jeffery_model.resistance(body, r, 1.0)
+    clock = TimeStepper(Time(dt=T / 20, end=0.5 * T, adaptive=True, tolerance=1e-3),
+                        Output(fields=False))
+    while clock.t < clock.end * (1.0 - 1e-12):
+        clock.advance(RigidStep3D(it, *here(), clock.t, here, 1.0))
+    assert clock.rejected and max(clock.local_errors) <= 1e-3
+    # no step more than GROWTH x the last
+    assert max(np.diff(t)[1:] / np.diff(t)[:-1]) <= GROWTH * (1.0 + 1e-9)
+
+
 def test_extrapolation_weights_are_exact_for_quadratics_at_uneven_times():
     """The Lagrange weights at uneven mesh times (a short last step, a first step's
     two): exact for any quadratic, to round-off; a linear history for lines."""
@@ -349,6 +481,39 @@ def test_3d_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     orange = (img[:, :, 0] - img[:, :, 2] > 80) & (img[:, :, 0] - img[:, :, 1] > 30)
     print("orange pixels", orange[:, : w // 2].sum(), orange[:, w // 2:].sum())
     assert orange[:, : w // 2].sum() > 1000 and orange[:, w // 2:].sum() > 50
+
+
+def test_3d_adaptive_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    """`fsi run` with time.adaptive on a 3D case (a spheroid, r = 2, coarse, in the
+    sphere demo's box): the first step, 1 s, taken again shorter (its estimate is its
+    change from its prediction, first order), then steps that grow, land on the field
+    output time (output.every x time.dt = 1 s) and on time.end; timeseries.csv's dt
+    column is each step; the axis stays on Jeffery's orbit (measured 0.19 deg at
+    tolerance 1e-3, 48 steps to 2 s; 8 steps to 1.5 s at the test's 3e-2, one
+    taken again)."""
+    text = (SPHERE.read_text()
+            .replace('shape = "sphere"',
+                     'shape = "spheroid"\naspect_ratio = 2.0\naxis = [1.0, 1.0, 1.0]')
+            .replace("dt = 0.25", "dt = 1.0\nadaptive = true\ntolerance = 3e-2")
+            .replace("end = 0.5", "end = 1.5"))
+    rc, out, printed = run_cli(tmp_path, text, capsys)
+    assert rc == 0, printed
+    assert "taken again shorter" in printed
+    ts = read_timeseries(out / "timeseries.csv")
+    t = ts["time"]
+    assert t[-1] == 1.5 and np.any(np.abs(t - 1.0) < 1e-12)
+    dts = np.diff(t)
+    assert np.allclose(ts["dt"][1:], dts, rtol=1e-12) and ts["dt"][0] == 0.0
+    assert dts[0] < 1.0 and dts.max() > 1.9 * dts[0]
+    # the clock's growth in 3D
+    assert max(dts[1:] / dts[:-1]) <= 1.25 * (1.0 + 1e-9)
+    p = np.column_stack([ts["px"], ts["py"], ts["pz"]])
+    exact = theory.jeffery_axis(t, p[0], 2.0, 1.0)
+    dev = np.degrees(np.arccos(np.clip(np.sum(p * exact, axis=1), -1.0, 1.0)))
+    print("steps", dts, "deviation", dev)
+    assert dev.max() < 0.5
+    assert sorted(f.name for f in (out / "fields").iterdir())[:2] == [
+        "fluid.pvd", "fluid_00000_r0.vtu"]
 
 
 @pytest.mark.parametrize("change, key, says", [

@@ -15,7 +15,7 @@ from fsi.config.case import Output, Time
 from fsi.geometry import rotation3d
 from fsi.particles.rigid3d import RigidBody3D, RigidIntegrator3D
 from fsi.physics import theory
-from fsi.simulation.step3d import RigidStep3D, step_error
+from fsi.simulation.step3d import GROWTH, RigidStep3D, step_error
 from fsi.simulation.stepper import TimeStepper
 
 # the model's resistance coefficient c [N s/m]: any positive value gives the same
@@ -59,7 +59,8 @@ def orbit(n: int, r: float = 2.0, p0: np.ndarray | list[float] | None = None,
     ps, ts = [body.axis], [0.0]
     if tolerance > 0.0:
         clock = TimeStepper(Time(dt=dt, end=periods * T, adaptive=True,
-                                 tolerance=tolerance), Output(fields=False))
+                                 tolerance=tolerance), Output(fields=False),
+                            growth=GROWTH)
         while clock.t < clock.end * (1.0 - 1e-12):
             clock.advance(RigidStep3D(it, *here(), clock.t, here, G))
             ps.append(body.axis)
@@ -91,6 +92,7 @@ def local_error(n: int, r: float, p0: np.ndarray, G: float = 1.0, at: float = 0.
 
     body = spheroid(exact(t), r)
     it = RigidIntegrator3D([body])
+    it.estimating = True
     it.history = [(t - 2.0 * h, *resistance_at(exact(t - 2.0 * h), r, G)),
                   (t - h, *resistance_at(exact(t - h), r, G))]
     it.older = (t - 3.0 * h, *resistance_at(exact(t - 3.0 * h), r, G))

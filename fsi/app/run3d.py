@@ -4,7 +4,8 @@
 - ``timeseries.csv``: one row per step and particle (:data:`COLUMNS`, SI units): the
   centre, velocity, angular velocity, the symmetry axis p, Jeffery's orbit constant
   (:func:`fsi.physics.theory.orbit_constant`, a spheroid's; nan for the others), and
-  the fluid's force and torque at the step's start;
+  the fluid's force and torque at the step's start, and the step that ended at the
+  row's time (``dt``, 0 in the first row);
 - ``fields/``: the fluid's velocity and pressure every ``output.every`` steps (at the
   step's start, the particles at their free velocities), a quadratic VTK grid per mesh
   and rank, ``fluid_<step>_r<rank>.vtu``, indexed by ``fluid.pvd`` (ParaView, pyvista);
@@ -29,14 +30,15 @@ from fsi.io.progress import Progress
 from fsi.mesh.remesh import MeshingError
 from fsi.runtime.linalg import SolverError
 from fsi.simulation.simulation3d import LayoutError, Row3D, Simulation3D
+from fsi.simulation.step3d import GROWTH
 from fsi.simulation.stepper import StepFailed, TimeStepper
 
 COLUMNS = ["time", "particle", "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz",
-           "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz"]
+           "px", "py", "pz", "orbit_constant", "fx", "fy", "fz", "tx", "ty", "tz", "dt"]
 
 
 def _line(r: Row3D) -> str:
-    vals = [r.time, r.particle, *r.x, *r.v, *r.axis, r.orbit_constant, *r.force]
+    vals = [r.time, r.particle, *r.x, *r.v, *r.axis, r.orbit_constant, *r.force, r.dt]
     return ",".join(str(int(v)) if i == 1 else repr(float(v)) for i, v in enumerate(vals))
 
 
@@ -64,7 +66,8 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
                     fh.write(",".join(COLUMNS) + "\r\n")
                 fh.writelines(_line(r) + "\r\n" for r in rows)
 
-    clock = TimeStepper(case.time, case.output) if case.time.adaptive else None
+    clock = (TimeStepper(case.time, case.output, growth=GROWTH) if case.time.adaptive
+             else None)
     try:
         write(sim.rows(), "w")
         k = 0
@@ -74,8 +77,10 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
                 every = case.output.every
                 fields = bool(case.output.fields and every
                               and (k % every == 0 or k == n_steps - 1))
-            else:
-                fields = clock.fields_due()
+            else:  # at the output times, and (as fixed steps) at the last step's start
+                fields = clock.fields_due() or bool(
+                    case.output.fields and case.output.every
+                    and clock.t + clock.next_dt() >= end * (1.0 - 1e-12))
             try:
                 if clock is None:
                     sim.step(h, fields)

@@ -122,6 +122,9 @@ class RigidIntegrator3D:
         # :meth:`step`); after the first step, its change against its prediction's
         # (:meth:`first_step`)
         self.last_change: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # whether :meth:`step` forms :attr:`last_change` (adaptive steps; a fixed-step
+        # run skips its solves)
+        self.estimating = False
 
     def _v(self) -> np.ndarray:
         return np.concatenate([b.v for b in self.bodies])
@@ -174,7 +177,7 @@ class RigidIntegrator3D:
         would not see their curvature: :attr:`last_change` is the change from the
         prediction instead (centre, and rotation vector of R_1 R_pred^T), about
         dt^2 v'/2: first order, an overestimate that keeps an adaptive first step
-        short."""
+        short (the quadrature's indicator added, for prescribed velocities)."""
         self.start(F0, A, t)
         saved = [b.checkpoint() for b in self.bodies]
         self.forget_history()
@@ -187,10 +190,13 @@ class RigidIntegrator3D:
                 b.restore_checkpoint(state)
             self.forget_history()
         self.step(F0, A, dt, t, ahead)
-        assert self.last_change is not None
-        shift = np.concatenate([np.concatenate([b.x - x, rotation3d.log(b.R @ R.T)])
-                                for b, (x, R) in zip(self.bodies, predicted, strict=True)])
-        self.last_change = (shift, self.last_change[1], self.last_change[2])
+        if self.estimating:
+            assert self.last_change is not None
+            shift = np.concatenate([
+                np.concatenate([b.x - x, rotation3d.log(b.R @ R.T)])
+                for b, (x, R) in zip(self.bodies, predicted, strict=True)])
+            # the quadrature's indicator beside it (a prescribed motion's)
+            self.last_change = (shift, self.last_change[0], self.last_change[2])
 
     def checkpoint(self) -> dict[str, Any]:
         return {"history": [(t, F0.copy(), A.copy()) for t, F0, A in self.history],
@@ -229,10 +235,12 @@ class RigidIntegrator3D:
         last step's extrapolated v_1, and v_h moves by as much as v_0 misses v_0' (the
         trapezoid of the forces over the first substep is zero), so 2 v_h - v_0 - v_1
         would carry 3 times the meshes' noise and the extrapolation's error, which the
-        step's own change, through v_0 + v_h, does not. With a fourth mesh
-        (:attr:`older`), also the extrapolation's error: dt/3 (dv_h + dv_1), dv the
-        free velocities' change from the quadratic's F0 and A to the cubic's, the
-        quadratic's leading error (else zeros)."""
+        step's own change, through v_0 + v_h, does not. Also the extrapolation's
+        error: dt/3 (dv_h + dv_1), dv the free velocities' change from the quadratic's
+        F0 and A to the cubic's through a fourth mesh (:attr:`older`), the quadratic's
+        leading error (:meth:`_indicators`). Only while :attr:`estimating`; the
+        estimate assumes inertia-free bodies (m/R far below dt), whose v_0 + v_h is
+        free of v_0's offset."""
         full = [*self.history, (t, F0.copy(), A.copy())]
         self.older = full[-self.HISTORY - 1] if len(full) > self.HISTORY else self.older
         self.history = full[-self.HISTORY:]
@@ -265,17 +273,34 @@ class RigidIntegrator3D:
             b.R = rotation3d.orthonormalize(rotation3d.exp(turn) @ Rh[i])
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt
+        if self.estimating:
+            self.last_change = (*self._indicators(t, dt, A, F0, v0, vh, v1,
+                                                  (F0h, Ah), (F01, A1), ahead is None),
+                                0.5 * (solve_prescribed(-A, F0, self._given(t)) + v1))
+
+    def _indicators(self, t: float, dt: float, A: np.ndarray, F0: np.ndarray,
+                    v0: np.ndarray, vh: np.ndarray, v1: np.ndarray,
+                    at_h: tuple[np.ndarray, np.ndarray], at_1: tuple[np.ndarray, np.ndarray],
+                    extrapolated: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The step's error indicators (:meth:`step`): the quadrature's, and the
+        extrapolation's from the polynomial one degree higher through :attr:`older`
+        (before there is one, from the polynomial one degree lower, through all but
+        the oldest mesh: the lower one's error, larger)."""
         free = solve_prescribed(-A, F0, self._given(t))
+        quadrature = dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1)
         off = np.zeros_like(v0)
-        if ahead is None and self.older is not None and len(self.history) == self.HISTORY:
-            cubic = [self.older, *self.history]
-            for s_, (F0q, Aq) in ((t + 0.5 * dt, (F0h, Ah)), (t + dt, (F01, A1))):
-                F0c, Ac = self._extrapolated(s_, cubic)
-                given = self._given(s_)
-                off += dt / 3.0 * (solve_prescribed(-Ac, F0c, given)
-                                   - solve_prescribed(-Aq, F0q, given))
-        self.last_change = (dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1), off,
-                            0.5 * (free + v1))
+        if not extrapolated or len(self.history) < 2:
+            return quadrature, off
+        if self.older is not None and len(self.history) == self.HISTORY:
+            other = [self.older, *self.history]
+        else:
+            other = self.history[1:]
+        for s, (F0q, Aq) in ((t + 0.5 * dt, at_h), (t + dt, at_1)):
+            F0c, Ac = self._extrapolated(s, other)
+            given = self._given(s)
+            off += dt / 3.0 * (solve_prescribed(-Ac, F0c, given)
+                               - solve_prescribed(-Aq, F0q, given))
+        return quadrature, off
 
 
 def extrapolation_weights(times: list[float], s: float) -> np.ndarray:

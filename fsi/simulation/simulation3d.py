@@ -47,6 +47,7 @@ class Row3D:
     axis: np.ndarray
     orbit_constant: float
     force: np.ndarray  # the fluid's force and torque on it at the step's start
+    dt: float  # the step that ended at this time (0 before the first)
 
 
 class Simulation3D:
@@ -69,6 +70,7 @@ class Simulation3D:
                                method=case.solver.stokes3d)
         self.t = 0.0
         self.step_index = 0
+        self.dt_prev = 0.0  # the last step taken [s]
         self.dofs = 0
         self.cells = 0
         self.wrench = np.zeros(6 * len(self.bodies))
@@ -85,7 +87,7 @@ class Simulation3D:
             C = (float(theory.orbit_constant(b.axis, r)[0])
                  if b.body.name == "spheroid" else float("nan"))
             out.append(Row3D(self.t, k, b.x.copy(), b.v.copy(), b.axis, C,
-                             self.wrench[6 * k:6 * k + 6].copy()))
+                             self.wrench[6 * k:6 * k + 6].copy(), self.dt_prev))
         return out
 
     def check_layout(self) -> None:
@@ -94,12 +96,12 @@ class Simulation3D:
         half = self.box.half
         for k, b in enumerate(self.bodies):
             if three.outside(b.body, b.x, b.R, half, gap) is not None:
-                raise LayoutError(f"t = {self.t:g} s: particle {k} reached the box's face "
+                raise LayoutError(f"particle {k} reached the box's face "
                                   f"(closer than mesh.size_near / 2 = {gap:g} m)")
             for j in range(k):
                 o = self.bodies[j]
                 if three.overlap((b.body, b.x, b.R), (o.body, o.x, o.R), gap):
-                    raise LayoutError(f"t = {self.t:g} s: particles {j} and {k} are closer "
+                    raise LayoutError(f"particles {j} and {k} are closer "
                                       f"than mesh.size_near / 2 = {gap:g} m (no contact "
                                       "model in 3D)")
 
@@ -134,6 +136,7 @@ class Simulation3D:
             self.integrator.step(F0, A, dt, self.t)
         self.t += dt
         self.step_index += 1
+        self.dt_prev = dt
 
     def advance(self, clock: TimeStepper, fields: bool = False) -> None:
         """One step by ``clock`` (time.adaptive: retaken shorter on this step's mesh
@@ -144,8 +147,10 @@ class Simulation3D:
         F0, A = self._here(fields)
         clock.advance(RigidStep3D(self.integrator, F0, A, self.t, self._resistance,
                                   self.shear_rate(),
-                                  (LayoutError, MeshingError, SolverError)))
+                                  (LayoutError, MeshingError, SolverError,
+                                   np.linalg.LinAlgError)))
         self.t, self.step_index = clock.t, clock.step_index
+        self.dt_prev = clock.dt_prev or 0.0
 
     def shear_rate(self) -> float:
         """The flow's rate [1/s]: its velocity scale over the box's half height (the

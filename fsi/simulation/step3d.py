@@ -17,6 +17,12 @@ import numpy as np
 from fsi.particles.rigid3d import RigidIntegrator3D
 from fsi.simulation.stepper import StepFailed
 
+# the most a 3D step may grow over the last (:attr:`TimeStepper.growth`): the quadratic
+# through the last three meshes carries each mesh's noise to t + dt with weights of
+# norm 4.4 after equal steps, 5.6 after a step 1.25 x longer and 10.4 after one 2 x
+# longer, and the estimate's cubic-against-quadratic term 4.5, 6.8 and 17.9
+GROWTH = 1.25
+
 
 def step_error(e: np.ndarray, off: np.ndarray, mid: np.ndarray, gamma: float,
                lengths: np.ndarray) -> float:
@@ -57,6 +63,7 @@ class RigidStep3D:
                  t: float, resistance: Callable[[], tuple[np.ndarray, np.ndarray]],
                  gamma: float, failures: tuple[type[Exception], ...] = ()) -> None:
         self.integrator = integrator
+        integrator.estimating = True
         self.F0, self.A, self.t = F0, A, t
         self.resistance = resistance
         self.gamma = gamma
