@@ -45,7 +45,10 @@ CASES = {
 
 def simulation(path: Path, sets: list[str], dt: float) -> fsi.Simulation:
     case = fsi.load(path, [*QUIET, *sets, f"time.dt={dt}"])
-    return fsi.Simulation(replace(case, time=replace(case.time, adaptive=False)))
+    sim = fsi.Simulation(replace(case, time=replace(case.time, adaptive=False)))
+    if sim.integrator is not None:
+        sim.integrator.estimating = True  # fixed steps, the adaptive estimate formed
+    return sim
 
 
 def configuration(sim: fsi.Simulation) -> list[tuple[np.ndarray, float, np.ndarray, float]]:
@@ -65,8 +68,12 @@ def shift(a: list, b: list, mid: list, gamma: float) -> float:
     return out
 
 
-def measure(name: str) -> None:
+def measure(name: str, quiet: bool = False) -> list[tuple[float, float, float]]:
+    """(dt, estimate, true local error) per dt of the case ``name``, printed as a
+    table unless ``quiet``."""
     path, sets, t0, dts = CASES[name]
+    rows = []
+    say = (lambda *a, **k: None) if quiet else print
     base = simulation(path, sets, dts[1])
     try:
         base.run(end=t0)
@@ -74,10 +81,10 @@ def measure(name: str) -> None:
         gamma = scales.velocity_scale(base.case.flow) / (0.5 * base.case.channel.height)
     finally:
         base.close()
-    print(f"\n{name}: from t0 = {t0:g} s ({path.name} {' '.join(sets)})")
-    print("| dt [s] | estimate | true local error | estimate / true | estimate fall "
-          "| true fall |")
-    print("|---|---|---|---|---|---|")
+    say(f"\n{name}: from t0 = {t0:g} s ({path.name} {' '.join(sets)})")
+    say("| dt [s] | estimate | true local error | estimate / true | estimate fall "
+        "| true fall |")
+    say("|---|---|---|---|---|---|")
     last: tuple[float, float] | None = None
     for dt in dts:
         step = simulation(path, sets, dt)
@@ -98,9 +105,11 @@ def measure(name: str) -> None:
         true = shift(after, ref, mid, gamma)
         falls = ("", "") if last is None else (f"{last[0] / estimate:.2f}",
                                                 f"{last[1] / true:.2f}")
-        print(f"| {dt:g} | {estimate:.3e} | {true:.3e} | {estimate / true:.3f} | "
-              f"{falls[0]} | {falls[1]} |", flush=True)
+        say(f"| {dt:g} | {estimate:.3e} | {true:.3e} | {estimate / true:.3f} | "
+            f"{falls[0]} | {falls[1]} |", flush=True)
         last = (estimate, true)
+        rows.append((dt, estimate, true))
+    return rows
 
 
 def main() -> None:

@@ -45,7 +45,7 @@ def test_adaptive_run_lands_on_the_output_times(tmp_path: Path,
     print("accepted estimates / tolerance", np.round(np.array(errors) / 1e-3, 4))
     assert len(errors) == len(t) - 1
     assert max(errors) <= 1e-3  # every accepted step within the tolerance
-    assert max(errors) > 0.5e-3  # and chosen to it, not far below (measured 0.92 of it)
+    assert max(errors) > 0.5e-3  # and chosen to it, not far below (measured 0.83 of it)
     assert dt[0] == 0.0
     assert np.allclose(np.cumsum(dt), t, rtol=0, atol=1e-8)  # as printed, %.10g
     assert np.isclose(t, 12.0, rtol=0, atol=1e-9).sum() == 1
@@ -115,3 +115,26 @@ def test_adaptive_svk_steps(tmp_path: Path, split: str):
     assert summary.retaken >= 1
     assert len(coupling) == summary.steps  # one row per accepted step
     assert np.allclose(coupling[:, 0], ts["time"][1:], rtol=0, atol=1e-8)
+
+
+def test_rigid_estimate_tracks_the_local_error():
+    """The rigid ellipse's estimate against its true local error, one step of 1, 0.5,
+    0.25 s from t0 = 10 s of the coarse Jeffery case against the same interval in 16
+    steps (``benchmarks/adaptive_estimate.py rigid``): measured 7.01e-5, 1.24e-5,
+    2.46e-6 against 3.17e-4, 5.31e-5, 8.62e-6 (ratio 0.22, 0.23, 0.29; falls 5.65 x,
+    5.04 x). With the trapezoid on the last step's extrapolated v_0 and no
+    extrapolation indicator it fell 1.98 x per halving (ratio 0.085 ... 0.79)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "adaptive_estimate", Path(__file__).resolve().parents[1] / "benchmarks" /
+        "adaptive_estimate.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rows = bench.measure("rigid", quiet=True)
+    print(rows)
+    ratios = [est / true for _, est, true in rows]
+    assert max(ratios) < 1.5 * min(ratios)  # a near-constant ratio
+    for (_, e0, _), (_, e1, _) in zip(rows, rows[1:], strict=False):
+        assert e0 / e1 > 4.0  # third order (8 x), not first (2 x)

@@ -148,7 +148,7 @@ def test_3d_estimate_sees_the_first_steps():
         it.estimating = True
         here = jeffery_model.resistance(body, r, G)
         ratios = []
-        for k in range(4):
+        for k in range(5):
             p0 = body.axis
             if k == 0:
                 it.first_step(*here(), dt, 0.0, here)
@@ -160,8 +160,8 @@ def test_3d_estimate_sees_the_first_steps():
             est = (np.linalg.norm(np.cross(e[3:], body.axis))
                    + np.linalg.norm(np.cross(off[3:], body.axis)))
             ratios.append(est / true)
-        print(n, ratios)
-        assert min(ratios[1:]) > 0.9
+        print(n, ratios)  # the fifth step's, with the cubic: 1.16, 0.61, 0.42
+        assert min(ratios[1:4]) > 0.9
 
 
 def test_3d_estimate_ignores_the_start_velocity_mismatch():

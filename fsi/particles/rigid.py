@@ -127,6 +127,14 @@ class RigidIntegrator:
             self.M[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = p.M
         self.previous: tuple[np.ndarray, np.ndarray] | None = None
         self.fallbacks = 0  # steps whose extrapolated resistance was not dissipative
+        # the last step's start velocities for its error estimate (:func:`start_velocity`)
+        self.start: np.ndarray | None = None
+        # the error estimate's: the last meshes (time, F0, A), up to three, the current
+        # one last (not the step's extrapolation, which is :attr:`previous`'s); the last
+        # step's extrapolation indicator (3N,); whether to form it (adaptive steps)
+        self.meshes: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.off: np.ndarray | None = None
+        self.estimating = False
 
     def _gather(self, name: str) -> np.ndarray:
         return np.concatenate([getattr(p, name) for p in self.particles])
@@ -163,14 +171,22 @@ class RigidIntegrator:
         """Drop the last mesh's F0, A: the next step holds the current ones (first order
         once) instead of extrapolating across a change of the flow itself."""
         self.previous = None
+        self.meshes = []
 
     def checkpoint(self) -> dict[str, Any]:
-        """The extrapolation history (the last mesh's F0, A)."""
-        return {} if self.previous is None else {"F0": self.previous[0].copy(),
-                                                 "A": self.previous[1].copy()}
+        """The extrapolation history (the last mesh's F0, A; the estimate's meshes)."""
+        out: dict[str, Any] = {} if self.previous is None else {
+            "F0": self.previous[0].copy(), "A": self.previous[1].copy()}
+        if self.meshes:
+            out["meshes"] = [{"t": t, "F0": F0.copy(), "A": A.copy()}
+                             for t, F0, A in self.meshes]
+        return out
 
     def restore_checkpoint(self, state: dict[str, Any]) -> None:
-        self.previous = (np.array(state["F0"]), np.array(state["A"])) if state else None
+        self.previous = ((np.array(state["F0"]), np.array(state["A"])) if "F0" in state
+                         else None)
+        self.meshes = [(float(m["t"]), np.array(m["F0"]), np.array(m["A"]))
+                       for m in state.get("meshes", [])]
 
     def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0,
              ratio: float = 1.0, contact: Contact | None = None) -> None:
@@ -220,9 +236,64 @@ class RigidIntegrator:
                         self._prescribed(t + dt))
         q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
         a1 = (v0 - 4.0 * vh + 3.0 * v1) / dt
+        held = F0h is F0
+        # a step with F0, A held and no mesh before it (the first, or after a change of
+        # the flow) is first order once, which only the jump v0 -> v1 shows (a release
+        # from rest): its trapezoid keeps v0
+        self.start = (v0 if held and len(self.meshes) == 0 else
+                      start_velocity(M, A, F0 if c0 is None else F0 + c0[0], v0,
+                                     self._prescribed(t), dt))
+        self.meshes = [*self.meshes, (t, F0.copy(), A.copy())][-3:]
+        if self.estimating:
+            self.off = self._extrapolation_indicator(t, dt, held, (F0h, Ah), (F01, A1))
         self._scatter("q", q1)
         self._scatter("v", v1)
         self._scatter("a", a1)
+
+
+    def _extrapolation_indicator(self, t: float, dt: float, held: bool,
+                                 at_h: tuple[np.ndarray, np.ndarray],
+                                 at_1: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The change dt/3 (dv_h + dv_1) the step's F0, A extrapolation's error makes,
+        dv the free velocities' change from the extrapolation used to the polynomial
+        one degree higher through :attr:`meshes` (the quadratic against the linear; the
+        linear against F0, A held), or, before there are meshes enough, one degree
+        lower (the held against the linear: that one's error, larger)."""
+        meshes = self.meshes
+        if held:
+            other = meshes[-2:] if len(meshes) >= 2 else None
+        else:
+            other = meshes if len(meshes) == 3 else meshes[-1:]
+        off = np.zeros(self.M.shape[0])
+        if other is None:
+            return off
+        times = [m[0] for m in other]
+        for s, (F0u, Au) in ((t + 0.5 * dt, at_h), (t + dt, at_1)):
+            w = extrapolation_weights(times, s)
+            F0o = np.zeros_like(F0u)
+            Ao = np.zeros_like(Au)
+            for wi, m in zip(w, other, strict=True):
+                F0o += wi * m[1]
+                Ao += wi * m[2]
+            given = self._prescribed(s)
+            try:
+                off += dt / 3.0 * (solve_prescribed(-Ao, F0o, given)
+                                   - solve_prescribed(-Au, F0u, given))
+            except np.linalg.LinAlgError:
+                return np.full_like(off, np.inf)  # the estimate rejects the step
+        return off
+
+
+def extrapolation_weights(times: list[float], s: float) -> np.ndarray:
+    """Lagrange weights at s of the polynomial through values at ``times`` (distinct):
+    the value at s is sum_i w_i f(times_i)."""
+    ts = np.asarray(times, dtype=float)
+    w = np.ones(len(ts))
+    for i in range(len(ts)):
+        for j in range(len(ts)):
+            if j != i:
+                w[i] *= (s - ts[j]) / (ts[i] - ts[j])
+    return w
 
 
 def _dissipative(A: np.ndarray) -> bool:
@@ -230,6 +301,24 @@ def _dissipative(A: np.ndarray) -> bool:
     symmetric part negative semi-definite, to round-off."""
     lam = np.linalg.eigvalsh(0.5 * (A + A.T))
     return bool(lam.max() <= 1e-12 * max(np.abs(lam).max(), 1e-300))
+
+
+def start_velocity(M: np.ndarray, A: np.ndarray, F: np.ndarray, v0: np.ndarray,
+                   prescribed: np.ndarray, dt: float) -> np.ndarray:
+    """The velocities at a step's start that its error estimate's trapezoid takes: the
+    free ones on this step's mesh, solving F + A v = 0, where every body relaxes far
+    faster than the step (M_ii / -A_ii < dt / 100 on every dof), else v0. An
+    inertia-free body's v0 is the last step's extrapolated v1, off the free velocity
+    by the meshes' noise and the extrapolation's error, and the Bathe step does not
+    feel that offset (its first substep's velocity moves by as much the other way), so
+    a trapezoid on v0 would carry it into the estimate at first order in dt."""
+    relax = np.diag(M) / np.maximum(-np.diag(A), 1e-300)
+    if not np.all(np.diag(A) < 0.0) or relax.max() >= 0.01 * dt:
+        return v0
+    try:
+        return solve_prescribed(-A, F, prescribed)
+    except np.linalg.LinAlgError:
+        return v0
 
 
 def solve_prescribed(K: np.ndarray, b: np.ndarray, prescribed: np.ndarray) -> np.ndarray:

@@ -48,7 +48,7 @@ import numpy as np
 
 from fsi.geometry import rotation3d
 from fsi.mesh.box import Placed
-from fsi.particles.rigid import solve_prescribed
+from fsi.particles.rigid import extrapolation_weights, solve_prescribed, start_velocity
 from geometries.body import Body
 
 
@@ -274,20 +274,21 @@ class RigidIntegrator3D:
             b.v = v1[s].copy()
             b.a = (v0[s] - 4.0 * vh[s] + 3.0 * v1[s]) / dt
         if self.estimating:
-            self.last_change = (*self._indicators(t, dt, A, F0, v0, vh, v1,
-                                                  (F0h, Ah), (F01, A1), ahead is None),
-                                0.5 * (solve_prescribed(-A, F0, self._given(t)) + v1))
+            start = start_velocity(M, A, F0, v0, self._given(t), dt)
+            self.last_change = (*self._indicators(t, dt, start, v0, vh, v1, (F0h, Ah),
+                                                  (F01, A1), ahead is None),
+                                0.5 * (start + v1))
 
-    def _indicators(self, t: float, dt: float, A: np.ndarray, F0: np.ndarray,
-                    v0: np.ndarray, vh: np.ndarray, v1: np.ndarray,
-                    at_h: tuple[np.ndarray, np.ndarray], at_1: tuple[np.ndarray, np.ndarray],
-                    extrapolated: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _indicators(self, t: float, dt: float, start: np.ndarray, v0: np.ndarray,
+                    vh: np.ndarray, v1: np.ndarray, at_h: tuple[np.ndarray, np.ndarray],
+                    at_1: tuple[np.ndarray, np.ndarray], extrapolated: bool
+                    ) -> tuple[np.ndarray, np.ndarray]:
         """The step's error indicators (:meth:`step`): the quadrature's, and the
         extrapolation's from the polynomial one degree higher through :attr:`older`
         (before there is one, from the polynomial one degree lower, through all but
-        the oldest mesh: the lower one's error, larger)."""
-        free = solve_prescribed(-A, F0, self._given(t))
-        quadrature = dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * free + v1)
+        the oldest mesh: the lower one's error, larger). ``start``: the free velocities
+        at t (:func:`fsi.particles.rigid.start_velocity`)."""
+        quadrature = dt / 3.0 * (v0 + vh) - dt / 6.0 * (3.0 * start + v1)
         off = np.zeros_like(v0)
         if not extrapolated or len(self.history) < 2:
             return quadrature, off
@@ -301,15 +302,3 @@ class RigidIntegrator3D:
             off += dt / 3.0 * (solve_prescribed(-Ac, F0c, given)
                                - solve_prescribed(-Aq, F0q, given))
         return quadrature, off
-
-
-def extrapolation_weights(times: list[float], s: float) -> np.ndarray:
-    """Lagrange weights at s of the polynomial through values at ``times`` (distinct):
-    the value at s is sum_i w_i f(times_i)."""
-    ts = np.asarray(times, dtype=float)
-    w = np.ones(len(ts))
-    for i in range(len(ts)):
-        for j in range(len(ts)):
-            if j != i:
-                w[i] *= (s - ts[j]) / (ts[i] - ts[j])
-    return w

@@ -133,6 +133,8 @@ class Simulation:
         self.rigid: list[RigidBody] = [self.particles[k] for k in self.rigid_idx]  # type: ignore[misc]
         self.flexible: list[Deformable] = [self.particles[k] for k in self.flexible_idx]  # type: ignore[misc]
         self.integrator = RigidIntegrator(self.rigid) if self.rigid else None
+        if self.integrator is not None:
+            self.integrator.estimating = case.time.adaptive
         # [contact]: the repulsive force (None: model = "none", a close pair stops)
         self.contact = contact.from_case(case, [p.mass for p in self.particles])
         self.clock = TimeStepper(case.time, case.output)
@@ -354,9 +356,20 @@ class Simulation:
     def local_error(self, before: list[Configuration], dt: float) -> float:
         """The step just taken's local error estimate from ``before``
         (:func:`fsi.simulation.stepper.local_error`, gamma the velocity scale over the
-        channel's half height)."""
+        channel's half height). The rigid bodies' velocities at t_n are the step's start
+        velocities (:func:`fsi.particles.rigid.start_velocity`: the free ones on the
+        step's mesh, for bodies that relax within the step)."""
         gamma = self._velocity_scale() / (0.5 * self.case.channel.height)
-        return local_error(before, self._configuration(), dt, gamma)
+        it = self.integrator
+        extra: list[np.ndarray | None] = [None] * len(self.particles)
+        if it is not None and it.start is not None:
+            before = list(before)
+            for i, k in enumerate(self.rigid_idx):
+                c, th, _, length = before[k]
+                before[k] = (c, th, it.start[3 * i:3 * i + 3].copy(), length)
+                if it.off is not None:
+                    extra[k] = it.off[3 * i:3 * i + 3]
+        return local_error(before, self._configuration(), dt, gamma, extra)
 
     # ------------------------------------------------------------------ contact
     def _contact_wrench(self) -> contact.ContactWrench | None:

@@ -52,7 +52,7 @@ class Step(Protocol):
 
 
 def local_error(before: Sequence[Configuration], after: Sequence[Configuration], dt: float,
-                gamma: float) -> float:
+                gamma: float, extra: Sequence[np.ndarray | None] | None = None) -> float:
     """The step's local error estimate, as a time shift of the trajectory over the
     flow's time scale 1/gamma (gamma the velocity scale over the channel's half
     height): the largest, over the particles, of gamma |e_q| / |v_mid|, e_q =
@@ -64,24 +64,33 @@ def local_error(before: Sequence[Configuration], after: Sequence[Configuration],
     size of the step's own second-order error, from its velocities alone (the
     accelerations carry more of the remeshing's noise). Measured against the true local
     error (docs/verification.md, ``benchmarks/adaptive_estimate.py``): it tracks it by a
-    near-constant ratio for a heavy svk particle and the bending fibre, but for an
-    inertialess rigid body it is first order (v_0 from the last step's meshes) and does
-    not see the rigid model's F0, A extrapolation error. Over the velocity it is the
+    near-constant ratio for a heavy svk particle, the bending fibre and an inertialess
+    rigid body, whose v_0 is then its free velocity on the step's mesh and whose F0, A
+    extrapolation's error comes in ``extra`` (:class:`fsi.simulation.simulation.
+    Simulation.local_error`). Over the velocity it is the
     time by which the step puts the particle late or early: what an orbit's period
     sums, which an angle error alone would weigh too little where the particle is
     slow.
+
+    ``extra`` (per particle, None or (dx, dy, dtheta)): a change the estimate adds in
+    size, the rigid F0, A extrapolation's error
+    (:meth:`fsi.particles.rigid.RigidIntegrator._extrapolation_indicator`).
 
     Not over the step's own motion (dt v): consecutive meshes' velocities differ by
     their discretisation error, which enters e_q as dt/6 times that difference; over
     dt v it would not fall with dt, and the step would shrink without end."""
     err = 0.0
-    for (c, th, v, length), (c1, th1, v1, _) in zip(before, after, strict=True):
+    extras = list(extra) if extra is not None else [None] * len(before)
+    for (c, th, v, length), (c1, th1, v1, _), x in zip(before, after, extras, strict=True):
         mid = 0.5 * (v + v1)
-        dc = c1 - c - dt * mid[:2]
-        dth = th1 - th - dt * mid[2]
+        dc = float(np.abs(c1 - c - dt * mid[:2]).max())
+        dth = abs(float(th1 - th - dt * mid[2]))
+        if x is not None:
+            dc += float(np.abs(x[:2]).max())
+            dth += abs(float(x[2]))
         speed = max(float(np.abs(mid[:2]).max()), 0.01 * gamma * length)
         rate = max(abs(float(mid[2])), 0.01 * gamma)
-        err = max(err, gamma * float(np.abs(dc).max()) / speed, gamma * abs(dth) / rate)
+        err = max(err, gamma * dc / speed, gamma * dth / rate)
     return err
 
 
