@@ -60,7 +60,7 @@ def orbit(n: int, r: float = 2.0, p0: np.ndarray | list[float] | None = None,
     if tolerance > 0.0:
         clock = TimeStepper(Time(dt=dt, end=periods * T, adaptive=True,
                                  tolerance=tolerance), Output(fields=False),
-                            growth=GROWTH)
+                            growth=GROWTH, even_landing=True)
         while clock.t < clock.end * (1.0 - 1e-12):
             clock.advance(RigidStep3D(it, *here(), clock.t, here, G))
             ps.append(body.axis)

@@ -66,7 +66,8 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
                     fh.write(",".join(COLUMNS) + "\r\n")
                 fh.writelines(_line(r) + "\r\n" for r in rows)
 
-    clock = (TimeStepper(case.time, case.output, growth=GROWTH) if case.time.adaptive
+    clock = (TimeStepper(case.time, case.output, growth=GROWTH,
+                         even_landing=True) if case.time.adaptive
              else None)
     try:
         write(sim.rows(), "w")

@@ -109,6 +109,11 @@ class TimeStepper:
     rejected: list[tuple[float, str]] = field(default_factory=list)  # (t_n, why) per retake
     local_errors: list[float] = field(default_factory=list)  # each accepted step's estimate
     growth: float = 2.0  # adaptive: the most a step may grow over the last
+    # adaptive: a field output time between one and two steps away is reached in two
+    # equal steps, not a full one and a sliver (3D: a sliver's mesh spacing would swell
+    # the next steps' extrapolation weights; the end time, with no step after it, is
+    # landed on as it comes)
+    even_landing: bool = False
 
     def __post_init__(self) -> None:
         if np.isnan(self.dt_next):
@@ -132,6 +137,8 @@ class TimeStepper:
             to = (np.floor(self.t / interval + 1e-9) + 1.0) * interval - self.t
             if dt > to > 1e-9 * dt:
                 dt = to
+            elif self.even_landing and dt < to < 2.0 * dt:
+                dt = 0.5 * to
         left = self.end - self.t
         return left if dt > left > 1e-9 * dt else dt
 
@@ -188,8 +195,9 @@ class TimeStepper:
                 # the estimate's dt^3 for growth; none right after a retaken step
                 grow = 1.0 if retaken else self.growth
                 new = dt * min(grow, max(0.2, 0.8 * ratio ** (1.0 / 3.0)))
-                if landed:
-                    new = max(new, self.dt_next)
+                if landed:  # back to the step before the landing (3D: growing to it)
+                    new = max(new, min(self.dt_next, self.growth * dt)
+                              if self.even_landing else self.dt_next)
                 self.dt_next = min(max(new, dt_min), timing.dt_max or np.inf)
                 self.local_errors.append(err)
                 return
