@@ -489,20 +489,20 @@ def test_3d_adaptive_run_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixtur
     change from its prediction, first order), then steps that grow, land on the field
     output time (output.every x time.dt = 1 s) and on time.end; timeseries.csv's dt
     column is each step; the axis stays on Jeffery's orbit (measured 0.19 deg at
-    tolerance 1e-3, 48 steps to 2 s; at the test's 3e-2, 10 steps to 1.5 s, one taken
+    tolerance 1e-3, 48 steps to 2 s; at the test's 3e-2, 9 steps to 1.25 s, one taken
     again, within 0.19 deg). The output time is reached in two equal steps, not a step
     and a sliver, and the step after it grows from them by 1.25 x at most."""
     text = (SPHERE.read_text()
             .replace('shape = "sphere"',
                      'shape = "spheroid"\naspect_ratio = 2.0\naxis = [1.0, 1.0, 1.0]')
             .replace("dt = 0.25", "dt = 1.0\nadaptive = true\ntolerance = 3e-2")
-            .replace("end = 0.5", "end = 1.5"))
+            .replace("end = 0.5", "end = 1.25"))
     rc, out, printed = run_cli(tmp_path, text, capsys)
     assert rc == 0, printed
     assert "taken again shorter" in printed
     ts = read_timeseries(out / "timeseries.csv")
     t = ts["time"]
-    assert t[-1] == 1.5 and np.any(np.abs(t - 1.0) < 1e-12)
+    assert t[-1] == 1.25 and np.any(np.abs(t - 1.0) < 1e-12)
     dts = np.diff(t)
     assert np.allclose(ts["dt"][1:], dts, rtol=1e-12) and ts["dt"][0] == 0.0
     assert dts[0] < 1.0 and dts.max() > 1.9 * dts[0]

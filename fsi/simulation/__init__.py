@@ -8,6 +8,8 @@ from fsi.lazy import exports
 _HOME = {
     "simulation3d": "simulation3d",
     "Simulation3D": "simulation3d",
+    "step3d": "step3d",
+    "RigidStep3D": "step3d",
     "simulation": "simulation",
     "Simulation": "simulation",
     "StepRecord": "simulation",
