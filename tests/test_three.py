@@ -200,7 +200,7 @@ def test_3d_estimate_ignores_the_start_velocity_mismatch():
 def test_3d_adaptive_steps_on_the_model():
     """Adaptive steps over one period of the r = 4 model from T / 20: a tenth of the
     tolerance cuts the orbit constant's drift and the axis's error (measured 0.326 ->
-    0.042 %, 0.677 -> 0.223 deg, 111 -> 204 steps), with steps of uneven size, each
+    0.042 %, 0.677 -> 0.223 deg, 111 -> 205 steps), with steps of uneven size, each
     accepted estimate within the tolerance."""
     from fsi.analysis import jeffery_model
     from fsi.config.case import Output, Time
