@@ -25,9 +25,9 @@ def test_adaptive_run_lands_on_the_output_times(tmp_path: Path,
     """The coarse Jeffery ellipse to t = 20 s, tolerance 1e-3, fields every 24 x 0.5 s:
     steps land on t = 12 s and on the end; timeseries.csv's dt is each step taken and
     adds up to the time; every accepted step's estimate is within the tolerance (the
-    largest 0.92 of it, 28 steps); the
+    largest 0.83 of it, 26 steps); the
     first step (0.5 s from rest: the release's jump in velocity) is retaken shorter,
-    and the steps then grow and vary (measured 0.0068 s first, up to 1.8 s)."""
+    and the steps then grow and vary (measured 0.0061 s first, up to 1.4 s)."""
     case = case_mod.load(DEMO, [*ADAPTIVE, "time.end=20", "time.tolerance=1e-3"])
     errors: list[float] = []
     close = Simulation.close

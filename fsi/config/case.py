@@ -189,9 +189,10 @@ class Time:
             "factorisation are kept); a step whose solver or coupling fails too. Steps "
             "land on time.end and on the field output times, every x time.dt. The step "
             "taken is the `dt` column of timeseries.csv; docs/performance.md has the "
-            "tolerance against the Jeffery orbit's error. In 3D the trapezoid is on "
-            "the free velocities, with the F0, A extrapolation's error added, and the "
-            "centre's error is over the body's surface speed (docs/three-d.md)")
+            "tolerance against the Jeffery orbit's error. For an inertialess rigid body "
+            "the trapezoid is on its free velocity at t_n, and the F0, A "
+            "extrapolation's error is added; in 3D the centre's error is over the "
+            "body's surface speed (docs/three-d.md)")
     tolerance: float = option(
         1e-4, help="adaptive: local error per step (relative, see time.adaptive)", gt=0.0,
         lt=1.0)
