@@ -240,7 +240,7 @@ def test_3d_adaptive_steps_on_the_model():
 def test_extrapolation_weights_are_exact_for_quadratics_at_uneven_times():
     """The Lagrange weights at uneven mesh times (a short last step, a first step's
     two): exact for any quadratic, to round-off; a linear history for lines."""
-    from fsi.particles.rigid3d import extrapolation_weights
+    from fsi.particles.rigid import extrapolation_weights
 
     rng = np.random.default_rng(3)
     for _ in range(20):

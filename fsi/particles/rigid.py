@@ -267,21 +267,40 @@ class RigidIntegrator:
         off = np.zeros(self.M.shape[0])
         if other is None:
             return off
-        times = [m[0] for m in other]
-        for s, (F0u, Au) in ((t + 0.5 * dt, at_h), (t + dt, at_1)):
-            w = extrapolation_weights(times, s)
-            F0o = np.zeros_like(F0u)
-            Ao = np.zeros_like(Au)
-            for wi, m in zip(w, other, strict=True):
-                F0o += wi * m[1]
-                Ao += wi * m[2]
-            given = self._prescribed(s)
-            try:
-                off += dt / 3.0 * (solve_prescribed(-Ao, F0o, given)
-                                   - solve_prescribed(-Au, F0u, given))
-            except np.linalg.LinAlgError:
-                return np.full_like(off, np.inf)  # the estimate rejects the step
-        return off
+        try:
+            return extrapolation_change(other, t, dt, at_h, at_1, self._prescribed)
+        except np.linalg.LinAlgError:
+            return np.full_like(off, np.inf)  # the estimate rejects the step
+
+
+# a mesh's (time, F0, A)
+Mesh = tuple[float, np.ndarray, np.ndarray]
+
+
+def extrapolated(meshes: list[Mesh], s: float) -> tuple[np.ndarray, np.ndarray]:
+    """F0 and A at time s from the polynomial through ``meshes``."""
+    w = extrapolation_weights([m[0] for m in meshes], s)
+    F0 = sum((wi * m[1] for wi, m in zip(w, meshes, strict=True)),
+             np.zeros_like(meshes[0][1]))
+    A = sum((wi * m[2] for wi, m in zip(w, meshes, strict=True)),
+            np.zeros_like(meshes[0][2]))
+    return F0, A
+
+
+def extrapolation_change(other: list[Mesh], t: float, dt: float,
+                         at_h: tuple[np.ndarray, np.ndarray],
+                         at_1: tuple[np.ndarray, np.ndarray],
+                         prescribed: Callable[[float], np.ndarray]) -> np.ndarray:
+    """dt/3 (dv_h + dv_1): the change of a Bathe step's position when its F0, A at
+    t + dt/2 and t + dt (``at_h``, ``at_1``) are replaced by the polynomial's through
+    ``other``, dv the free velocities' change (the extrapolation's error indicator)."""
+    off = np.zeros_like(at_h[0])
+    for s, (F0u, Au) in ((t + 0.5 * dt, at_h), (t + dt, at_1)):
+        F0o, Ao = extrapolated(other, s)
+        given = prescribed(s)
+        off += dt / 3.0 * (solve_prescribed(-Ao, F0o, given)
+                           - solve_prescribed(-Au, F0u, given))
+    return off
 
 
 def extrapolation_weights(times: list[float], s: float) -> np.ndarray:

@@ -7,7 +7,7 @@ On one fluid mesh the force and torque are affine in the velocities, F = F0 + A 
 scheme as in 2D (:mod:`fsi.particles.rigid`): the trapezoidal rule over dt/2, then
 the three-point backward Euler, the velocities implicit, one mesh a step. F0 and A at
 the substep times are extrapolated by the quadratic through the last three meshes
-(:func:`extrapolation_weights`; linear on the second step). The first step has no
+(:func:`fsi.particles.rigid.extrapolated`; linear on the second step). The first step has no
 history to extrapolate from, so it is predicted with F0 and A held, meshed where it
 lands, and taken again with F0 and A interpolated between the two meshes
 (:meth:`RigidIntegrator3D.first_step`): two meshes once, then one a step.
@@ -48,7 +48,12 @@ import numpy as np
 
 from fsi.geometry import rotation3d
 from fsi.mesh.box import Placed
-from fsi.particles.rigid import extrapolation_weights, solve_prescribed, start_velocity
+from fsi.particles.rigid import (
+    extrapolated,
+    extrapolation_change,
+    solve_prescribed,
+    start_velocity,
+)
 from geometries.body import Body
 
 
@@ -209,18 +214,6 @@ class RigidIntegrator3D:
         older = [(float(t), np.array(F0), np.array(A)) for t, F0, A in state.get("older", [])]
         self.older = older[0] if older else None
 
-    def _extrapolated(self, s: float,
-                      meshes: list[tuple[float, np.ndarray, np.ndarray]] | None = None
-                      ) -> tuple[np.ndarray, np.ndarray]:
-        """F0 and A at time s from the polynomial through ``meshes`` (the history's)."""
-        meshes = self.history if meshes is None else meshes
-        w = extrapolation_weights([h[0] for h in meshes], s)
-        F0 = sum((wi * h[1] for wi, h in zip(w, meshes, strict=True)),
-                 np.zeros_like(meshes[0][1]))
-        A = sum((wi * h[2] for wi, h in zip(w, meshes, strict=True)),
-                np.zeros_like(meshes[0][2]))
-        return F0, A
-
     def step(self, F0: np.ndarray, A: np.ndarray, dt: float, t: float = 0.0,
              ahead: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Advance every body from t by dt given F(v) = F0 + A v on the current
@@ -246,8 +239,8 @@ class RigidIntegrator3D:
         self.history = full[-self.HISTORY:]
         if ahead is not None:
             self.history.append((t + dt, *ahead))
-        F0h, Ah = self._extrapolated(t + 0.5 * dt)
-        F01, A1 = self._extrapolated(t + dt)
+        F0h, Ah = extrapolated(self.history, t + 0.5 * dt)
+        F01, A1 = extrapolated(self.history, t + dt)
         if ahead is not None:
             self.history.pop()
         M = self._M()
@@ -296,9 +289,4 @@ class RigidIntegrator3D:
             other = [self.older, *self.history]
         else:
             other = self.history[1:]
-        for s, (F0q, Aq) in ((t + 0.5 * dt, at_h), (t + dt, at_1)):
-            F0c, Ac = self._extrapolated(s, other)
-            given = self._given(s)
-            off += dt / 3.0 * (solve_prescribed(-Ac, F0c, given)
-                               - solve_prescribed(-Aq, F0q, given))
-        return quadrature, off
+        return quadrature, extrapolation_change(other, t, dt, at_h, at_1, self._given)
