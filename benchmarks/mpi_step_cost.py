@@ -4,6 +4,9 @@ compare.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mpi_step_cost.py
     OMP_NUM_THREADS=1 .venv/bin/mpirun -n 2 .venv/bin/python benchmarks/mpi_step_cost.py
+
+The last line splits the factorisation into MUMPS's analysis (ordering and symbolic
+factorisation) and its numerical factorisation (PETSc's log events, per step).
 """
 
 from __future__ import annotations
@@ -12,9 +15,12 @@ import argparse
 
 from mpi4py import MPI
 
+from petsc4py import PETSc
 from step_cost import measure  # type: ignore[import-not-found]
 
 PHASES = ("meshing", "mesh conversion", "assembly", "factorization", "solves", "transfer")
+EVENTS = {"analysis": ("MatCholFctrSym", "MatLUFactorSym"),
+          "numerical factorisation": ("MatCholFctrNum", "MatLUFactorNum")}
 
 
 def main() -> None:
@@ -22,11 +28,18 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3)
     ap.add_argument("--scale", type=float, default=0.33)
     args = ap.parse_args()
+    comm = MPI.COMM_WORLD
+    PETSc.Log.begin()
     t = measure("rigid", args.steps, args.scale)
-    if MPI.COMM_WORLD.rank == 0:
-        print(f"ranks {MPI.COMM_WORLD.size}, {t['_dofs']} fluid dofs: step "
+    # the events count the warm-up step's factorisation too: steps + 1 of them
+    lu = {k: comm.allreduce(sum(PETSc.Log.Event(e).getPerfInfo()["time"] for e in names),
+                            MPI.MAX) / (args.steps + 1) for k, names in EVENTS.items()}
+    if comm.rank == 0:
+        print(f"ranks {comm.size}, {t['_dofs']} fluid dofs: step "
               f"{1e3 * t['_wall']:.0f} ms; "
               + ", ".join(f"{k} {1e3 * t.get(k, 0.0):.0f} ms" for k in PHASES), flush=True)
+        print("  per factorisation: " + ", ".join(f"{k} {1e3 * v:.0f} ms"
+                                                  for k, v in lu.items()), flush=True)
 
 
 if __name__ == "__main__":

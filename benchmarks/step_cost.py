@@ -1,4 +1,6 @@
-"""Per-step cost breakdown at ~20k fluid dofs; last line: step / (factorization + one solve).
+"""Per-step cost breakdown at ~20k fluid dofs; last line: step / (meshing +
+factorization + one solve), the step against its floor while gmsh rebuilds the mesh
+every step.
 
 The steps are fsi.simulation.simulation.Simulation.run's, measured through its on_step callback.
 
@@ -91,8 +93,11 @@ def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
             return orig(problems, **kwargs)
 
         sim.fluid.solve_many = counted  # type: ignore[method-assign]
-        # warm-up step (form compilation, first factorisation)
+        # warm-up step (form compilation, first factorisation) and output (the first
+        # field file imports its writer's modules, once a run)
         sim.advance(sim.prepare())
+        sim.solve_actual()
+        writer.fluid_fields(0, sim.t, *sim.fluid.velocity_pressure())
         # "one solve": a single right-hand side on this factorisation, timed alone
         vel = [p.mode_velocity(p.v, lp) if p.coupling == "rigid" else p.loop_velocity()
                for p, lp in zip(sim.particles, sim.loops_now, strict=True)]
@@ -154,8 +159,11 @@ def main() -> None:
                     "solid", "transfer", "output"):
             v = t.get(key, 0.0)
             print(f"  {key:16s} {1e3 * v:8.2f} ms  {100 * v / t['_wall']:5.1f} %")
-        ratio[model] = t["_wall"] / (t["factorization"] + one_solve)
-        print(f"  step / (factorization + one solve) = {ratio[model]:.2f}")
+        floor = t["meshing"] + t["factorization"] + one_solve
+        ratio[model] = t["_wall"] / floor
+        print(f"  step / (factorization + one solve) = "
+              f"{t['_wall'] / (t['factorization'] + one_solve):.2f}")
+        print(f"  step / (meshing + factorization + one solve) = {ratio[model]:.2f}")
         if model == "strong":
             its = [i for i, _ in t["_coupling"]]
             print(f"  coupling iterations per step: mean {sum(its) / len(its):.2f}, "

@@ -26,6 +26,7 @@ import ufl
 from dolfinx.fem import IntegralType
 from petsc4py import PETSc
 
+from fsi.fluid.assembly import assemble_aij
 from fsi.fluid.interface import InterfaceDofs, InterfaceGather, edge_pattern
 from fsi.fluid.periodic import PeriodicField, PeriodicPairs
 from fsi.fluid.rigid_unknowns import RigidUnknowns
@@ -209,9 +210,9 @@ class StokesSolver:
             self.b_out = dolfinx.fem.petsc.assemble_vector(L)
             self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         t1 = time.perf_counter()
-        K = dolfinx.fem.petsc.assemble_matrix(form)
-        K.assemble()
-        self.K = K
+        assembled = assemble_aij(form, self.comm)
+        K = self.K = assembled.mat
+        self._K_csr = assembled.csr  # K's arrays (one rank)
         t2 = time.perf_counter()
         imap = W.dofmap.index_map
         self.n_owned = imap.size_local
@@ -224,7 +225,7 @@ class StokesSolver:
             cd = W.sub(0).sub(c).dofmap.list
             xy = np.full((n_local, 2), np.nan)
             xy[cd.ravel()] = gx[gdm.ravel()]
-            dofs = np.unique(cd.ravel())
+            dofs = np.flatnonzero(~np.isnan(xy[:, 0])).astype(np.int32)  # np.unique(cd)
             self.vel_dofs.append(dofs)
             self.vel_xy.append(xy[dofs])
         tol = 1e-9 * h
@@ -654,5 +655,6 @@ class StokesSolver:
             if obj is not None:
                 obj.destroy()
             setattr(self, name, None)
+        self._K_csr = None  # after K, which is built on its arrays
 
 

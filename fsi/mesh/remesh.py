@@ -173,8 +173,9 @@ class Remesher(GmshSession):
                     gmsh.model.remove()
         # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
         mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
-        curve_interface(mesh, loops)
-        worst = min_jacobian_ratio(mesh)
+        moved = curve_interface(mesh, loops)
+        # only the cells with a moved midside node are curved (the others' ratio is 1)
+        worst = min_jacobian_ratio(mesh, cells_with(mesh, moved))
         if worst <= 0.0:
             raise MeshingError(
                 "a curved interface element is inverted (its P2 Jacobian changes sign, "
@@ -280,15 +281,15 @@ class Remesher(GmshSession):
         gmsh.model.mesh.generate(2)  # with FLUID_OPTIONS (set by build)
 
 
-def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
+def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> np.ndarray:
     """Move each interface edge's midside node (at the chord midpoint after
     :func:`dolfinx.fem.interpolate_geometry`) onto the loop midpoint: one search
-    against every loop's chords.
+    against every loop's chords. Returns the moved geometry nodes.
 
     A no-op for straight loops (midpoints already at the chord midpoints).
     """
     if not loops:
-        return
+        return np.zeros(0, dtype=np.int64)
     x = mesh.geometry.x
     chords = [0.5 * (lp[0::2] + np.roll(lp[0::2], -1, axis=0)) for lp in loops]
     iq, ir = match_points(x[:, :2], np.concatenate(chords))
@@ -298,6 +299,15 @@ def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> None:
     if found.min() == 0:
         raise RuntimeError(f"particle {int(np.argmin(found))}: no interface midside "
                            "nodes found")
+    return iq
+
+
+def cells_with(mesh: dolfinx.mesh.Mesh, nodes: np.ndarray) -> np.ndarray:
+    """This rank's owned cells with one of the geometry ``nodes``."""
+    n_local = mesh.topology.index_map(mesh.topology.dim).size_local
+    mark = np.zeros(len(mesh.geometry.x), dtype=bool)
+    mark[nodes] = True
+    return np.flatnonzero(mark[mesh.geometry.dofmaps[0][:n_local]].any(axis=1))
 
 
 # P2 triangle (basix order: vertices, then edges (1,2), (0,2), (0,1)): the reference
@@ -315,12 +325,14 @@ def _p2_gradients(xi: float, eta: float) -> np.ndarray:
                      4 * (xi * d0 + l0 * d1)])
 
 
-def min_jacobian_ratio(mesh: dolfinx.mesh.Mesh) -> float:
-    """min over cells and check points of det J (P2 map) / det J of the straight cell,
-    on all ranks: <= 0 where a moved midside node inverted an element."""
+def min_jacobian_ratio(mesh: dolfinx.mesh.Mesh, only: np.ndarray | None = None) -> float:
+    """min over cells (this rank's owned ones, or ``only`` these) and check points of
+    det J (P2 map) / det J of the straight cell, on all ranks: <= 0 where a moved
+    midside node inverted an element."""
     x = mesh.geometry.x[:, :2]
     n_local = mesh.topology.index_map(2).size_local
-    cells = x[mesh.geometry.dofmaps[0][:n_local]]  # (c, 6, 2)
+    dofmap = mesh.geometry.dofmaps[0][:n_local]
+    cells = x[dofmap if only is None else dofmap[only]]  # (c, 6, 2)
     worst = np.inf
     if len(cells):
         e1 = cells[:, 1] - cells[:, 0]

@@ -1,0 +1,47 @@
+"""A bilinear form's matrix as a PETSc AIJ matrix, assembled at dolfinx's own speed.
+
+On one rank dolfinx assembles into its CSR matrix (:func:`dolfinx.fem.assemble_matrix`)
+and PETSc wraps its arrays without a copy: the same values, entry for entry, as
+:func:`dolfinx.fem.petsc.assemble_matrix`, whose insertion through ``MatSetValuesLocal``
+takes 1.16 x as long (``benchmarks/assembly.py``). On more ranks the rows other ranks
+own must be sent to them, which PETSc's assembly does: there it is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mpi4py import MPI
+
+import dolfinx
+import dolfinx.fem.petsc
+import dolfinx.la
+from petsc4py import PETSc
+
+
+@dataclass
+class AssembledMatrix:
+    """``mat``, and the dolfinx matrix whose arrays it is built on (kept alive with it)."""
+
+    mat: PETSc.Mat
+    csr: dolfinx.la.MatrixCSR | None = None
+
+    def destroy(self) -> None:
+        self.mat.destroy()
+        self.csr = None
+
+
+def assemble_aij(form: dolfinx.fem.Form, comm: MPI.Comm) -> AssembledMatrix:
+    """``form``'s matrix, no boundary conditions, assembled (see the module's note)."""
+    if comm.size > 1:
+        K = dolfinx.fem.petsc.assemble_matrix(form)
+        K.assemble()
+        return AssembledMatrix(K)
+    csr = dolfinx.fem.assemble_matrix(form)
+    n = csr.index_map(0).size_local * csr.block_size[0]
+    m = csr.index_map(1).size_local * csr.block_size[1]
+    K = PETSc.Mat().createAIJWithArrays(
+        (n, m), (csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
+                 csr.data), comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+    K.assemble()
+    return AssembledMatrix(K, csr)
