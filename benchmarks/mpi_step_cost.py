@@ -5,8 +5,9 @@ compare.
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mpi_step_cost.py
     OMP_NUM_THREADS=1 .venv/bin/mpirun -n 2 .venv/bin/python benchmarks/mpi_step_cost.py
 
-The last line splits the factorisation into MUMPS's analysis (ordering and symbolic
-factorisation) and its numerical factorisation (PETSc's log events, per step).
+The last lines give the step against its floor and split the factorisation into
+MUMPS's analysis (ordering and symbolic factorisation) and its numerical
+factorisation (PETSc's log events, per step).
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ def main() -> None:
         print(f"ranks {comm.size}, {t['_dofs']} fluid dofs: step "
               f"{1e3 * t['_wall']:.0f} ms; "
               + ", ".join(f"{k} {1e3 * t.get(k, 0.0):.0f} ms" for k in PHASES), flush=True)
+        floor = t["meshing"] + t["factorization"] + t["_one_solve"]
+        print(f"  step / (meshing + factorization + one solve) = {t['_wall'] / floor:.2f}",
+              flush=True)
         print("  per factorisation: " + ", ".join(f"{k} {1e3 * v:.0f} ms"
                                                   for k, v in lu.items()), flush=True)
 

@@ -278,9 +278,8 @@ class StokesSolver:
         self._rows_I = np.unique(np.concatenate(owned) if owned else
                                  np.zeros(0, np.int32)).astype(np.int32)
         start, end = K.getOwnershipRange()
-        is_rows = PETSc.IS().createGeneral(
-            (start + self._rows_I).astype(PETSc.IntType),
-            comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
+        rows_I = (start + self._rows_I).astype(PETSc.IntType)
+        is_rows = PETSc.IS().createGeneral(rows_I, comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
         is_cols = PETSc.IS().createStride(
             end - start, start, 1, comm=self.comm)  # type: ignore[arg-type]  # an mpi4py comm
         self.K_I = K.createSubMatrix(is_rows, is_cols)
