@@ -2,8 +2,9 @@
 on however many ranks it is started with: run it serial and under mpirun -n 2 and
 compare.
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mpi_step_cost.py
-    OMP_NUM_THREADS=1 .venv/bin/mpirun -n 2 .venv/bin/python benchmarks/mpi_step_cost.py
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/mpi_step_cost.py [--strips 2]
+    OMP_NUM_THREADS=1 .venv/bin/mpirun -n 2 .venv/bin/python \
+        benchmarks/mpi_step_cost.py [--strips 2]
 
 The last lines give the step against its floor and split the factorisation into
 MUMPS's analysis (ordering and symbolic factorisation) and its numerical
@@ -28,15 +29,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=3)
     ap.add_argument("--scale", type=float, default=0.33)
+    ap.add_argument("--strips", type=int, default=1, help="mesh.strips")
     args = ap.parse_args()
     comm = MPI.COMM_WORLD
     PETSc.Log.begin()
-    t = measure("rigid", args.steps, args.scale)
+    t = measure("rigid", args.steps, args.scale, args.strips)
     # the events count the warm-up step's factorisation too: steps + 1 of them
     lu = {k: comm.allreduce(sum(PETSc.Log.Event(e).getPerfInfo()["time"] for e in names),
                             MPI.MAX) / (args.steps + 1) for k, names in EVENTS.items()}
     if comm.rank == 0:
-        print(f"ranks {comm.size}, {t['_dofs']} fluid dofs: step "
+        print(f"ranks {comm.size}, strips {args.strips}, {t['_dofs']} fluid dofs: step "
               f"{1e3 * t['_wall']:.0f} ms; "
               + ", ".join(f"{k} {1e3 * t.get(k, 0.0):.0f} ms" for k in PHASES), flush=True)
         floor = t["meshing"] + t["factorization"] + t["_one_solve"]

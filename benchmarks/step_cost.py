@@ -70,9 +70,10 @@ class Window:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
+def measure(model: str, steps: int, scale: float = 1.0, strips: int = 1) -> dict[str, Any]:
     """model: rigid, svk (explicit coupling) or strong (svk, strongly coupled);
-    ``scale`` multiplies the fluid mesh sizes (1: ~21.7k fluid dofs)."""
+    ``scale`` multiplies the fluid mesh sizes (1: ~21.7k fluid dofs); ``strips``:
+    mesh.strips."""
     density = "1.3e8" if model in ("svk", "strong") else "1300.0"
     comm = MPI.COMM_WORLD
     with tempfile.TemporaryDirectory() as own:
@@ -82,7 +83,8 @@ def measure(model: str, steps: int, scale: float = 1.0) -> dict[str, Any]:
         f.write_text(text.replace("DENSITY", density))
         scheme = [f"coupling.scheme={'strong' if model == 'strong' else 'explicit'}"]
         sizes = [f"mesh.size_near={0.00012 * scale!r}", f"mesh.size_far={0.0009 * scale!r}"]
-        case = case_mod.load(f, scheme + (sizes if scale != 1.0 else []))
+        strip = [f"mesh.strips={strips}"] if strips != 1 else []
+        case = case_mod.load(f, scheme + (sizes if scale != 1.0 else []) + strip)
         sim = Simulation(case, MPI.COMM_WORLD)
         writer = ResultWriter(Path(tmp) / "out", case, MPI.COMM_WORLD)
         rhs = [0]

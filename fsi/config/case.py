@@ -300,6 +300,15 @@ class Mesh:
         True, help="second-order (curved) particle boundaries in the fluid",
         doc="Quadratic interface edges through the exact boundary midpoints; false: "
             "straight edges (the paper's matching apexes)")
+    strips: int = option(
+        1, help="strips the fluid is meshed as, each by gmsh on a rank in turn", ge=1,
+        le=64,
+        doc="Seams from wall to wall split the window, each through the particles it "
+            "meets, near its equal divisions (fewer where no seam fits). Each strip is "
+            "meshed by itself (strip j on rank j mod ranks) and the strips are joined "
+            "along the seams: the mesh is the same on any number of ranks, and its "
+            "meshing runs on as many ranks as strips. A mesh differs from the one-strip "
+            "mesh (the seams are mesh lines). 2D channels with ends (not periodic)")
     max_elements: int = option(
         200_000, help="refuse a case whose fluid mesh would have more triangles than this",
         ge=1, doc="The estimate (from the channel window, the particles' perimeters and the "
@@ -620,6 +629,10 @@ def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
         raise fail(src, "channel.follow", True,
                    "must be false with channel.periodic = true (a periodic channel has no "
                    "ends to follow the particles past)")
+    if case.channel.periodic and case.mesh.strips > 1:
+        raise fail(src, "mesh.strips", case.mesh.strips,
+                   "must be 1 with channel.periodic = true (strips are for channels "
+                   "with ends)")
     period = case.channel.length if case.channel.periodic else None
     polys = []
     for i, p in enumerate(case.particles):

@@ -95,6 +95,9 @@ def check(case: Case, raw: list[dict[str, Any]]) -> None:
     shapes = bodies(case)
     _sizes(case, shapes)
     m = case.mesh
+    if m.strips != 1:
+        raise fail(src, "mesh.strips", m.strips, "must be 1 in 3D (strips are for 2D "
+                   "channels)")
     for i, b in enumerate(shapes):
         if min(b.length, b.diameter) < 2 * m.size_near:
             raise fail(src, f"particles[{i}].length", case.particles[i].length,

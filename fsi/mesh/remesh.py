@@ -16,7 +16,7 @@ options it sets restored (:func:`gmsh_options`).
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -32,6 +32,7 @@ import ufl
 
 from fsi.geometry.cut import PeriodicCut
 from fsi.geometry.matching import match_points
+from fsi.geometry.seams import Seam, find_seams
 from fsi.runtime.timings import Timings
 
 __all__ = ["GmshSession", "MeshSizes", "MeshingError", "Remesher", "Timings", "curve_interface",
@@ -99,14 +100,14 @@ FLUID_OPTIONS: Mapping[str, float] = MappingProxyType({
 
 
 class GmshSession:
-    """Owns the gmsh session on rank 0 (initialised here unless it already was,
-    finalised by :meth:`close`, or by leaving a ``with`` block, only if it was
-    initialised here)."""
+    """Owns the gmsh session on rank 0, or on every rank (``everywhere``): initialised
+    here unless it already was, finalised by :meth:`close`, or by leaving a ``with``
+    block, only if it was initialised here."""
 
-    def __init__(self, comm: MPI.Comm) -> None:
+    def __init__(self, comm: MPI.Comm, everywhere: bool = False) -> None:
         self.comm = comm
         self._owns_gmsh = False
-        if comm.rank == 0 and not gmsh.isInitialized():
+        if (comm.rank == 0 or everywhere) and not gmsh.isInitialized():
             gmsh.initialize(interruptible=False)
             self._owns_gmsh = True
 
@@ -125,9 +126,14 @@ class GmshSession:
 class Remesher(GmshSession):
     """Builds fluid meshes with gmsh; owns the gmsh session (rank 0)."""
 
-    def __init__(self, comm: MPI.Comm, sizes: MeshSizes) -> None:
-        super().__init__(comm)
+    def __init__(self, comm: MPI.Comm, sizes: MeshSizes, strips: int = 1) -> None:
+        """``strips``: the fluid meshed as up to that many strips, split by seams
+        through the particles (:mod:`fsi.geometry.seams`), each its own gmsh model,
+        meshed on the ranks in turn (strip j on rank j mod size) and joined along the
+        seams on rank 0: the mesh is the same on any number of ranks."""
+        super().__init__(comm, everywhere=strips > 1)
         self.sizes = sizes
+        self.strips = strips
         self._ufl_p1 = ufl.Mesh(basix.ufl.element(
             "Lagrange", "triangle", 1, basix.LagrangeVariant.equispaced, shape=(2,)))
         self._cmap = dolfinx.fem.coordinate_element(
@@ -150,27 +156,39 @@ class Remesher(GmshSession):
         ``cut`` (:mod:`fsi.geometry.cut`): the window's ends are the cut and the cut
         one period on, in place of the lines x = x0 and x = x1."""
         t0 = time.perf_counter()
-        with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
-            error = None
-            if self.comm.rank == 0:
-                try:
-                    self._model(x0, x1, h, loops, periodic, cut)
-                    if len(gmsh.model.mesh.getElements(2)[1]) == 0:
-                        error = "no triangles"
-                except Exception as err:  # gmsh reports its errors as Exception
-                    error = str(err) or type(err).__name__
-                if error is not None:
-                    gmsh.model.remove()
-            # every rank must learn of a failure on rank 0, or the others wait forever
-            error = self.comm.bcast(error, root=0)
-            if error is not None:
-                raise MeshingError(f"gmsh could not mesh the fluid: {error}")
-            t1 = time.perf_counter()
-            try:
-                mesh1 = self._to_dolfinx(compact=periodic)
-            finally:
+        seams: list[Seam] = []
+        if self.strips > 1:
+            if periodic:
+                raise MeshingError("mesh.strips > 1 is for channels with ends (not "
+                                   "periodic ones)")
+            # rank 0's particles and seams for all: every strip must see the same ones
+            loops, seams = self.comm.bcast(
+                (loops, self.seams(x0, x1, h, loops)) if self.comm.rank == 0 else None,
+                root=0)
+        if seams:
+            t1, mesh1 = self._strips_to_dolfinx(x0, x1, h, loops, seams)
+        else:
+            with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
+                error = None
                 if self.comm.rank == 0:
-                    gmsh.model.remove()
+                    try:
+                        self._model(x0, x1, h, loops, periodic, cut)
+                        if len(gmsh.model.mesh.getElements(2)[1]) == 0:
+                            error = "no triangles"
+                    except Exception as err:  # gmsh reports its errors as Exception
+                        error = str(err) or type(err).__name__
+                    if error is not None:
+                        gmsh.model.remove()
+                # every rank must learn of a failure on rank 0, or the others wait forever
+                error = self.comm.bcast(error, root=0)
+                if error is not None:
+                    raise MeshingError(f"gmsh could not mesh the fluid: {error}")
+                t1 = time.perf_counter()
+                try:
+                    mesh1 = self._to_dolfinx(compact=periodic)
+                finally:
+                    if self.comm.rank == 0:
+                        gmsh.model.remove()
         # second-order geometry in dolfinx (cheaper than gmsh's setOrder + conversion)
         mesh = dolfinx.fem.interpolate_geometry(mesh1, self._cmap)
         moved = curve_interface(mesh, loops)
@@ -187,6 +205,53 @@ class Remesher(GmshSession):
             timings.add("mesh conversion", time.perf_counter() - t1)
         return mesh
 
+    def seams(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
+              cut: PeriodicCut | None = None) -> list[Seam]:
+        """The seams between the strips (none for one strip), clear of the particles
+        and of the window's ends by two near sizes."""
+        if self.strips == 1:
+            return []
+        lo, hi = x0, x1
+        if cut is not None:
+            lo = float(cut.points[:, 0].max())
+            hi = float(cut.points[:, 0].min()) + (x1 - x0)
+        return find_seams(loops, lo, hi, h, self.strips, 2.0 * self.sizes.near)
+
+    def _strips_to_dolfinx(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
+                           seams: list[Seam]) -> tuple[float, dolfinx.mesh.Mesh]:
+        """Strip j meshed on rank j mod size (its own model: the whole geometry, its
+        surface alone), the strips' triangles joined on rank 0 where their seams'
+        nodes meet; the time the meshing ended, and the P1 mesh."""
+        comm = self.comm
+        parts: list[tuple[np.ndarray, np.ndarray]] = []
+        error = None
+        with gmsh_options(FLUID_OPTIONS):
+            for j in range(comm.rank, len(seams) + 1, comm.size):
+                try:
+                    self._model(x0, x1, h, loops, seams=seams, only=j)
+                    parts.append(_triangles(compact=True))
+                    if len(parts[-1][1]) == 0:
+                        error = f"no triangles in strip {j}"
+                except Exception as err:  # gmsh reports its errors as Exception
+                    error = f"strip {j}: {err or type(err).__name__}"
+                finally:
+                    gmsh.model.remove()
+                if error is not None:
+                    break
+        errors = [e for e in comm.allgather(error) if e is not None]
+        if errors:
+            raise MeshingError(f"gmsh could not mesh the fluid: {errors[0]}")
+        t1 = time.perf_counter()
+        gathered = comm.gather(parts, root=0)
+        if comm.rank == 0:
+            assert gathered is not None
+            # strip j is part j // size of rank j mod size's list
+            strips = [gathered[j % comm.size][j // comm.size] for j in range(len(seams) + 1)]
+            x, cells = join_strips(strips)
+        else:
+            cells, x = np.empty((0, 3), dtype=np.int64), np.empty((0, 2))
+        return t1, dolfinx.mesh.create_mesh(comm, cells, self._ufl_p1, x)
+
     def _to_dolfinx(self, compact: bool = False) -> dolfinx.mesh.Mesh:
         """The gmsh triangles as a distributed P1 dolfinx mesh (read on rank 0).
 
@@ -195,22 +260,18 @@ class Remesher(GmshSession):
         only the triangles' nodes (the model has points outside the surface).
         """
         if self.comm.rank == 0:
-            tags, coords, _ = gmsh.model.mesh.getNodes()
-            lookup = np.empty(int(tags.max()) + 1, dtype=np.int64)
-            lookup[tags.astype(np.int64)] = np.arange(len(tags))
-            _, _, nodes = gmsh.model.mesh.getElements(2)
-            cells = lookup[np.asarray(nodes[0], dtype=np.int64)].reshape(-1, 3)
-            x = coords.reshape(-1, 3)[:, :2].copy()
-            if compact:
-                used, cells = np.unique(cells, return_inverse=True)
-                cells, x = cells.reshape(-1, 3), x[used]
+            x, cells = _triangles(compact)
         else:
             cells = np.empty((0, 3), dtype=np.int64)
             x = np.empty((0, 2))
         return dolfinx.mesh.create_mesh(self.comm, cells, self._ufl_p1, x)
 
     def _model(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
-               periodic: bool = False, cut: PeriodicCut | None = None) -> None:
+               periodic: bool = False, cut: PeriodicCut | None = None,
+               seams: Sequence[Seam] = (), only: int = 0) -> None:
+        """The fluid's gmsh model, meshed; with ``seams``, strip ``only`` of it (the
+        whole geometry is built, so that every strip's model has the same seam
+        lines, meshed alike)."""
         s = self.sizes
         gmsh.model.add(f"fluid{self.count}")
         geo = gmsh.model.geo
@@ -218,6 +279,8 @@ class Remesher(GmshSession):
         # are them one period on
         ends = cut.points if cut is not None else np.array([[x0, -h], [x0, h]])
         dx_end = ends[:, 0] - x0
+        right_lines: list[int] = []
+        left_lines: list[int] = []
         if periodic:  # both ends upwards, so that one is the other translated
             m = len(ends) - 1
             left0 = geo.addPoint(x0 + dx_end[0], -h, 0, s.far)
@@ -225,17 +288,25 @@ class Remesher(GmshSession):
                      for k in range(m + 1)]
             left = [left0] + [geo.addPoint(x0 + dx_end[k], float(ends[k, 1]), 0, s.far)
                               for k in range(m, 0, -1)][::-1]
-            bottom = geo.addLine(left[0], right[0])
+            if not seams:
+                bottom = geo.addLine(left[0], right[0])
             right_lines = [geo.addLine(right[k], right[k + 1]) for k in range(m)]
-            top = geo.addLine(right[m], left[m])
+            if not seams:
+                top = geo.addLine(right[m], left[m])
             left_lines = [geo.addLine(left[k], left[k + 1]) for k in range(m)]
-            curve_loops = [geo.addCurveLoop([bottom] + right_lines + [top]
-                                            + [-ln for ln in left_lines[::-1]])]
+            if not seams:
+                curve_loops = [geo.addCurveLoop([bottom] + right_lines + [top]
+                                                + [-ln for ln in left_lines[::-1]])]
+            corners = [left[0], right[0], right[m], left[m]]
         else:
             corners = [geo.addPoint(x0, -h, 0, s.far), geo.addPoint(x1, -h, 0, s.far),
                        geo.addPoint(x1, h, 0, s.far), geo.addPoint(x0, h, 0, s.far)]
-            outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
-            curve_loops = [geo.addCurveLoop(outer)]
+            if not seams:
+                outer = [geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+                curve_loops = [geo.addCurveLoop(outer)]
+            else:
+                right_lines = [geo.addLine(corners[1], corners[2])]
+                left_lines = [geo.addLine(corners[0], corners[3])]
         particle_lines: list[list[int]] = []
         particle_points: list[list[int]] = []
         for loop in loops:
@@ -243,7 +314,8 @@ class Remesher(GmshSession):
             pts = [geo.addPoint(float(x), float(y), 0, s.near) for x, y in verts]
             n = len(pts)
             lines = [geo.addLine(pts[i], pts[(i + 1) % n]) for i in range(n)]
-            curve_loops.append(geo.addCurveLoop(lines))
+            if not seams:
+                curve_loops.append(geo.addCurveLoop(lines))
             particle_lines.append(lines)
             particle_points.append(pts)
         images: list[int] = []
@@ -258,7 +330,12 @@ class Remesher(GmshSession):
                                         (-length, verts[:, 0] > x1 + off - reach)):
                     images += [geo.addPoint(float(x) + shift, float(y), 0, s.near)
                                for x, y in verts[near_end]]
-        geo.addPlaneSurface(curve_loops)
+        if seams:
+            geo.addPlaneSurface(self._strips(h, loops, seams, corners, left_lines,
+                                             right_lines, particle_points,
+                                             particle_lines)[only])
+        else:
+            geo.addPlaneSurface(curve_loops)
         geo.synchronize()
         if periodic:
             length = x1 - x0
@@ -279,6 +356,101 @@ class Remesher(GmshSession):
         fld.setNumber(thr, "DistMax", max(s.distance, 1e-12))
         fld.setAsBackgroundMesh(thr)
         gmsh.model.mesh.generate(2)  # with FLUID_OPTIONS (set by build)
+
+    @staticmethod
+    def _strips(h: float, loops: list[np.ndarray], seams: Sequence[Seam],
+                corners: list[int], left_lines: list[int], right_lines: list[int],
+                particle_points: list[list[int]], particle_lines: list[list[int]],
+                ) -> list[list[int]]:
+        """The strips' curve loops (each strip's boundary, then its particles as holes)
+        between the window's ends (``left_lines``, ``right_lines``, upwards) split by
+        the ``seams`` (:mod:`fsi.geometry.seams`)."""
+        geo = gmsh.model.geo
+        # each seam's lines upwards, and what each side takes of the particles it crosses
+        ups: list[list[int]] = []
+        bottoms, tops = [corners[0]], [corners[3]]
+        crossed: set[int] = set()
+        for seam in seams:
+            st = seam.stations(loops, h)
+            b = geo.addPoint(float(st[0, 0]), -h, 0)
+            t = geo.addPoint(float(st[-1, 0]), h, 0)
+            ups.append([b, t])
+            bottoms.append(b)
+            tops.append(t)
+            crossed |= {c.particle for c in seam.crossings}
+        bottoms.append(corners[1])
+        tops.append(corners[2])
+        bottom_lines = [geo.addLine(bottoms[j], bottoms[j + 1]) for j in range(len(seams) + 1)]
+        top_lines = [geo.addLine(tops[j + 1], tops[j]) for j in range(len(seams) + 1)]
+        left_of: list[list[int]] = []  # seam j upwards, seen from the strip on its left
+        right_of: list[list[int]] = []  # and from the strip on its right
+        for seam, (b, t) in zip(seams, ups, strict=True):
+            stations = [b]
+            arcs_left, arcs_right = [], []
+            for c in seam.crossings:
+                pts, lines = particle_points[c.particle], particle_lines[c.particle]
+                n = len(lines)
+                stations += [pts[c.bottom], pts[c.top]]
+                # counter-clockwise loops: bottom -> top is the right side, top ->
+                # bottom the left; both listed from the bottom vertex up
+                arcs_right.append([lines[(c.bottom + i) % n]
+                                   for i in range((c.top - c.bottom) % n)])
+                arcs_left.append([lines[(c.top + i) % n]
+                                  for i in range((c.bottom - c.top) % n)][::-1])
+            stations.append(t)
+            pieces = [geo.addLine(stations[k], stations[k + 1])
+                      for k in range(0, len(stations), 2)]
+            for chain, arcs in ((left_of, arcs_left), (right_of, arcs_right)):
+                seq = [pieces[0]]
+                for arc, piece in zip(arcs, pieces[1:], strict=True):
+                    seq += arc + [piece]
+                chain.append(seq)
+        # each uncrossed particle is a hole in the strip its x-range lies in
+        holes: list[list[int]] = [[] for _ in range(len(seams) + 1)]
+        for k, loop in enumerate(loops):
+            if k not in crossed:
+                j = int(np.searchsorted([sm.x for sm in seams], float(loop[0, 0])))
+                holes[j].append(geo.addCurveLoop(particle_lines[k]))
+        out = []
+        for j in range(len(seams) + 1):
+            left = left_lines if j == 0 else right_of[j - 1]
+            right = right_lines if j == len(seams) else left_of[j]
+            boundary = [bottom_lines[j]] + right + [top_lines[j]] + left[::-1]
+            out.append([geo.addCurveLoop(boundary, reorient=True)] + holes[j])
+        return out
+
+
+def _triangles(compact: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The gmsh model's nodes (n, 2) and triangles (m, 3, indices into them);
+    ``compact``: only the triangles' nodes."""
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    lookup = np.empty(int(tags.max()) + 1, dtype=np.int64)
+    lookup[tags.astype(np.int64)] = np.arange(len(tags))
+    _, _, nodes = gmsh.model.mesh.getElements(2)
+    cells = lookup[np.asarray(nodes[0], dtype=np.int64)].reshape(-1, 3)
+    x = coords.reshape(-1, 3)[:, :2].copy()
+    if compact:
+        used, cells = np.unique(cells, return_inverse=True)
+        cells, x = cells.reshape(-1, 3), x[used]
+    return x, cells
+
+
+def join_strips(strips: Sequence[tuple[np.ndarray, np.ndarray]]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """One node array and one triangle array from the strips' (nodes, triangles), left
+    to right: a strip's nodes at one of the strip before's (its seam) are those."""
+    x, cells = strips[0]
+    prev = np.arange(len(x))  # the strip before's nodes' indices in x
+    for xs, cs in strips[1:]:
+        index = np.full(len(xs), -1, dtype=np.int64)
+        iq, ir = match_points(xs, x[prev])
+        index[iq] = prev[ir]
+        new = index < 0
+        index[new] = len(x) + np.arange(int(new.sum()))
+        x = np.concatenate([x, xs[new]])
+        cells = np.concatenate([cells, index[cs]])
+        prev = index
+    return x, cells
 
 
 def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> np.ndarray:

@@ -119,7 +119,8 @@ class Simulation:
         self.flow = case.background_flow()
         m = case.mesh
         # mesh.curved = false is handled by straightening the loops (Domain.loops)
-        self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
+        self.remesher = Remesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance),
+                                  m.strips)
         options = case.solver  # the case's [solver] tables
         self.fluid = StokesSolver(comm, self.flow, self.timings,
                                   petsc_options=options.stokes,
