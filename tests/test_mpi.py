@@ -62,6 +62,20 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
 
 
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_strips_two_ranks_match_serial(tmp_path: Path):
+    """mesh.strips = 4 (seams near x = -0.008, 0.0012 through the ellipse, and 0.012
+    at the start): serially the strips are meshed one after the other, on two ranks
+    rank 0 meshes the first and third and rank 1 the others; the joined mesh, and so
+    the time series, is the same."""
+    text = two_particles("poiseuille", "rigid").replace("[mesh]\n", "[mesh]\nstrips = 4\n")
+    assert "strips = 4" in text
+    serial = run(tmp_path, "strips", text, 1)
+    parallel = run(tmp_path, "strips", text, 2)
+    assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
+    compare(serial, parallel, "strips")
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_periodic_two_ranks_match_serial(tmp_path: Path):
     """The periodic Poiseuille channel (the pairs Q across ranks, the pressure's jump),
     the svk ellipse starting across the periodic ends and moving through them."""

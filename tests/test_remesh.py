@@ -123,3 +123,46 @@ def test_every_particle_gets_its_curved_edges():
     assert curved < 1e-2 * one  # the second loop's edges are curved too
     with pytest.raises(RuntimeError, match="particle 1: no interface midside nodes"):
         curve_interface(mesh, [straighten(a), b])
+
+
+def test_strips_join_into_one_conforming_mesh():
+    """Three strips (seams through the ellipses near x = -0.01 and 0.01, each strip
+    its own gmsh model): the joined mesh has the one-strip mesh's area and boundary
+    length, so no seam node is left doubled (a seam would count as boundary), and a
+    seam keeps clear of the particles' x-extremes."""
+    from fsi.geometry.seams import find_seams
+    from fsi.mesh.remesh import join_strips
+
+    a, particle_area = ellipse_loop(80, angle=0.0)
+    a = a + np.array([-0.01, 0.0])
+    b = a + np.array([0.02, 0.003])
+    loops = [a, b]
+    seams = find_seams(loops, -0.03, 0.03, 0.01, 3, 4e-4)
+    assert [[c.particle for c in s.crossings] for s in seams] == [[0], [1]]
+    for s in seams:
+        k = s.crossings[0].particle
+        xs = loops[k][0::2, 0]
+        assert xs.min() + 4e-4 < s.x < xs.max() - 4e-4
+    # the tip of the ellipse is not a seam's place: the line moves off it
+    tip = float(a[0::2, 0].max())
+    near_tip = find_seams([a], tip - 0.03, tip + 0.03, 0.01, 2, 4e-4)
+    assert len(near_tip) == 1 and abs(near_tip[0].x - tip) > 4e-4
+    lengths = {}
+    for strips in (1, 3):
+        with Remesher(MPI.COMM_WORLD, MeshSizes(3e-4, 2e-3, 0.01), strips=strips) as rm:
+            assert len(rm.seams(-0.03, 0.03, 0.01, loops)) == strips - 1
+            mesh = rm.build(-0.03, 0.03, 0.01, loops)
+        ds = dolfinx.fem.form(1.0 * ufl.ds(domain=mesh))
+        lengths[strips] = (MPI.COMM_WORLD.allreduce(dolfinx.fem.assemble_scalar(ds), MPI.SUM),
+                           fluid_area(mesh))
+    print("boundary length, area (1 strip, 3 strips):", lengths)
+    assert lengths[3][0] == pytest.approx(lengths[1][0], rel=1e-12)
+    assert lengths[3][1] == pytest.approx(lengths[1][1], rel=1e-12)
+    # a seam node is one node: two strips sharing a seam of three nodes
+    left = (np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]),
+            np.array([[0, 1, 2], [0, 2, 3]]))
+    right = (np.array([[1.0, 1.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.5]]),
+             np.array([[1, 2, 3], [3, 2, 0]]))
+    x, cells = join_strips([left, right])
+    assert len(x) == 5
+    assert cells.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 2], [2, 4, 3]]
