@@ -14,6 +14,8 @@ factorisation (PETSc's log events, per step).
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from mpi4py import MPI
 
@@ -30,6 +32,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3)
     ap.add_argument("--scale", type=float, default=0.33)
     ap.add_argument("--strips", type=int, default=1, help="mesh.strips")
+    ap.add_argument("--json", type=Path, help="also write the phases [s] here "
+                    "(benchmarks/scaling_model.py reads them)")
     args = ap.parse_args()
     comm = MPI.COMM_WORLD
     PETSc.Log.begin()
@@ -46,6 +50,12 @@ def main() -> None:
               flush=True)
         print("  per factorisation: " + ", ".join(f"{k} {1e3 * v:.0f} ms"
                                                   for k, v in lu.items()), flush=True)
+        if args.json is not None:
+            phases = {k: t.get(k, 0.0) for k in PHASES}
+            phases["other"] = t["_wall"] - sum(phases.values())
+            args.json.write_text(json.dumps({
+                "ranks": comm.size, "strips": args.strips, "dofs": t["_dofs"],
+                "step": t["_wall"], "phases": phases, "events": lu}, indent=1))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Plane geometry, numpy only (the lowest layer): rigid-body kinematics written once (rotation,
 perpendicular, rigid velocity fields and fits, Procrustes turns), closed polygons, the
 layout checks that say whether particles can be meshed, a periodic channel's cut through the
-gaps between them, and point matching between interface nodes and loop points."""
+gaps between them, the seams that split a window into strips, and point matching between
+interface nodes and loop points."""
 
 from fsi.lazy import exports
 
@@ -26,6 +27,9 @@ _HOME = {
     "matching": "matching",
     "match_points": "matching",
     "polygon": "polygon",
+    "seams": "seams",
+    "Seam": "seams",
+    "find_seams": "seams",
 }
 
 __all__, __getattr__, __dir__ = exports(__name__, _HOME)
