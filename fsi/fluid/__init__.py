@@ -1,7 +1,8 @@
-"""Quasi-static Stokes flow on the current mesh (paper §3.1): P2-P1 Taylor-Hood, one MUMPS
-factorisation per mesh and many right-hand sides, and the loads it puts on each particle
-boundary (its matrix assembled at dolfinx's own speed); a periodic channel's constraint on the assembled system; the rigid bodies'
-velocities as unknowns of it, their resistance its Schur complement."""
+"""Quasi-static Stokes flow on the current mesh (paper §3.1): P2-P1 Taylor-Hood, its matrix
+assembled at dolfinx's own speed, one MUMPS factorisation per mesh and many right-hand
+sides, and the loads it puts on each particle boundary; a periodic channel's constraint
+on the assembled system; the rigid bodies' velocities as unknowns of it, their
+resistance its Schur complement."""
 
 from fsi.lazy import exports
 
