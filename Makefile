@@ -57,8 +57,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/cost_vs_dofs.py --steps 5
 	$(PY) benchmarks/mesh_defaults.py
 	$(PY) benchmarks/jeffery_time_to_answer.py
-	$(PY) benchmarks/mpi_step_cost.py
-	$(VENV)/bin/mpirun -n 2 $(PY) benchmarks/mpi_step_cost.py
+	$(PY) benchmarks/assembly.py
+	$(PY) benchmarks/mpi_speedup.py --pairs 3 --strips 2
+	$(PY) benchmarks/study_jobs.py
 	$(PY) benchmarks/gmsh_rate.py
 	$(PY) benchmarks/fibre_speed.py
 

@@ -26,6 +26,7 @@ from mpi4py import MPI
 
 import basix
 import dolfinx
+import dolfinx.graph
 import gmsh
 import numpy as np
 import ufl
@@ -221,7 +222,8 @@ class Remesher(GmshSession):
                            seams: list[Seam]) -> tuple[float, dolfinx.mesh.Mesh]:
         """Strip j meshed on rank j mod size (its own model: the whole geometry, its
         surface alone), the strips' triangles joined on rank 0 where their seams'
-        nodes meet; the time the meshing ended, and the P1 mesh."""
+        nodes meet and sent back to the ranks that meshed them (at least as many
+        strips as ranks); the time the meshing ended, and the P1 mesh."""
         comm = self.comm
         parts: list[tuple[np.ndarray, np.ndarray]] = []
         error = None
@@ -243,14 +245,27 @@ class Remesher(GmshSession):
             raise MeshingError(f"gmsh could not mesh the fluid: {errors[0]}")
         t1 = time.perf_counter()
         gathered = comm.gather(parts, root=0)
+        owner = np.zeros(0, dtype=np.int32)
         if comm.rank == 0:
             assert gathered is not None
             # strip j is part j // size of rank j mod size's list
-            strips = [gathered[j % comm.size][j // comm.size] for j in range(len(seams) + 1)]
+            n = len(seams) + 1
+            strips = [gathered[j % comm.size][j // comm.size] for j in range(n)]
             x, cells = join_strips(strips)
+            owner = np.repeat(np.arange(n, dtype=np.int32) % comm.size,
+                              [len(c) for _, c in strips])
         else:
             cells, x = np.empty((0, 3), dtype=np.int64), np.empty((0, 2))
-        return t1, dolfinx.mesh.create_mesh(comm, cells, self._ufl_p1, x)
+
+        def by_strip(*_: object) -> object:
+            """Each strip's cells to the rank that meshed it (no graph partitioning:
+            the seams are the ranks' boundaries)."""
+            return dolfinx.graph.adjacencylist(owner)._cpp_object
+
+        # with fewer strips than ranks some ranks would hold no cells: partition then
+        keep = 1 < comm.size <= len(seams) + 1
+        return t1, dolfinx.mesh.create_mesh(comm, cells, self._ufl_p1, x,
+                                            partitioner=by_strip if keep else None)
 
     def _to_dolfinx(self, compact: bool = False) -> dolfinx.mesh.Mesh:
         """The gmsh triangles as a distributed P1 dolfinx mesh (read on rank 0).
