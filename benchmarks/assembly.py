@@ -4,7 +4,8 @@ step_cost.py's rigid ellipse (21.7k fluid dofs; ``--scale 0.33``: 192k).
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/assembly.py [--scale S]
 
 Best of ``--repeat`` each, in ms, on one mesh: gmsh's meshing; dolfinx's
-``create_mesh`` from gmsh's arrays; the P2 geometry; the P2-P1 sparsity pattern;
+``create_mesh`` from gmsh's arrays (fsi's conversion), against
+``dolfinx.io.gmsh.model_to_mesh``; the P2 geometry; the P2-P1 sparsity pattern;
 the Stokes matrix assembled by dolfinx into its CSR matrix and through PETSc's
 ``MatSetValuesLocal`` (the same values); the factorisation. The last line: what dolfinx
 needs beyond the floor (``create_mesh`` + sparsity + CSR assembly) over the floor
@@ -24,6 +25,7 @@ from mpi4py import MPI
 
 import dolfinx
 import dolfinx.fem.petsc
+import dolfinx.io.gmsh
 import gmsh
 import numpy as np
 from petsc4py import PETSc
@@ -71,6 +73,10 @@ def main() -> None:
                 lambda: (rm._model(x0, x1, h, loops), gmsh.model.remove()), r)
             rm._model(x0, x1, h, loops)
             t["create_mesh"], mesh1 = best(rm._to_dolfinx, r)
+            # model_to_mesh needs a physical group (fsi's conversion does not)
+            gmsh.model.addPhysicalGroup(2, [tag for _, tag in gmsh.model.getEntities(2)])
+            t["dolfinx.io.gmsh.model_to_mesh"], _ = best(
+                lambda: dolfinx.io.gmsh.model_to_mesh(gmsh.model, comm, 0, gdim=2), r)
             gmsh.model.remove()
         t["P2 geometry"], mesh = best(lambda: dolfinx.fem.interpolate_geometry(mesh1, rm._cmap),
                                       r)

@@ -3,7 +3,7 @@
 On one rank dolfinx assembles into its CSR matrix (:func:`dolfinx.fem.assemble_matrix`)
 and PETSc wraps its arrays without a copy: the same values, entry for entry, as
 :func:`dolfinx.fem.petsc.assemble_matrix`, whose insertion through ``MatSetValuesLocal``
-takes 1.28 x as long at 21k and at 192k dofs (``benchmarks/assembly.py``). On more
+takes 1.25-1.30 x as long at 21k and 192k dofs (``benchmarks/assembly.py``). On more
 ranks the rows other ranks own must be sent to them, which PETSc's assembly does:
 there it is used.
 """
