@@ -6,8 +6,10 @@ step_cost.py's rigid ellipse (21.7k fluid dofs; ``--scale 0.33``: 192k).
 Best of ``--repeat`` each, in ms, on one mesh: gmsh's meshing; dolfinx's
 ``create_mesh`` from gmsh's arrays (fsi's conversion), against
 ``dolfinx.io.gmsh.model_to_mesh``; the P2 geometry; the P2-P1 sparsity pattern;
-the Stokes matrix assembled by dolfinx into its CSR matrix and through PETSc's
-``MatSetValuesLocal`` (the same values); the factorisation. The last line: what dolfinx
+the inversion check of the P2 geometry on every cell and on the curved ones; the
+Stokes matrix assembled by dolfinx into its CSR matrix and through PETSc's
+``MatSetValuesLocal`` (the same values); the boundary conditions' elimination; the
+factorisation. The last line: what dolfinx
 needs beyond the floor (``create_mesh`` + sparsity + CSR assembly) over the floor
 (meshing + factorisation), the least step / floor while dolfinx builds each mesh.
 """
@@ -80,7 +82,11 @@ def main() -> None:
             gmsh.model.remove()
         t["P2 geometry"], mesh = best(lambda: dolfinx.fem.interpolate_geometry(mesh1, rm._cmap),
                                       r)
-        remesh.curve_interface(mesh, loops)
+        moved = remesh.curve_interface(mesh, loops)
+        t["inversion check, every cell"], _ = best(lambda: remesh.min_jacobian_ratio(mesh), r)
+        curved = remesh.cells_with(mesh, moved)
+        t["inversion check, curved cells (fsi)"], _ = best(
+            lambda: remesh.min_jacobian_ratio(mesh, curved), r)
         fluid = sim.fluid
         W = dolfinx.fem.functionspace(mesh, fluid.element)
         mu = dolfinx.fem.Constant(mesh, dolfinx.default_scalar_type(17.0))
@@ -103,9 +109,14 @@ def main() -> None:
         t["sparsity + CSR assembly + wrap (fsi)"], K = best(
             lambda: assemble_aij(form, comm), r)
         same = np.array_equal(K.mat.getValuesCSR()[2], A.getValuesCSR()[2])
-        rows = np.arange(0, A.getSize()[0], 97, dtype=PETSc.IntType)  # a few Dirichlet rows
-        Kbc = A.duplicate(copy=True)
-        Kbc.zeroRowsColumns(rows, 1.0)
+        rows = np.arange(0, A.getSize()[0], 20, dtype=PETSc.IntType)  # ~5 % Dirichlet rows
+
+        def eliminate() -> PETSc.Mat:
+            Kbc = A.duplicate(copy=True)
+            Kbc.zeroRowsColumns(rows, 1.0)
+            return Kbc
+
+        t[f"BC elimination ({len(rows)} rows)"], Kbc = best(eliminate, r)
         t["factorization"], ksp = best(lambda: mumps_lu(comm, Kbc, fluid.prefix, "bench"), r)
         ksp.destroy()
         print(f"{W.dofmap.index_map.size_global} fluid dofs, "
