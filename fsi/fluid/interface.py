@@ -55,7 +55,10 @@ class InterfaceDofs:
         start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         found: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in loops]
         for c in range(2):
-            iq, ir = match_points(vel_xy[c], ref)
+            # the components' dofs usually sit at the same points in the same order:
+            # one search then serves both
+            if c == 0 or not np.array_equal(vel_xy[1], vel_xy[0]):
+                iq, ir = match_points(vel_xy[c], ref)
             which = owner[ir]
             order = np.argsort(which, kind="stable")
             bounds = np.searchsorted(which[order], np.arange(len(loops) + 1))
