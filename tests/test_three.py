@@ -392,7 +392,9 @@ def test_iterative_solver_agrees_with_the_direct_one():
     (solver.stokes3d = "iterative") gives the direct solver's free velocities to 1e-7
     (measured 7.8e-9 at its relative residual 1e-10), in under 140 iterations a solve
     (measured at most 120 over the 7 solves; 187 without the velocity's rigid modes as
-    GAMG's near null space)."""
+    GAMG's near null space). solver.stokes3d = "auto" takes the iterative solver on a
+    mesh of at least iterative_from unknowns and the direct one below (the same
+    velocities as each, to every digit), chosen again on each mesh."""
     from fsi.fluid.stokes3d import Stokes3D
 
     case = case_mod.load(SPHERE, ["mesh.size_near=4e-4"])
@@ -409,13 +411,30 @@ def test_iterative_solver_agrees_with_the_direct_one():
                 F0, A = solver.resistance()
                 out[method] = np.linalg.solve(A, -F0)
                 its = max(solver.iterations, default=0)
+                dofs = solver.dofs
             finally:
                 solver.close()
+        # "auto" (the default): direct below iterative_from unknowns, iterative from
+        # there, chosen again on each mesh
+        auto = Stokes3D(MPI.COMM_WORLD, sim.flow, prefix="fsi_test3d_auto_", method="auto",
+                        iterative_from=dofs)
+        chosen = {}
+        try:
+            for threshold in (dofs, dofs + 1, dofs):
+                auto.iterative_from = threshold
+                auto.set_mesh(mesh, tags, centers)
+                F0, A = auto.resistance()
+                chosen.setdefault(auto.active, []).append(np.linalg.solve(A, -F0))
+        finally:
+            auto.close()
     finally:
         sim.close()
     print(out, "iterations", its)
     assert np.abs(out["iterative"] - out["direct"]).max() < 1e-7 * np.abs(out["direct"]).max()
     assert its < 140
+    assert sorted((k, len(v)) for k, v in chosen.items()) == [("direct", 1), ("iterative", 2)]
+    assert all(np.array_equal(v, out["iterative"]) for v in chosen["iterative"])
+    assert np.array_equal(chosen["direct"][0], out["direct"])
 
 
 def test_a_factorisation_out_of_memory_says_what_to_do():

@@ -103,7 +103,8 @@ def run_case_3d(case: Case, outdir: Path, comm: MPI.Intracomm = MPI.COMM_WORLD,
     retaken = len(clock.rejected) if clock is not None else 0
     again = f" ({retaken} taken again shorter)" if retaken else ""
     say(comm, f"fsi: 3D, {sim.step_index} steps{again} to t = {sim.t:g} s in {wall:.1f} s "
-              f"({sim.dofs} dofs, {sim.cells} tetrahedra on the last mesh; {parts})")
+              f"({sim.dofs} dofs, {sim.cells} tetrahedra on the last mesh, the "
+              f"{sim.solver.active} Stokes solver; {parts})")
     if stopped:
         say(comm, f"stopped: {stopped} (results so far are in {outdir})")
     if case.output.figures and comm.rank == 0:

@@ -371,11 +371,18 @@ class Solver:
         factory=dict, help="PETSc options of the Stokes factorisation (MUMPS LU)",
         doc="Prefix `fsi_stokes_` (3D: `fsi_stokes3d_`)")
     stokes3d: str = option(
-        "direct", help="the 3D Stokes solver", choices=("direct", "iterative"),
+        "auto", help="the 3D Stokes solver", choices=("auto", "direct", "iterative"),
         doc="direct: MUMPS LU, one factorisation a step for all 1 + 6N solves; iterative: "
             "MINRES preconditioned by the block diagonal of GAMG on the velocity block "
             "and Jacobi on the pressure mass matrix over the viscosity, one solve per "
-            "right-hand side (`benchmarks/solver_3d.py` compares them)")
+            "right-hand side; auto: direct on a mesh below `solver.iterative_from` "
+            "unknowns, iterative from there (`benchmarks/solver_3d.py` compares them: "
+            "the LU 4.9 x faster at 53k dofs, 1.4 x at 231k, its factor 8 GB there)")
+    iterative_from: int = option(
+        300_000, help="auto: the iterative 3D solver from this many fluid unknowns", ge=1,
+        doc="Where the two solvers' times would cross on this machine (docs/three-d.md, "
+            "\"The Stokes solver by size\"), and before the LU's factor (N^1.5: ~12 GB "
+            "at 300k) outgrows a 24 GB machine")
     stokes_free: dict[str, Scalar] = option(
         factory=dict, help="PETSc options of the free-interface Stokes factorisation",
         doc="Strong coupling, motion split; prefix `fsi_stokes_free_`")
@@ -461,7 +468,7 @@ def from_dict(data: dict[str, Any], source: str = "<case>") -> Case:
         return case
     for i, (part, p) in enumerate(zip(case.particles, parts, strict=True)):
         _check_planar(src, f"particles[{i}]", part, p)
-    if case.solver.stokes3d != "direct":
+    if case.solver.stokes3d == "iterative":
         raise fail(src, "solver.stokes3d", case.solver.stokes3d,
                    "only with channel.depth > 0 (the 2D solver is MUMPS LU)")
     sus = case.suspension

@@ -13,7 +13,11 @@ the pressure is fixed at one corner to the undisturbed pressure there.
 diagonal diag(K_uu, M_p / mu) (the velocity block and the pressure mass matrix over
 the viscosity, spectrally equivalent to the Schur complement): GAMG on the first, with
 the six rigid modes as its near null space, Jacobi on the second. No factorisation,
-one Krylov solve per right-hand side.
+one Krylov solve per right-hand side. ``method="auto"`` takes the direct solver on a
+mesh below ``iterative_from`` unknowns and the iterative one from there: the LU is
+faster up to the sizes measured on this 24 GB machine (4.9 x at 53k dofs, 1.4 x at
+231k), its factor 8 GB at 231k and growing as N^1.5 (docs/three-d.md, "The Stokes
+solver by size").
 
 The force and torque the fluid exerts on a particle are the consistent reactions,
 minus the momentum residual K x at its surface dofs, summed (and their moments about
@@ -62,19 +66,23 @@ class Stokes3D:
     def __init__(self, comm: MPI.Intracomm, flow: Flow3D, timings: Timings | None = None,
                  prefix: str = "fsi_stokes3d_",
                  petsc_options: Mapping[str, OptionValue] | None = None,
-                 method: str = "direct") -> None:
+                 method: str = "direct", iterative_from: int = 300_000) -> None:
         """PETSc options for the solver go under ``prefix``; ``method``: "direct" (MUMPS
-        LU) or "iterative" (MINRES, block-diagonal GAMG and Jacobi)."""
-        if method not in ("direct", "iterative"):
-            raise ValueError(f"method {method!r}: 'direct' or 'iterative'")
+        LU), "iterative" (MINRES, block-diagonal GAMG and Jacobi) or "auto" (direct
+        below ``iterative_from`` unknowns, iterative from there, chosen on each mesh)."""
+        if method not in ("auto", "direct", "iterative"):
+            raise ValueError(f"method {method!r}: 'auto', 'direct' or 'iterative'")
         self.method = method
+        self.iterative_from = iterative_from
         self.comm = comm
         self.flow = flow
         self.timings = timings if timings is not None else Timings()
         self.prefix = prefix
-        defaults = (self.default_petsc_options() if method == "direct"
-                    else self.iterative_petsc_options())
-        self._options = OptionsScope(prefix, merged(defaults, petsc_options))
+        self._user_options = petsc_options
+        self._options: OptionsScope | None = None
+        self.active = ""  # the method of the current mesh
+        if method != "auto":
+            self._use(method)
         coord = basix.ufl.element("Lagrange", "tetrahedron", 2,
                                   basix.LagrangeVariant.equispaced, shape=(3,))
         self.domain = ufl.Mesh(coord)
@@ -92,7 +100,7 @@ class Stokes3D:
         # the preconditioner of the iterative solver: diag(K_uu, M_p / mu)
         a_pc = (2 * self.mu * ufl.inner(sym_grad(u), sym_grad(v)) * ufl.dx
                 + p * q / self.mu * ufl.dx)
-        self.compiled_pc = (dolfinx.fem.compile_form(comm, a_pc) if method == "iterative"
+        self.compiled_pc = (dolfinx.fem.compile_form(comm, a_pc) if method != "direct"
                             else None)
         self.P: PETSc.Mat | None = None
         self._petsc_objects: list[PETSc.Object] = []  # the iterative solver's
@@ -119,9 +127,22 @@ class Stokes3D:
                 "fieldsplit_u_mg_levels_pc_type": "jacobi",
                 "fieldsplit_p_ksp_type": "preonly", "fieldsplit_p_pc_type": "jacobi"}
 
+    def _use(self, method: str) -> None:
+        """Put ``method``'s options (its defaults and the user's) under the prefix."""
+        if method == self.active:
+            return
+        if self._options is not None:
+            self._options.close()
+        defaults = (self.default_petsc_options() if method == "direct"
+                    else self.iterative_petsc_options())
+        self._options = OptionsScope(self.prefix, merged(defaults, self._user_options))
+        self.active = method
+
     def close(self) -> None:
         self.destroy()
-        self._options.close()
+        if self._options is not None:
+            self._options.close()
+            self._options = None
 
     def set_mesh(self, mesh: dolfinx.mesh.Mesh, facets: dolfinx.mesh.MeshTags,
                  centers: np.ndarray) -> None:
@@ -177,13 +198,16 @@ class Stokes3D:
         K_bc.zeroRowsColumns(rows, 1.0)
         self.K_bc = K_bc
         t2 = time.perf_counter()
-        if self.method == "direct":
+        if self.method == "auto":
+            self._use("iterative" if self.dofs >= self.iterative_from else "direct")
+        if self.active == "direct":
             try:
                 self.ksp = mumps_lu(self.comm, K_bc, self.prefix, "Stokes 3D")
             except SolverError as err:
                 raise SolverError(
                     f"{err}, {self.dofs} dofs (MUMPS's factor needs 2 GB at 93k dofs, 8 GB "
-                    "at 231k; solver.stokes3d = \"iterative\" needs no factorisation)"
+                    "at 231k; solver.stokes3d = \"iterative\", or a smaller "
+                    "solver.iterative_from with \"auto\", needs no factorisation)"
                 ) from None
         else:
             self.ksp = self._iterative(W, mu, rows)

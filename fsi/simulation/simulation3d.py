@@ -67,7 +67,8 @@ class Simulation3D:
         self.mesher = BoxMesher(comm, MeshSizes(m.size_near, m.size_far, m.refine_distance))
         self.solver = Stokes3D(comm, self.flow, self.timings,
                                petsc_options=case.solver.stokes or None,
-                               method=case.solver.stokes3d)
+                               method=case.solver.stokes3d,
+                               iterative_from=case.solver.iterative_from)
         self.t = 0.0
         self.step_index = 0
         self.dt_prev = 0.0  # the last step taken [s]
