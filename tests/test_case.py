@@ -45,7 +45,7 @@ BAD = [
     ("unknown section", GOOD + "\n[solvers]\ntype = 1\n", ["solvers", "unknown section"]),
     ("unknown solver table", GOOD + "\n[solver]\ntype = 1\n",
      ["solver.type", "unknown key",
-      "allowed: stokes, stokes3d, stokes_free, rigid_resistance, svk"]),
+      "allowed: stokes, stokes3d, iterative_from, stokes_free, rigid_resistance, svk"]),
     ("solver option name", GOOD + '\n[solver.stokes]\n"-ksp_type" = "preonly"\n',
      ["solver.stokes.-ksp_type", "letters, digits and _"]),
     ("solver option prefixed", GOOD + "\n[solver.svk]\nfsi_svk_0_snes_max_it = 4\n",
