@@ -53,7 +53,7 @@ def main() -> None:
     assert best is not None
     if comm.rank == 0:
         phases = ", ".join(f"{k} {t:.2f}" for k, t in best[1].items())
-        print(f"{comm.size} rank(s), {case.solver.stokes3d}, {sim.dofs} dofs: step "
+        print(f"{comm.size} rank(s), {sim.solver.active}, {sim.dofs} dofs: step "
               f"{best[0]:.2f} s ({phases}); omega {v[3:]}", flush=True)
     lu = {name: comm.allreduce(PETSc.Log.Event(name).getPerfInfo()["time"], MPI.MAX)
           for name in ("MatLUFactorSym", "MatLUFactorNum")}
