@@ -41,7 +41,6 @@ OVERRIDES = [
     ("height-negative", ["channel.height=-0.02"], "channel.height"),
     ("follow-int", ["channel.follow=1"], "channel.follow"),
     ("strips-zero", ["mesh.strips=0"], "mesh.strips"),
-    ("strips-periodic", ["channel.periodic=true", "mesh.strips=2"], "mesh.strips"),
     ("shape", ['particles.0.shape="star"'], "particles[0].shape"),
     ("particle-length-zero", ["particles.0.length=0"], "particles[0].length"),
     ("aspect-below-1", ["particles.0.aspect_ratio=0.5"], "particles[0].aspect_ratio"),

@@ -91,6 +91,21 @@ def test_periodic_two_ranks_match_serial(tmp_path: Path):
 
 
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
+def test_periodic_strips_two_ranks_match_serial(tmp_path: Path):
+    """The periodic case above in three strips (seams near x = 0.0049 through the
+    rectangle and 0.0190 through the svk ellipse, clear of the cut; the ends' 1D
+    meshes periodic in every strip's model): two ranks give the serial series."""
+    text = two_particles("poiseuille", "svk").replace("follow = true", "periodic = true")
+    text = text.replace("center = [0.0, 0.002]", "center = [0.0185, 0.002]")
+    text = text.replace("[mesh]\n", "[mesh]\nstrips = 3\n")
+    assert "periodic = true" in text and "strips = 3" in text
+    serial = run(tmp_path, "periodic-strips", text, 1)
+    parallel = run(tmp_path, "periodic-strips", text, 2)
+    assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
+    compare(serial, parallel, "periodic strips")
+
+
+@pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_suspension_two_ranks_match_serial(tmp_path: Path):
     """Five rigid ellipses in the periodic channel: serially their resistance is the
     factorisation's Schur complement (rigid_resistance = "auto"), on two ranks one

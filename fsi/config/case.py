@@ -308,7 +308,8 @@ class Mesh:
             "meshed by itself (strip j on rank j mod ranks) and the strips are joined "
             "along the seams: the mesh is the same on any number of ranks, and its "
             "meshing runs on as many ranks as strips. A mesh differs from the one-strip "
-            "mesh (the seams are mesh lines). 2D channels with ends (not periodic)")
+            "mesh (the seams are mesh lines). 2D only; in a periodic channel the seams "
+            "keep clear of its cut")
     max_elements: int = option(
         200_000, help="refuse a case whose fluid mesh would have more triangles than this",
         ge=1, doc="The estimate (from the channel window, the particles' perimeters and the "
@@ -636,10 +637,6 @@ def _check_case(case: Case, shapes: list[geometries.Shape]) -> None:
         raise fail(src, "channel.follow", True,
                    "must be false with channel.periodic = true (a periodic channel has no "
                    "ends to follow the particles past)")
-    if case.channel.periodic and case.mesh.strips > 1:
-        raise fail(src, "mesh.strips", case.mesh.strips,
-                   "must be 1 with channel.periodic = true (strips are for channels "
-                   "with ends)")
     period = case.channel.length if case.channel.periodic else None
     polys = []
     for i, p in enumerate(case.particles):

@@ -159,15 +159,12 @@ class Remesher(GmshSession):
         t0 = time.perf_counter()
         seams: list[Seam] = []
         if self.strips > 1:
-            if periodic:
-                raise MeshingError("mesh.strips > 1 is for channels with ends (not "
-                                   "periodic ones)")
             # rank 0's particles and seams for all: every strip must see the same ones
             loops, seams = self.comm.bcast(
-                (loops, self.seams(x0, x1, h, loops)) if self.comm.rank == 0 else None,
-                root=0)
+                (loops, self.seams(x0, x1, h, loops, cut if periodic else None))
+                if self.comm.rank == 0 else None, root=0)
         if seams:
-            t1, mesh1 = self._strips_to_dolfinx(x0, x1, h, loops, seams)
+            t1, mesh1 = self._strips_to_dolfinx(x0, x1, h, loops, seams, periodic, cut)
         else:
             with gmsh_options(FLUID_OPTIONS) if self.comm.rank == 0 else nullcontext():
                 error = None
@@ -209,7 +206,8 @@ class Remesher(GmshSession):
     def seams(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
               cut: PeriodicCut | None = None) -> list[Seam]:
         """The seams between the strips (none for one strip), clear of the particles
-        and of the window's ends by two near sizes."""
+        and of the window's ends (a periodic window's: the ``cut`` and its copy one
+        period on) by two near sizes."""
         if self.strips == 1:
             return []
         lo, hi = x0, x1
@@ -219,7 +217,9 @@ class Remesher(GmshSession):
         return find_seams(loops, lo, hi, h, self.strips, 2.0 * self.sizes.near)
 
     def _strips_to_dolfinx(self, x0: float, x1: float, h: float, loops: list[np.ndarray],
-                           seams: list[Seam]) -> tuple[float, dolfinx.mesh.Mesh]:
+                           seams: list[Seam], periodic: bool = False,
+                           cut: PeriodicCut | None = None
+                           ) -> tuple[float, dolfinx.mesh.Mesh]:
         """Strip j meshed on rank j mod size (its own model: the whole geometry, its
         surface alone), the strips' triangles joined on rank 0 where their seams'
         nodes meet and sent back to the ranks that meshed them (at least as many
@@ -230,7 +230,7 @@ class Remesher(GmshSession):
         with gmsh_options(FLUID_OPTIONS):
             for j in range(comm.rank, len(seams) + 1, comm.size):
                 try:
-                    self._model(x0, x1, h, loops, seams=seams, only=j)
+                    self._model(x0, x1, h, loops, periodic, cut, seams=seams, only=j)
                     parts.append(_triangles(compact=True))
                     if len(parts[-1][1]) == 0:
                         error = f"no triangles in strip {j}"
