@@ -61,18 +61,51 @@ def test_two_ranks_match_serial(tmp_path: Path, kind: str, model: str):
     compare(serial, parallel, f"{kind} {model}")
 
 
+def first_seams(tmp_path: Path, text: str) -> list:
+    """The seams of the case's first mesh."""
+    from mpi4py import MPI
+
+    from fsi.config import case as case_mod
+    from fsi.simulation.simulation import Simulation
+
+    f = tmp_path / "seams.toml"
+    f.write_text(text)
+    sim = Simulation(case_mod.load(f, []), MPI.COMM_SELF)
+    try:
+        loops = sim.loops()
+        cut = sim._wrap(loops) if sim.case.channel.periodic else None
+        loops = sim.loops()
+        x0, x1 = ((cut.x0, cut.x0 + sim.case.channel.length) if cut is not None
+                  else sim.domain.window(sim.particles))
+        return sim.remesher.seams(x0, x1, 0.5 * sim.case.channel.height, loops, cut)
+    finally:
+        sim.close()
+
+
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
 def test_strips_two_ranks_match_serial(tmp_path: Path):
     """mesh.strips = 4 (seams near x = -0.008, 0.0012 through the ellipse, and 0.012
     at the start): serially the strips are meshed one after the other, on two ranks
     rank 0 meshes the first and third and rank 1 the others; the joined mesh, and so
     the time series, is the same."""
-    text = two_particles("poiseuille", "rigid").replace("[mesh]\n", "[mesh]\nstrips = 4\n")
+    one_strip = two_particles("poiseuille", "rigid")
+    text = one_strip.replace("[mesh]\n", "[mesh]\nstrips = 4\n")
     assert "strips = 4" in text
+    assert [[c.particle for c in s.crossings] for s in first_seams(tmp_path, text)] == [
+        [], [0], []]
     serial = run(tmp_path, "strips", text, 1)
     parallel = run(tmp_path, "strips", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9
     compare(serial, parallel, "strips")
+    # another mesh than one strip's (the seams are mesh lines), the same flow to the
+    # coarse mesh's discretisation error (measured 2.2e-5, 9.7e-6, 8.4e-5, 1.05e-3 of
+    # the scales, the bounds 4-5 x that)
+    one = run(tmp_path, "one-strip", one_strip, 1)
+    for col, scale, most in (("x", 0.009, 1e-4), ("y", 0.009, 5e-5), ("angle", 1.0, 4e-4),
+                             ("angular_velocity", 0.15, 5e-3)):
+        diff = np.abs(one[col] - serial[col]).max() / scale
+        print("strips against one strip", col, diff)
+        assert 1e-12 < diff < most
 
 
 @pytest.mark.skipif(MPIRUN is None, reason="no mpirun")
@@ -99,6 +132,8 @@ def test_periodic_strips_two_ranks_match_serial(tmp_path: Path):
     text = text.replace("center = [0.0, 0.002]", "center = [0.0185, 0.002]")
     text = text.replace("[mesh]\n", "[mesh]\nstrips = 3\n")
     assert "periodic = true" in text and "strips = 3" in text
+    assert [[c.particle for c in s.crossings] for s in first_seams(tmp_path, text)] == [
+        [1], [0]]
     serial = run(tmp_path, "periodic-strips", text, 1)
     parallel = run(tmp_path, "periodic-strips", text, 2)
     assert len(serial["time"]) == len(parallel["time"]) == 2 * 9

@@ -126,17 +126,19 @@ def test_every_particle_gets_its_curved_edges():
 
 
 def test_strips_join_into_one_conforming_mesh():
-    """Three strips (seams through the ellipses near x = -0.01 and 0.01, each strip
-    its own gmsh model): the joined mesh has the one-strip mesh's area and boundary
-    length, so no seam node is left doubled (a seam would count as boundary), and a
-    seam keeps clear of the particles' x-extremes."""
+    """Three strips (seams through the ellipses near x = -0.01 and 0.01, a small third
+    ellipse a hole in the middle strip, each strip its own gmsh model): the joined
+    mesh has the seams' wall points as nodes and the one-strip mesh's area and
+    boundary length, so no seam node is left doubled (a seam would count as
+    boundary), and a seam keeps clear of the particles' x-extremes."""
     from fsi.geometry.seams import find_seams
-    from fsi.mesh.remesh import join_strips
+    from fsi.mesh.remesh import join_strips, seam_edges
 
     a, particle_area = ellipse_loop(80, angle=0.0)
     a = a + np.array([-0.01, 0.0])
     b = a + np.array([0.02, 0.003])
-    loops = [a, b]
+    small = 0.3 * ellipse_loop(40, angle=0.0)[0] + np.array([0.0, -0.005])
+    loops = [a, b, small]  # the third a hole in the middle strip
     seams = find_seams(loops, -0.03, 0.03, 0.01, 3, 4e-4)
     assert [[c.particle for c in s.crossings] for s in seams] == [[0], [1]]
     for s in seams:
@@ -147,7 +149,7 @@ def test_strips_join_into_one_conforming_mesh():
     tip = float(a[0::2, 0].max())
     near_tip = find_seams([a], tip - 0.03, tip + 0.03, 0.01, 2, 4e-4)
     assert len(near_tip) == 1 and abs(near_tip[0].x - tip) > 4e-4
-    lengths = {}
+    lengths, cells = {}, {}
     for strips in (1, 3):
         with Remesher(MPI.COMM_WORLD, MeshSizes(3e-4, 2e-3, 0.01), strips=strips) as rm:
             assert len(rm.seams(-0.03, 0.03, 0.01, loops)) == strips - 1
@@ -155,7 +157,16 @@ def test_strips_join_into_one_conforming_mesh():
         ds = dolfinx.fem.form(1.0 * ufl.ds(domain=mesh))
         lengths[strips] = (MPI.COMM_WORLD.allreduce(dolfinx.fem.assemble_scalar(ds), MPI.SUM),
                            fluid_area(mesh))
-    print("boundary length, area (1 strip, 3 strips):", lengths)
+        cells[strips] = mesh.topology.index_map(2).size_global
+        x = mesh.geometry.x
+        # the seams' wall points are mesh nodes: the strips were meshed apart
+        for s in seams:
+            for y in (-0.01, 0.01):
+                at = np.hypot(x[:, 0] - s.x, x[:, 1] - y).min()
+                at = MPI.COMM_WORLD.allreduce(at, MPI.MIN)
+                assert (at < 1e-12) == (strips == 3), (strips, s.x, y, at)
+    print("boundary length, area (1 strip, 3 strips):", lengths, "cells", cells)
+    assert cells[1] != cells[3]
     assert lengths[3][0] == pytest.approx(lengths[1][0], rel=1e-12)
     assert lengths[3][1] == pytest.approx(lengths[1][1], rel=1e-12)
     # a seam node is one node: two strips sharing a seam of three nodes
@@ -163,6 +174,11 @@ def test_strips_join_into_one_conforming_mesh():
             np.array([[0, 1, 2], [0, 2, 3]]))
     right = (np.array([[1.0, 1.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.5]]),
              np.array([[1, 2, 3], [3, 2, 0]]))
-    x, cells = join_strips([left, right])
+    x, joined = join_strips([left, right])
     assert len(x) == 5
-    assert cells.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 2], [2, 4, 3]]
+    assert joined.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 2], [2, 4, 3]]
+    # and the check that no seam edge is left open finds those of strips not joined
+    seam = [np.array([[1.0, 0.0], [1.0, 1.0]])]
+    assert seam_edges(x, joined, seam) == 0
+    apart = np.concatenate([left[1], right[1] + len(left[0])])
+    assert seam_edges(np.concatenate([left[0], right[0]]), apart, seam) == 4

@@ -17,6 +17,7 @@ from mpi4py import MPI
 import dolfinx
 import dolfinx.fem.petsc
 import dolfinx.la
+import numpy as np
 from petsc4py import PETSc
 
 
@@ -39,10 +40,12 @@ def assemble_aij(form: dolfinx.fem.Form, comm: MPI.Comm) -> AssembledMatrix:
         K.assemble()
         return AssembledMatrix(K)
     csr = dolfinx.fem.assemble_matrix(form)
-    n = csr.index_map(0).size_local * csr.block_size[0]
-    m = csr.index_map(1).size_local * csr.block_size[1]
-    K = PETSc.Mat().createAIJWithArrays(
-        (n, m), (csr.indptr.astype(PETSc.IntType), csr.indices.astype(PETSc.IntType),
-                 csr.data), comm=comm)  # type: ignore[arg-type]  # an mpi4py comm
+    assert list(csr.block_size) == [1, 1], "a blocked space: not wrapped here"
+    n, m = csr.index_map(0).size_local, csr.index_map(1).size_local
+    assert csr.indptr[-1] < np.iinfo(PETSc.IntType).max, "too many nonzeros for PETSc"
+    arrays = (np.asarray(csr.indptr, dtype=PETSc.IntType),
+              np.asarray(csr.indices, dtype=PETSc.IntType), csr.data)
+    # (petsc4py's stubs want sequences and its own comm; arrays and mpi4py's work)
+    K = PETSc.Mat().createAIJWithArrays((n, m), arrays, comm=comm)  # type: ignore[arg-type]
     K.assemble()
     return AssembledMatrix(K, csr)

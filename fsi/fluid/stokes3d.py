@@ -143,6 +143,7 @@ class Stokes3D:
         if self._options is not None:
             self._options.close()
             self._options = None
+        self.active = ""
 
     def set_mesh(self, mesh: dolfinx.mesh.Mesh, facets: dolfinx.mesh.MeshTags,
                  centers: np.ndarray) -> None:

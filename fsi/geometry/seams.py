@@ -58,8 +58,9 @@ def find_seams(loops: Sequence[np.ndarray], lo: float, hi: float, h: float,
                strips: int, clearance: float) -> list[Seam]:
     """Up to ``strips`` - 1 seams in (lo, hi), near its equal divisions: each line
     x = const keeps ``clearance`` from every particle's x-extremes and from the ends,
-    crosses each particle it meets exactly twice, meets no particle another seam meets,
-    and its pieces cross no boundary. A division with no such line within half a
+    crosses each particle it meets (counter-clockwise loops) exactly twice, meets no
+    particle another seam meets, and its pieces cross no boundary and keep half the
+    clearance from the particles they do not cross. A division with no such line within half a
     strip's width is left out (fewer strips)."""
     width = (hi - lo) / strips
     taken: set[int] = set()
@@ -94,6 +95,8 @@ def _seam_at(xs: float, loops: Sequence[np.ndarray], boxes: list[tuple[float, fl
         if not xmin + clearance < xs < xmax - clearance or k in taken:
             return None
         v = loops[k][0::2]
+        if _signed_area(v) <= 0.0:  # the strips take a counter-clockwise loop's sides
+            return None
         side = v[:, 0] > xs
         edges = np.flatnonzero(side != np.roll(side, -1))  # edge i: vertex i -> i + 1
         if len(edges) != 2:
@@ -102,8 +105,10 @@ def _seam_at(xs: float, loops: Sequence[np.ndarray], boxes: list[tuple[float, fl
         ends = [(i, (i + 1) % n) for i in edges]
         # each crossing's vertex: the edge's end nearer the line
         picks = [a if abs(v[a, 0] - xs) <= abs(v[b, 0] - xs) else b for a, b in ends]
-        mid_y = [0.5 * (v[a, 1] + v[b, 1]) for a, b in ends]
-        bottom, top = (picks[0], picks[1]) if mid_y[0] < mid_y[1] else (picks[1], picks[0])
+        # which crossing is the lower: the edges' heights where they meet the line
+        at = [v[a, 1] + (xs - v[a, 0]) / (v[b, 0] - v[a, 0]) * (v[b, 1] - v[a, 1])
+              for a, b in ends]
+        bottom, top = (picks[0], picks[1]) if at[0] < at[1] else (picks[1], picks[0])
         if v[bottom, 1] >= v[top, 1]:
             return None
         crossings.append((float(v[bottom, 1]), Crossing(k, int(bottom), int(top))))
@@ -112,9 +117,22 @@ def _seam_at(xs: float, loops: Sequence[np.ndarray], boxes: list[tuple[float, fl
     st = seam.stations(loops, h)
     if np.any(np.diff(st[:, 1]) <= 0.0):  # particles overlapping in y along the line
         return None
+    # the pieces end at vertices off the line: half the clearance from the particles
+    # they do not cross, measured from the pieces' own x-range
+    lo, hi = float(st[:, 0].min()), float(st[:, 0].max())
+    crossed = {c.particle for c in seam.crossings}
+    if any(xmax > lo - 0.5 * clearance and xmin < hi + 0.5 * clearance
+           for k, (xmin, xmax) in enumerate(boxes) if k not in crossed):
+        return None
     polys = [lp[0::2] for lp in loops]
     for seg in seam.segments(loops, h):
         for poly in polys:
             if len(polygon.crossings(seg, poly)):
                 return None
     return seam
+
+
+def _signed_area(v: np.ndarray) -> float:
+    """The closed polygon's signed area (> 0 counter-clockwise)."""
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))

@@ -160,9 +160,17 @@ class Remesher(GmshSession):
         seams: list[Seam] = []
         if self.strips > 1:
             # rank 0's particles and seams for all: every strip must see the same ones
-            loops, seams = self.comm.bcast(
-                (loops, self.seams(x0, x1, h, loops, cut if periodic else None))
-                if self.comm.rank == 0 else None, root=0)
+            found: tuple[str | None, list[Seam]] | None = None
+            if self.comm.rank == 0:
+                try:
+                    found = (None, self.seams(x0, x1, h, loops, cut if periodic else None))
+                except Exception as err:  # every rank must learn of it
+                    found = (f"the seams: {str(err) or type(err).__name__}", [])
+            found, loops = self.comm.bcast((found, loops), root=0)
+            assert found is not None
+            if found[0] is not None:
+                raise MeshingError(f"gmsh could not mesh the fluid: {found[0]}")
+            seams = found[1]
         if seams:
             t1, mesh1 = self._strips_to_dolfinx(x0, x1, h, loops, seams, periodic, cut)
         else:
@@ -222,8 +230,9 @@ class Remesher(GmshSession):
                            ) -> tuple[float, dolfinx.mesh.Mesh]:
         """Strip j meshed on rank j mod size (its own model: the whole geometry, its
         surface alone), the strips' triangles joined on rank 0 where their seams'
-        nodes meet and sent back to the ranks that meshed them (at least as many
-        strips as ranks); the time the meshing ended, and the P1 mesh."""
+        nodes meet (checked: no seam edge left open) and sent back to the ranks that
+        meshed them when the strips divide evenly among the ranks; the time the
+        meshing ended, and the P1 mesh."""
         comm = self.comm
         parts: list[tuple[np.ndarray, np.ndarray]] = []
         error = None
@@ -235,7 +244,7 @@ class Remesher(GmshSession):
                     if len(parts[-1][1]) == 0:
                         error = f"no triangles in strip {j}"
                 except Exception as err:  # gmsh reports its errors as Exception
-                    error = f"strip {j}: {err or type(err).__name__}"
+                    error = f"strip {j}: {str(err) or type(err).__name__}"
                 finally:
                     gmsh.model.remove()
                 if error is not None:
@@ -246,24 +255,36 @@ class Remesher(GmshSession):
         t1 = time.perf_counter()
         gathered = comm.gather(parts, root=0)
         owner = np.zeros(0, dtype=np.int32)
+        cells, x = np.empty((0, 3), dtype=np.int64), np.empty((0, 2))
+        error = None
         if comm.rank == 0:
             assert gathered is not None
             # strip j is part j // size of rank j mod size's list
             n = len(seams) + 1
             strips = [gathered[j % comm.size][j // comm.size] for j in range(n)]
-            x, cells = join_strips(strips)
+            try:
+                x, cells = join_strips(strips)
+                open_seam = seam_edges(x, cells, [seg for sm in seams
+                                                  for seg in sm.segments(loops, h)])
+                if open_seam:
+                    error = (f"{open_seam} mesh edges on the seams belong to one "
+                             "triangle: the strips did not join")
+            except Exception as err:  # every rank must learn of it
+                error = f"joining the strips: {str(err) or type(err).__name__}"
             owner = np.repeat(np.arange(n, dtype=np.int32) % comm.size,
                               [len(c) for _, c in strips])
-        else:
-            cells, x = np.empty((0, 3), dtype=np.int64), np.empty((0, 2))
+        error = comm.bcast(error, root=0)
+        if error is not None:
+            raise MeshingError(f"gmsh could not mesh the fluid: {error}")
 
         def by_strip(*_: object) -> object:
             """Each strip's cells to the rank that meshed it (no graph partitioning:
             the seams are the ranks' boundaries)."""
             return dolfinx.graph.adjacencylist(owner)._cpp_object
 
-        # with fewer strips than ranks some ranks would hold no cells: partition then
-        keep = 1 < comm.size <= len(seams) + 1
+        # the strips as the ranks' parts when each rank gets as many (else a graph
+        # partitioning balances them)
+        keep = comm.size > 1 and (len(seams) + 1) % comm.size == 0
         return t1, dolfinx.mesh.create_mesh(comm, cells, self._ufl_p1, x,
                                             partitioner=by_strip if keep else None)
 
@@ -466,6 +487,26 @@ def join_strips(strips: Sequence[tuple[np.ndarray, np.ndarray]]
         cells = np.concatenate([cells, index[cs]])
         prev = index
     return x, cells
+
+
+def seam_edges(x: np.ndarray, cells: np.ndarray, segments: Sequence[np.ndarray],
+               rel_tol: float = 1e-9) -> int:
+    """How many boundary edges of the triangles ``cells`` (on nodes ``x``) have their
+    midpoint on one of the seams' ``segments`` ((2, 2) each): 0 when the strips joined
+    (a seam edge left open is a boundary edge)."""
+    edges = np.sort(cells[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    key, count = np.unique(edges[:, 0] * len(x) + edges[:, 1], return_counts=True)
+    lone = key[count == 1]
+    mid = 0.5 * (x[lone // len(x)] + x[lone % len(x)])
+    if not len(mid) or not len(segments):
+        return 0
+    span = float(np.ptp(x, axis=0).max())
+    on = np.zeros(len(mid), dtype=bool)
+    for a, b in segments:
+        d = b - a
+        t = np.clip(((mid - a) @ d) / float(d @ d), 0.0, 1.0)
+        on |= np.linalg.norm(mid - (a + t[:, None] * d), axis=1) < rel_tol * span
+    return int(on.sum())
 
 
 def curve_interface(mesh: dolfinx.mesh.Mesh, loops: list[np.ndarray]) -> np.ndarray:
