@@ -108,7 +108,7 @@ def main() -> None:
         t["PETSc assembly"], _ = best(into_petsc, r)
         t["sparsity + CSR assembly + wrap (fsi)"], K = best(
             lambda: assemble_aij(form, comm), r)
-        same = np.array_equal(K.mat.getValuesCSR()[2], A.getValuesCSR()[2])
+        same = np.array_equal(K.getValuesCSR()[2], A.getValuesCSR()[2])
         rows = np.arange(0, A.getSize()[0], 20, dtype=PETSc.IntType)  # ~5 % Dirichlet rows
 
         def eliminate() -> PETSc.Mat:

@@ -1,7 +1,8 @@
 """A bilinear form's matrix as a PETSc AIJ matrix, assembled at dolfinx's own speed.
 
 On one rank dolfinx assembles into its CSR matrix (:func:`dolfinx.fem.assemble_matrix`)
-and PETSc wraps its arrays without a copy: the same values, entry for entry, as
+and PETSc wraps its arrays without a copy (petsc4py holds them, and through them
+dolfinx's matrix, for the Mat's lifetime): the same values, entry for entry, as
 :func:`dolfinx.fem.petsc.assemble_matrix`, whose insertion through ``MatSetValuesLocal``
 takes 1.25-1.30 x as long at 21k and 192k dofs (``benchmarks/assembly.py``). On more
 ranks the rows other ranks own must be sent to them, which PETSc's assembly does:
@@ -10,35 +11,20 @@ there it is used.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from mpi4py import MPI
 
 import dolfinx
 import dolfinx.fem.petsc
-import dolfinx.la
 import numpy as np
 from petsc4py import PETSc
 
 
-@dataclass
-class AssembledMatrix:
-    """``mat``, and the dolfinx matrix whose arrays it is built on (kept alive with it)."""
-
-    mat: PETSc.Mat
-    csr: dolfinx.la.MatrixCSR | None = None
-
-    def destroy(self) -> None:
-        self.mat.destroy()
-        self.csr = None
-
-
-def assemble_aij(form: dolfinx.fem.Form, comm: MPI.Comm) -> AssembledMatrix:
+def assemble_aij(form: dolfinx.fem.Form, comm: MPI.Comm) -> PETSc.Mat:
     """``form``'s matrix, no boundary conditions, assembled (see the module's note)."""
     if comm.size > 1:
         K = dolfinx.fem.petsc.assemble_matrix(form)
         K.assemble()
-        return AssembledMatrix(K)
+        return K
     csr = dolfinx.fem.assemble_matrix(form)
     assert list(csr.block_size) == [1, 1], "a blocked space: not wrapped here"
     n, m = csr.index_map(0).size_local, csr.index_map(1).size_local
@@ -48,4 +34,4 @@ def assemble_aij(form: dolfinx.fem.Form, comm: MPI.Comm) -> AssembledMatrix:
     # (petsc4py's stubs want sequences and its own comm; arrays and mpi4py's work)
     K = PETSc.Mat().createAIJWithArrays((n, m), arrays, comm=comm)  # type: ignore[arg-type]
     K.assemble()
-    return AssembledMatrix(K, csr)
+    return K

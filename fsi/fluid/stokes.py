@@ -210,9 +210,7 @@ class StokesSolver:
             self.b_out = dolfinx.fem.petsc.assemble_vector(L)
             self.b_out.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]  # stubs: modes are int
         t1 = time.perf_counter()
-        assembled = assemble_aij(form, self.comm)
-        K = self.K = assembled.mat
-        self._K_csr = assembled.csr  # K's arrays (one rank)
+        K = self.K = assemble_aij(form, self.comm)
         t2 = time.perf_counter()
         imap = W.dofmap.index_map
         self.n_owned = imap.size_local
@@ -654,6 +652,5 @@ class StokesSolver:
             if obj is not None:
                 obj.destroy()
             setattr(self, name, None)
-        self._K_csr = None  # after K, which is built on its arrays
 
 
