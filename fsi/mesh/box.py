@@ -43,6 +43,7 @@ from fsi.mesh.remesh import (
     MeshingError,
     MeshSizes,
     gmsh_options,
+    reason,
 )
 from fsi.runtime.timings import Timings
 from geometries.body import Body
@@ -134,11 +135,9 @@ class BoxMesher(GmshSession):
                 try:
                     self._model(box, particles)
                 except Exception as err:  # gmsh reports its errors as Exception
-                    error = str(err) or type(err).__name__
+                    error = reason(err)
                     gmsh.model.remove()
-            error = self.comm.bcast(error, root=0)
-            if error is not None:
-                raise MeshingError(f"gmsh could not mesh the fluid box: {error}")
+            self.stop_together(error, "the fluid box")
             t1 = time.perf_counter()
             try:
                 data = dolfinx_gmsh.model_to_mesh(gmsh.model if self.comm.rank == 0 else None,

@@ -100,6 +100,11 @@ FLUID_OPTIONS: Mapping[str, float] = MappingProxyType({
 })
 
 
+def reason(err: BaseException) -> str:
+    """An exception as a message: its text, or its type's name when it has none."""
+    return str(err) or type(err).__name__
+
+
 class GmshSession:
     """Owns the gmsh session on rank 0, or on every rank (``everywhere``): initialised
     here unless it already was, finalised by :meth:`close`, or by leaving a ``with``
@@ -111,6 +116,18 @@ class GmshSession:
         if (comm.rank == 0 or everywhere) and not gmsh.isInitialized():
             gmsh.initialize(interruptible=False)
             self._owns_gmsh = True
+
+    def stop_together(self, error: str | None, what: str = "the fluid",
+                      anywhere: bool = False) -> None:
+        """Raise MeshingError("gmsh could not mesh <what>: <error>") on every rank when
+        rank 0's ``error`` (``anywhere``: any rank's) is set: a failure one rank keeps
+        to itself leaves the others waiting forever."""
+        if anywhere:
+            error = next((e for e in self.comm.allgather(error) if e is not None), None)
+        else:
+            error = self.comm.bcast(error, root=0)
+        if error is not None:
+            raise MeshingError(f"gmsh could not mesh {what}: {error}")
 
     def close(self) -> None:
         if self._owns_gmsh and gmsh.isInitialized():
@@ -159,18 +176,15 @@ class Remesher(GmshSession):
         t0 = time.perf_counter()
         seams: list[Seam] = []
         if self.strips > 1:
-            # rank 0's particles and seams for all: every strip must see the same ones
-            found: tuple[str | None, list[Seam]] | None = None
+            error = None
             if self.comm.rank == 0:
                 try:
-                    found = (None, self.seams(x0, x1, h, loops, cut if periodic else None))
-                except Exception as err:  # every rank must learn of it
-                    found = (f"the seams: {str(err) or type(err).__name__}", [])
-            found, loops = self.comm.bcast((found, loops), root=0)
-            assert found is not None
-            if found[0] is not None:
-                raise MeshingError(f"gmsh could not mesh the fluid: {found[0]}")
-            seams = found[1]
+                    seams = self.seams(x0, x1, h, loops, cut if periodic else None)
+                except Exception as err:
+                    error = f"the seams: {reason(err)}"
+            self.stop_together(error)
+            # rank 0's particles and seams for all: every strip must see the same ones
+            loops, seams = self.comm.bcast((loops, seams), root=0)
         if seams:
             t1, mesh1 = self._strips_to_dolfinx(x0, x1, h, loops, seams, periodic, cut)
         else:
@@ -182,13 +196,10 @@ class Remesher(GmshSession):
                         if len(gmsh.model.mesh.getElements(2)[1]) == 0:
                             error = "no triangles"
                     except Exception as err:  # gmsh reports its errors as Exception
-                        error = str(err) or type(err).__name__
+                        error = reason(err)
                     if error is not None:
                         gmsh.model.remove()
-                # every rank must learn of a failure on rank 0, or the others wait forever
-                error = self.comm.bcast(error, root=0)
-                if error is not None:
-                    raise MeshingError(f"gmsh could not mesh the fluid: {error}")
+                self.stop_together(error)
                 t1 = time.perf_counter()
                 try:
                     mesh1 = self._to_dolfinx(compact=periodic)
@@ -244,14 +255,12 @@ class Remesher(GmshSession):
                     if len(parts[-1][1]) == 0:
                         error = f"no triangles in strip {j}"
                 except Exception as err:  # gmsh reports its errors as Exception
-                    error = f"strip {j}: {str(err) or type(err).__name__}"
+                    error = f"strip {j}: {reason(err)}"
                 finally:
                     gmsh.model.remove()
                 if error is not None:
                     break
-        errors = [e for e in comm.allgather(error) if e is not None]
-        if errors:
-            raise MeshingError(f"gmsh could not mesh the fluid: {errors[0]}")
+        self.stop_together(error, anywhere=True)
         t1 = time.perf_counter()
         gathered = comm.gather(parts, root=0)
         owner = np.zeros(0, dtype=np.int32)
@@ -269,13 +278,11 @@ class Remesher(GmshSession):
                 if open_seam:
                     error = (f"{open_seam} mesh edges on the seams belong to one "
                              "triangle: the strips did not join")
-            except Exception as err:  # every rank must learn of it
-                error = f"joining the strips: {str(err) or type(err).__name__}"
+            except Exception as err:
+                error = f"joining the strips: {reason(err)}"
             owner = np.repeat(np.arange(n, dtype=np.int32) % comm.size,
                               [len(c) for _, c in strips])
-        error = comm.bcast(error, root=0)
-        if error is not None:
-            raise MeshingError(f"gmsh could not mesh the fluid: {error}")
+        self.stop_together(error)
 
         def by_strip(*_: object) -> object:
             """Each strip's cells to the rank that meshed it (no graph partitioning:
