@@ -410,16 +410,11 @@ class Remesher(GmshSession):
         the ``seams`` (:mod:`fsi.geometry.seams`)."""
         geo = gmsh.model.geo
         # each seam's lines upwards, and what each side takes of the particles it crosses
-        ups: list[list[int]] = []
         bottoms, tops = [corners[0]], [corners[3]]
         crossed: set[int] = set()
-        for seam in seams:
-            st = seam.stations(loops, h)
-            b = geo.addPoint(float(st[0, 0]), -h, 0)
-            t = geo.addPoint(float(st[-1, 0]), h, 0)
-            ups.append([b, t])
-            bottoms.append(b)
-            tops.append(t)
+        for seam in seams:  # its wall points
+            bottoms.append(geo.addPoint(seam.x, -h, 0))
+            tops.append(geo.addPoint(seam.x, h, 0))
             crossed |= {c.particle for c in seam.crossings}
         bottoms.append(corners[1])
         tops.append(corners[2])
@@ -427,7 +422,7 @@ class Remesher(GmshSession):
         top_lines = [geo.addLine(tops[j + 1], tops[j]) for j in range(len(seams) + 1)]
         left_of: list[list[int]] = []  # seam j upwards, seen from the strip on its left
         right_of: list[list[int]] = []  # and from the strip on its right
-        for seam, (b, t) in zip(seams, ups, strict=True):
+        for seam, b, t in zip(seams, bottoms[1:-1], tops[1:-1], strict=True):
             stations = [b]
             arcs_left, arcs_right = [], []
             for c in seam.crossings:
