@@ -1,6 +1,6 @@
-"""Two svk circles colliding in shear with the repulsive contact force: the current
-treatment of contact on deformable particles (the t_n load held over the step,
-explicit) measured, not fixed.
+"""Two svk circles colliding in shear with the repulsive contact force, taken at each
+Bathe substep's configuration (implicit in the strong coupling's iterations) and shared
+by the loop nodes near the touch.
 
 tests/test_contact.py's two equal circles (D = 4 mm) on approaching streamlines in
 bounded Couette flow, made svk (E, strongly coupled), to t = 60 s, for each dt: the

@@ -96,6 +96,54 @@ def test_wrench_and_jacobian():
     assert np.allclose(loads[0].sum(axis=0), Fc[3:5], rtol=1e-3)
 
 
+def test_step_contact_at_the_substeps_and_its_stiffness():
+    """The deformables' contact within a step: at t_n, with the rigid bodies at their
+    substep poses and the deformables where the coupling puts them; equal and opposite
+    between two deformables; its stiffness the derivative of the loads in the
+    particle's own positions (exact along the normal, where the closest nodes stay)."""
+    model = contact.ContactModel(contact.RepulsiveLaw(3 * H, H, 2.0), 0.01)
+    g0 = 1.6 * H
+    a = circle((-0.5 * (D + g0), 0.0002))
+    b = circle((0.5 * (D + g0), -0.0002), phase=0.37)
+    q0 = np.array([-0.5 * (D + g0), 0.0002, 0.3])
+    # particle 0 rigid, 1 deformable
+    sc = contact.StepContact(model, [a, b], [1], [0], q0)
+    assert np.array_equal(sc.loads()[0], model.nodal_loads([a, b], [1])[0])
+    qh, q1 = q0 + (0.1 * H, 0.0, 0.01), q0 + (0.25 * H, 0.0, 0.02)
+    sc.rigid_moved(qh, q1)
+    bm = b + (-0.05 * H, 0.0)
+    for frac, q in ((0.5, qh), (1.0, q1)):
+        want = model.nodal_loads([contact._moved(a, q0, q), bm], [1])
+        assert np.array_equal(sc.loads(frac, [bm])[0], want[0])
+    assert np.abs(sc.loads(1.0, [bm])[0]).sum() > np.abs(sc.loads()[0]).sum()  # closer
+    # two deformables: equal and opposite
+    both = contact.StepContact(model, [a, b], [0, 1], [], np.zeros(0))
+    la, lb = both.loads()
+    assert np.allclose(la.sum(axis=0), -lb.sum(axis=0), rtol=1e-12, atol=0.0)
+    assert la.sum(axis=0)[0] < 0.0 < lb.sum(axis=0)[0]  # pushed apart
+    # stiffness: b translated along the normal, its closest nodes kept
+    [K] = model.nodal_stiffness([a, b], [1])
+    c = model.touches([a, b])[0]
+    e = 1e-9
+    fd = ((model.nodal_loads([a, b + e * c.n], [1])[0]
+           - model.nodal_loads([a, b - e * c.n], [1])[0]) / (2 * e))
+    u = np.tile(c.n, len(b))
+    # the touch's total force exactly; each node's share moves too, which K holds
+    assert np.allclose(fd.sum(axis=0), (K @ u).reshape(-1, 2).sum(axis=0), rtol=1e-5)
+    assert np.all(np.linalg.eigvalsh(0.5 * (K + K.T)) <= 1e-12 * np.abs(K).max())
+    assert model.nodal_stiffness([circle((-0.006, 0)), circle((0.006, 0))], [0, 1]) is None
+    # the force is shared by the nodes near the touch, continuously: b turned through
+    # a whole loop spacing, its loads change by a small step each time
+    shares = [np.count_nonzero(np.abs(lb).sum(axis=1))]
+    prev, jumps = lb, []
+    for ph in np.linspace(0.37, 1.37, 41)[1:]:
+        la2, lb2 = contact.StepContact(model, [a, circle((0.5 * (D + g0), -0.0002), phase=ph)],
+                                       [0, 1], [], np.zeros(0)).loads()
+        jumps.append(np.abs(lb2 - prev).max() / np.abs(lb2).max())
+        prev = lb2
+    assert shares[0] >= 3 and max(jumps) < 0.2, (shares, max(jumps))
+
+
 COUETTE = textwrap.dedent(f"""
     [flow]
     kind = "double_couette"

@@ -326,8 +326,10 @@ class Contact:
         choices=("repulsive", "none"),
         doc="repulsive: the Glowinski-Pan-Hesla-Joseph (1999) force with a barrier, "
             "F = k s^2 / (1 - s), s = (range - gap) / (range - min_gap), along the line "
-            "between the closest boundary points, implicit for rigid particles, explicit "
-            "nodal loads for svk ones; the run stops only below half of min_gap "
+            "between the closest boundary points, implicit for rigid particles; for svk "
+            "ones nodal loads shared by the nodes near the touch, implicit in the strong "
+            "coupling's iterations (explicit, at t_n, in the explicit scheme); the run "
+            "stops only below half of min_gap "
             "(docs/design.md, Contact). none: the run stops when particles come closer "
             "than half of mesh.size_near (contact is not modelled)")
     range: float = option(

@@ -21,11 +21,14 @@ from __future__ import annotations
 import inspect
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from fsi.particles.protocols import Deformable
+
+if TYPE_CHECKING:
+    from fsi.particles.contact import StepContact
 
 # (velocity per particle, None: held still; walls moving)
 Problem = tuple[list[np.ndarray | None], bool]
@@ -128,13 +131,14 @@ class StepInput:
     base: list[np.ndarray | None]  # fluid Dirichlet data: rigid bodies' velocity, else None
     inertia_time: float  # min m/R of the deformable particles [s] (inf: none)
     ratio: float = 1.0  # dt / the previous step's (the last step may be shorter)
-    # contact loads (2n, 2) on each deformable particle (loop order of ``idx``), held
-    # over the step (explicit, fsi.particles.contact), or None
-    contact: list[np.ndarray] | None = None
+    # the contact loads on the deformable particles at a configuration within the step
+    # (fsi.particles.contact.StepContact), or None (no contact model)
+    contact: StepContact | None = None
 
-    def contact_load(self, j: int) -> np.ndarray | float:
-        """Deformable particle j's contact load (0.0 without contact)."""
-        return 0.0 if self.contact is None else self.contact[j]
+    def held_contact(self) -> list[np.ndarray] | None:
+        """The contact loads (2n, 2) on each deformable particle (loop order of ``idx``)
+        at t_n, or None (none in range): the explicit scheme's, held over the step."""
+        return None if self.contact is None else self.contact.loads()
 
 
 @dataclass

@@ -14,7 +14,8 @@ class Explicit(CouplingScheme):
     name = "explicit"
 
     def advance(self, step: StepInput) -> CouplingResult:
+        held = step.held_contact()
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
-            f = step.forces[k] if step.contact is None else step.forces[k] + step.contact[j]
+            f = step.forces[k] if held is None else step.forces[k] + held[j]
             p.step(step.dt, InterfaceLoads.held(f))
         return CouplingResult(0, float("nan"), [float("nan")] * len(self.solids))

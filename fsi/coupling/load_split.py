@@ -47,12 +47,14 @@ class LoadSplit(StrongScheme):
             vel_h[k], vel_1[k] = vh[j], v1[j]
         fh, f1 = self.fluid.solve_many([(vel_h, True), (vel_1, True)])
         new_h, new_1, solid_h, solid_1, taken = [], [], [], [], []
+        # the contact loads at the substeps' configurations the iterate gives
+        contact_h, contact_1 = self.contact_at(context, vh, v1)
         for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
-            c = step.contact_load(j)  # contact, explicit
             # the implicit part acts on the rigid rates only, which the two frames share
             half, full = self.turned(context, j, (fh[k], f1[k]), (vh[j], v1[j]), (vh, v1))
             taken.append((half, full))
-            loads = InterfaceLoads(half + c, full + c, modes.loads[j], (vh[j], v1[j]))
+            loads = InterfaceLoads(half + contact_h[j], full + contact_1[j], modes.loads[j],
+                                   (vh[j], v1[j]))
             x0, v0 = p.loop_points(), p.loop_velocity()
             res = p.step(step.dt, loads)
             solid_h.append(res.v_half)

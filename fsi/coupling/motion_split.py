@@ -19,7 +19,7 @@ from fsi.particles.protocols import Deformable, InterfaceMotion
 @dataclass(frozen=True)
 class MotionIterate(Iterate):
     """A motion-split pass: the fluid's load on each solid at t + dt/2 and t + dt (its
-    reactions less the contact load), and the (half, full) loop velocities each solid
+    reactions less the contact loads), and the (half, full) loop velocities each solid
     took."""
 
     applied_half: list[np.ndarray]
@@ -73,6 +73,13 @@ class MotionSplit(StrongScheme):
         self._age += 1
         imp = [[turned_operator(z, p.angle - a) for z in maps] for p, a, maps in
                zip(self.solids, self._maps_angle, self._maps, strict=True)]
+        stiff = None if step.contact is None else step.contact.stiffness()
+        if stiff is not None:
+            # the contact's own restoring stiffness K (partners held) at t_n, in both
+            # maps: the load the fluid supplies, r - c, changes by -K dx, with
+            # dx_h = dt/4 dv_h and dx_1 = dt/3 dv_h through the half step
+            imp = [[zh - 0.25 * step.dt * kc, z1 - step.dt / 3.0 * kc]
+                   for (zh, z1), kc in zip(imp, stiff, strict=True)]
         self.fluid.factor_free(self.idx, [z[0] for z in imp])
         self.cross = [z[1] for z in imp]
 
@@ -108,24 +115,26 @@ class MotionSplit(StrongScheme):
     def evaluate(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray]
                  ) -> MotionIterate:
         step, geometric = context.step, context.geometric
-        need_h, need_1, applied_h, applied_1, solid = [], [], [], [], []
+        need_h, need_1, applied_h, applied_1 = [], [], [], []
+        solid = [context.transfer.from_mesh(j, vh[j], v1[j]) for j in range(len(vh))]
+        # the contact loads at the substeps' configurations the iterate gives
+        contact_h, contact_1 = self.contact_at(context, vh, v1, solid)
         for j, p in enumerate(self.solids):
-            sh, s1 = context.transfer.from_mesh(j, vh[j], v1[j])
-            solid.append((sh, s1))
+            sh, s1 = solid[j]
             res = p.step(step.dt, motion=InterfaceMotion(sh, s1))
             assert res.reactions is not None
             rh, r1 = res.reactions
             # the fluid on this mesh must supply the reaction less the extrapolated
             # geometric change (its uniform pressure turned back to the mesh) and the
-            # contact load (explicit, of the t_n configuration)
-            c = step.contact_load(j)
+            # contact load
+            ch, c1 = contact_h[j], contact_1[j]
             dh, d1 = context.transfer.turns(j, vh[j], v1[j])
-            applied_h.append(rh - c)
-            applied_1.append(r1 - c)
+            applied_h.append(rh - ch)
+            applied_1.append(r1 - c1)
             need_h.append(context.transfer.turn_load(
-                j, rh - geometric(j, 0.5, vh[j], vh), vh[j], -dh) - c)
+                j, rh - geometric(j, 0.5, vh[j], vh), vh[j], -dh) - ch)
             need_1.append(context.transfer.turn_load(
-                j, r1 - geometric(j, 1.0, v1[j], v1), v1[j], -d1) - c)
+                j, r1 - geometric(j, 1.0, v1[j], v1), v1[j], -d1) - c1)
         [new_h] = self.fluid.solve_free([(step.base, True, need_h)], reference=[list(vh)])
         # the second substep's reaction at the fluid's new half-step velocity (block
         # Gauss-Seidel: the half-step error would otherwise come back in it at ~O(1))

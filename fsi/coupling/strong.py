@@ -125,6 +125,29 @@ class StrongScheme(CouplingScheme):
         """H(x) at the iterate x = (vh, v1): one fluid and solid pass."""
         raise NotImplementedError
 
+    def contact_at(self, context: StepContext, vh: list[np.ndarray], v1: list[np.ndarray],
+                   solid: list[tuple[np.ndarray, np.ndarray]] | None = None
+                   ) -> tuple[list[np.ndarray | float], list[np.ndarray | float]]:
+        """The contact loads on each solid at t + dt/2 and t + dt (0.0 where none) at
+        the configuration the iterate's velocities vh, v1 (on the t_n mesh; ``solid``:
+        already in the solid's frame, :meth:`Transfer.from_mesh`) give it: the Bathe
+        substeps' x_h = x_n + dt/4 (v_n + v_h), x_1 = (dt v_1 - x_n + 4 x_h) / 3, with
+        the rigid bodies at their substep poses. So the contact is implicit in the
+        coupling iterations."""
+        step = context.step
+        zero: list[np.ndarray | float] = [0.0] * len(self.solids)
+        if step.contact is None:
+            return list(zero), list(zero)
+        dt, xh, x1 = step.dt, [], []
+        for j, k in enumerate(self.idx):
+            x0, v0 = step.contact.loops[k], context.transfer.v_now[j]
+            sh, s1 = (context.transfer.from_mesh(j, vh[j], v1[j]) if solid is None
+                      else solid[j])
+            xh.append(x0 + 0.25 * dt * (v0 + sh))
+            x1.append((dt * s1 - x0 + 4.0 * xh[-1]) / 3.0)
+        ch, c1 = step.contact.loads(0.5, xh), step.contact.loads(1.0, x1)
+        return (zero if ch is None else list(ch)), (zero if c1 is None else list(c1))
+
     def received(self, context: StepContext, j: int, k: int,
                  x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

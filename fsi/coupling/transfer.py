@@ -68,6 +68,7 @@ class Transfer:
     def __init__(self, solids: Sequence[StronglyCoupled], modes: RigidModes,
                  v_now: list[np.ndarray], dt: float) -> None:
         self.solids, self.modes, self.loads, self.dt = solids, modes, modes.loads, dt
+        self.v_now = v_now  # the solids' loop velocities at t_n
         self.normals = [loop_normals(p.loop_points()) for p in solids]
         self.omega = [float(p.rigid_rates(ld, v)[2])
                       for p, ld, v in zip(solids, modes.loads, v_now, strict=True)]

@@ -50,9 +50,13 @@ Defaults (:func:`defaults`), with h = mesh.size_near:
   (GPHJ's c_ij, a force scale of the flow), or for heavy particles the force that
   stops the heaviest one from speed U within the range.
 
-Rigid particles take the force implicitly (stable at large dt); deformable (svk)
-particles take it as nodal loads on the two loop nodes of each closest point,
-explicitly, from the configuration at t_n, added to the fluid's load over the step.
+Rigid particles take the force implicitly (stable at large dt). Deformable (svk)
+particles take it as nodal loads on the two loop nodes of each closest point
+(:class:`StepContact`): in the strong coupling at each substep's configuration (the
+deformables where the coupling iterate puts them at t + dt/2 and t + dt, the rigid
+bodies where their step put them), so it is implicit in the coupling iterations and
+converges with them; in the explicit scheme from the configuration at t_n, held over
+the step. A rigid body's wrench sees its deformable partners at t_n.
 """
 
 from __future__ import annotations
@@ -100,6 +104,15 @@ class RepulsiveLaw:
         if s > S_LINEAR:
             f += df_ds * (s - S_LINEAR)
         return f, -df_ds / width
+
+    def forces(self, g: np.ndarray) -> np.ndarray:
+        """F at every gap of ``g`` (:meth:`force`'s first value, elementwise)."""
+        s = (self.range - np.asarray(g, dtype=float)) / (self.range - self.min_gap)
+        sc = np.clip(s, 0.0, S_LINEAR)
+        k = self.stiffness
+        f = k * sc * sc / (1.0 - sc)
+        return np.where(s > S_LINEAR, f + k * sc * (2.0 - sc) / (1.0 - sc) ** 2
+                        * (s - S_LINEAR), f)
 
 
 @dataclass(frozen=True)
@@ -219,6 +232,20 @@ def _candidates(loops: Sequence[np.ndarray], reach: float, shifts: Sequence[floa
     return [(int(j[i]), int(k[i])) for i in order]
 
 
+def _node_gaps(P: np.ndarray, Q: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """The points of ``P`` in the box of the closed polygon ``Q`` widened by ``reach``
+    (indices), and their distances to ``Q``."""
+    lo, hi = Q.min(axis=0) - reach, Q.max(axis=0) + reach
+    near = np.nonzero(np.all((P - lo > 0.0) & (hi - P > 0.0), axis=1))[0]
+    if len(near) == 0:
+        return near, np.zeros(0)
+    d = np.roll(Q, -1, axis=0) - Q
+    X = P[near][:, None] - Q[None]
+    t = np.clip((X * d[None]).sum(-1) / (d ** 2).sum(-1)[None], 0.0, 1.0)
+    d2 = ((X - t[..., None] * d[None]) ** 2).sum(-1).min(axis=1)
+    return near, np.sqrt(d2)
+
+
 def _moved(loop: np.ndarray, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     """A rigid loop at dofs ``q_from`` moved rigidly to ``q_to``."""
     da = float(q_to[2] - q_from[2])
@@ -284,10 +311,42 @@ class ContactModel:
 
         return wrench
 
+    def spread(self, loops: Sequence[np.ndarray], c: Touch, which: Sequence[int]
+               ) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+        """How the force of touch ``c`` is shared among the loop nodes of each of its
+        particles in ``which``: (particle, node indices, weights summing to 1, sign of
+        the force along c.n). A node's weight is F at its own distance to the partner
+        (zero beyond the range), so the share moves continuously over the nodes as
+        the bodies roll or slide on each other, where the one closest point would
+        jump from node to node (a load that jumps with the configuration stalls the
+        coupling iterations that make the contact implicit)."""
+        out = []
+        for k, other, nodes, sign, sx in ((c.a, c.b, c.nodes_a, -1.0, c.shift),
+                                          (c.b, c.a, c.nodes_b, 1.0, -c.shift)):
+            if k not in which or nodes is None:
+                continue
+            lp = loops[k]
+            if other >= 0:
+                idx, d = _node_gaps(lp, loops[other] + (sx, 0.0) if sx else loops[other],
+                                    self.law.range)
+            else:  # a wall: the nodes' heights below it
+                wall = 1.0 if other == TOP else -1.0
+                d = self.half_height - wall * lp[:, 1]
+                idx = np.nonzero(d < self.law.range)[0]
+                d = d[idx]
+            w = self.law.forces(d)
+            if w.sum() > 0.0:
+                out.append((k, idx, w / w.sum(), sign))
+            else:  # every node out of range, the closest point (on an edge) within it
+                i, j, wi, wj = nodes
+                out.append((k, np.array([i, j]), np.array([wi, wj]), sign))
+        return out
+
     def nodal_loads(self, loops: Sequence[np.ndarray], which: Sequence[int]
                     ) -> list[np.ndarray] | None:
         """Nodal contact forces (2n, 2) on the loops of particles ``which`` (the
-        deformable ones) at these ``loops``; None when none of them is in range."""
+        deformable ones) at these ``loops``, each touch's force shared among the
+        nodes near it (:meth:`spread`); None when none of them is in range."""
         found = self.touches(loops)
         out = {k: np.zeros_like(loops[k]) for k in which}
         active = False
@@ -295,13 +354,70 @@ class ContactModel:
             f, _ = self.law.force(c.g)
             if f == 0.0:
                 continue
-            for k, nodes, sign in ((c.a, c.nodes_a, -1.0), (c.b, c.nodes_b, 1.0)):
-                if k in out and nodes is not None:
-                    i, j, wi, wj = nodes
-                    out[k][i] += sign * f * wi * c.n
-                    out[k][j] += sign * f * wj * c.n
-                    active = True
+            for k, idx, w, sign in self.spread(loops, c, which):
+                np.add.at(out[k], idx, sign * f * w[:, None] * c.n[None])
+                active = True
         return [out[k] for k in which] if active else None
+
+    def nodal_stiffness(self, loops: Sequence[np.ndarray], which: Sequence[int]
+                        ) -> list[np.ndarray] | None:
+        """The contact loads' derivative with respect to each deformable particle's own
+        loop positions (its partners held), (2n, 2n) per particle of ``which`` (x and y
+        per loop point): F'(g) (w w^T) (n n^T) on the nodes that share each touch,
+        negative semi-definite (a restoring stiffness); None when none of them
+        is in range. The shares (:meth:`spread`) are held: this is the stiffness of
+        the touch's total force, exact along the normal."""
+        found = self.touches(loops)
+        out = {k: np.zeros((len(loops[k]), 2, len(loops[k]), 2)) for k in which}
+        active = False
+        for c in found:
+            _, df = self.law.force(c.g)
+            if df == 0.0:
+                continue
+            nn = np.outer(c.n, c.n)
+            for k, idx, w, _ in self.spread(loops, c, which):
+                block = df * np.einsum("p,q,ab->paqb", w, w, nn)
+                out[k][np.ix_(idx, [0, 1], idx, [0, 1])] += block
+                active = True
+        return [out[k].reshape(2 * len(loops[k]), -1) for k in which] if active else None
+
+
+class StepContact:
+    """The contact loads on the deformable particles ``flexible`` at any configuration
+    within one step: the rigid bodies ``rigid`` (dofs ``q0`` at t_n, moved rigidly to
+    their substep poses once their step is taken, :meth:`rigid_moved`), the deformables
+    where the caller puts them; ``loops`` are every particle's boundary at t_n."""
+
+    def __init__(self, model: ContactModel, loops: Sequence[np.ndarray],
+                 flexible: Sequence[int], rigid: Sequence[int], q0: np.ndarray) -> None:
+        self.model = model
+        self.loops = [np.asarray(lp, dtype=float) for lp in loops]
+        self.flexible, self.rigid = list(flexible), list(rigid)
+        self.q0 = np.array(q0, dtype=float)
+        self.poses: dict[float, np.ndarray] = {}  # fraction of the step -> rigid dofs
+
+    def rigid_moved(self, qh: np.ndarray, q1: np.ndarray) -> None:
+        """The rigid bodies' dofs at t + dt/2 and t + dt (their step's substeps)."""
+        self.poses = {0.5: np.array(qh, dtype=float), 1.0: np.array(q1, dtype=float)}
+
+    def loads(self, frac: float = 0.0, deformable: Sequence[np.ndarray] | None = None
+              ) -> list[np.ndarray] | None:
+        """:meth:`ContactModel.nodal_loads` on the deformables (loop order of
+        ``flexible``) with the rigid bodies at t + ``frac`` dt (0, 0.5 or 1) and the
+        deformables' loops at ``deformable`` (None: at t_n); None when none is in range."""
+        cur = list(self.loops)
+        if frac != 0.0 and self.rigid:
+            q = self.poses[frac]
+            for i, k in enumerate(self.rigid):
+                cur[k] = _moved(self.loops[k], self.q0[3 * i:3 * i + 3], q[3 * i:3 * i + 3])
+        if deformable is not None:
+            for k, lp in zip(self.flexible, deformable, strict=True):
+                cur[k] = lp
+        return self.model.nodal_loads(cur, self.flexible)
+
+    def stiffness(self) -> list[np.ndarray] | None:
+        """:meth:`ContactModel.nodal_stiffness` of the deformables at t_n."""
+        return self.model.nodal_stiffness(self.loops, self.flexible)
 
 
 def defaults(size_near: float, viscosity: float, speed: float, mass: float,

@@ -135,6 +135,8 @@ class RigidIntegrator:
         self.meshes: list[tuple[float, np.ndarray, np.ndarray]] = []
         self.off: np.ndarray | None = None
         self.estimating = False
+        # the last step's dofs at its substeps, t + dt/2 and t + dt (3N,) each
+        self.poses: tuple[np.ndarray, np.ndarray] | None = None
 
     def _gather(self, name: str) -> np.ndarray:
         return np.concatenate([getattr(p, name) for p in self.particles])
@@ -236,6 +238,7 @@ class RigidIntegrator:
                         self._prescribed(t + dt))
         q1 = (dt * v1 - q0 + 4.0 * qh) / 3.0
         a1 = (v0 - 4.0 * vh + 3.0 * v1) / dt
+        self.poses = (qh, q1)
         held = F0h is F0
         # a step with F0, A held and no mesh before it (the first, or after a change of
         # the flow) is first order once, which only the jump v0 -> v1 shows (a release

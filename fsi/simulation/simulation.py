@@ -381,12 +381,14 @@ class Simulation:
         return self.contact.rigid_wrench([p.loop_points() for p in self.particles],
                                          self.rigid_idx, q)
 
-    def _contact_loads(self) -> list[np.ndarray] | None:
-        """The deformable particles' contact loads at t_n (explicit), or None."""
+    def _step_contact(self) -> contact.StepContact | None:
+        """The deformable particles' contact loads within the step, from the
+        configuration at t_n (None: no contact model)."""
         if self.contact is None:
             return None
-        return self.contact.nodal_loads([p.loop_points() for p in self.particles],
-                                        self.flexible_idx)
+        q = (np.concatenate([p.q for p in self.rigid]) if self.rigid else np.zeros(0))
+        return contact.StepContact(self.contact, [p.loop_points() for p in self.particles],
+                                   self.flexible_idx, self.rigid_idx, q)
 
     # ------------------------------------------------------------------ stops
     def _stopped(self, err: Exception) -> SimulationStopped:
@@ -539,12 +541,15 @@ class _Step:
         self.kept = ([p.checkpoint() for p in sim.rigid],
                      sim.integrator.checkpoint() if sim.integrator is not None else {},
                      [p.checkpoint() for p in sim.flexible])
-        # the deformables' contact loads at t_n, before the rigid bodies move (the rigid
-        # wrench sees the deformables at t_n too: action equals reaction)
-        contact_loads = sim._contact_loads()
+        # the deformables' contact from the configuration at t_n, before the rigid
+        # bodies move (whose wrench sees the deformables at t_n); they see the rigid
+        # bodies at their substep poses
+        contact_loads = sim._step_contact()
         if sim.integrator is not None:
             assert loads.F0 is not None and loads.A is not None
             sim.integrator.step(loads.F0, loads.A, dt, sim.t, ratio, sim._contact_wrench())
+            if contact_loads is not None and sim.integrator.poses is not None:
+                contact_loads.rigid_moved(*sim.integrator.poses)
         if sim.scheme is not None:
             step = StepInput(sim.t, dt, sim.step_index, sim.loops_now, loads.forces,
                              [fluid_loads.moving(p, lp)
