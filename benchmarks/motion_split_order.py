@@ -7,7 +7,8 @@ E = 2 kPa, aspect ratio 2.5, coupling tolerance 1e-8. Prints, per split, the ang
 iterations; ``--outlet`` runs the same ellipse in a Poiseuille channel (an outlet: the
 free-interface solve's pressure level is then fixed by the outlet, not by the particle's
 area). Run: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/motion_split_order.py
-[--dts 0.4 0.2 0.1] [--splits motion load] [--outlet] [--density 1.3e7]``.
+[--dts 0.4 0.2 0.1] [--splits motion load] [--outlet] [--density 1.3e7]
+[--set KEY=VALUE ...]``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def run(split: str, dt: float, args: argparse.Namespace
     iterations, wall seconds)."""
     extra = [f"particles.0.density={args.density}", f"coupling.split={split}",
              f"time.dt={dt}", f"time.end={args.end}",
-             f"coupling.tolerance={args.tolerance}"]
+             f"coupling.tolerance={args.tolerance}", *args.set]
     if args.outlet:
         extra += ["flow.kind=poiseuille", "flow.max_speed=0.0015", "channel.follow=true",
                   "particles.0.center=[0.0, 0.005]"]
@@ -69,6 +70,8 @@ def main() -> None:
     ap.add_argument("--since", type=float, default=4.0,
                     help="also the angle's change from this time (past the start-up)")
     ap.add_argument("--outlet", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a further case override (repeatable)")
     args = ap.parse_args()
     for split in args.splits:
         got = [run(split, dt, args) for dt in args.dts]

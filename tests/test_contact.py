@@ -295,6 +295,29 @@ def test_out_of_range_is_bit_identical(tmp_path: Path):
     assert np.array_equal(out["repulsive"], out["none"])
 
 
+@pytest.mark.validate  # about 70 s
+def test_svk_circles_collide_in_shear(tmp_path: Path):
+    """The two circles made svk (E = 2 kPa, strong coupling, motion split, dt 0.5 s):
+    the contact, implicit in the coupling iterations and shared by the nodes near the
+    touch, keeps them apart (least gap 1.268 h; 1.267 h and 1.268 h at dt 0.25 and
+    0.125 s, benchmarks/svk_collision.py) and they part shifted (y +-1.740 mm). With
+    the force on the one closest point held from t_n the coupling diverged in the
+    collision (t = 32 s); with it on the one closest point at the iterate, at t = 22 s."""
+    y0 = 0.001
+    sets = [f"particles.{k}.{key}" for k in (0, 1)
+            for key in ('model="svk"', "youngs_modulus=2000")]
+    sets += ["coupling.scheme=strong", "coupling.split=motion"]
+    case = load_case(tmp_path, couette(tmp_path, "repulsive", 0.004, y0, 60.0), sets)
+    r, _ = run(Simulation(case, MPI.COMM_WORLD))
+    t, x0, y0s, x1, y1, gap = r[:, :6].T
+    print("min gap / h", gap.min() / H, "final y", y0s[-1], y1[-1])
+    assert t[-1] == pytest.approx(60.0)  # did not stop
+    assert gap.min() / H == pytest.approx(1.268, abs=0.005)
+    assert x0[-1] > x1[-1]  # passed each other
+    assert y0s[-1] == pytest.approx(0.001740, abs=5e-6)
+    assert -y1[-1] == pytest.approx(0.001743, abs=5e-6)
+
+
 def test_case_keys(tmp_path: Path):
     text = couette(tmp_path, "repulsive", 0.004, 0.001, 1.0)
     with pytest.raises(CaseError, match="contact.range"):
