@@ -93,7 +93,13 @@ def test_wrench_and_jacobian():
                               np.zeros(6))(np.zeros(6)) is None
     loads = model.nodal_loads([a, b], [1])
     assert loads is not None
-    assert np.allclose(loads[0].sum(axis=0), Fc[3:5], rtol=1e-3)
+    # as large as the rigid body's force, along the line between the two shares'
+    # centroids (here 4.0e-4 rad from the closest points' normal)
+    n, _ = model.spread([a, b], model.touches([a, b])[0], [1])
+    assert np.allclose(loads[0].sum(axis=0), f * n, rtol=1e-12, atol=0.0)
+    assert np.linalg.norm(loads[0].sum(axis=0)) == pytest.approx(np.linalg.norm(Fc[3:5]),
+                                                                  rel=1e-4)
+    assert np.arccos(n @ Fc[3:5] / np.linalg.norm(Fc[3:5])) < 1e-3
 
 
 def test_step_contact_at_the_substeps_and_its_stiffness():
@@ -128,9 +134,18 @@ def test_step_contact_at_the_substeps_and_its_stiffness():
     fd = ((model.nodal_loads([a, b + e * c.n], [1])[0]
            - model.nodal_loads([a, b - e * c.n], [1])[0]) / (2 * e))
     u = np.tile(c.n, len(b))
-    # the touch's total force exactly; each node's share moves too, which K holds
-    assert np.allclose(fd.sum(axis=0), (K @ u).reshape(-1, 2).sum(axis=0), rtol=1e-5)
+    # the touch's total force (each node's share and the direction move too, by
+    # 1.4e-5 of it here, which K holds); lumped on the nodes' own blocks
+    tot = (K @ u).reshape(-1, 2).sum(axis=0)
+    assert np.linalg.norm(fd.sum(axis=0) - tot) < 1e-4 * np.linalg.norm(tot)
     assert np.all(np.linalg.eigvalsh(0.5 * (K + K.T)) <= 1e-12 * np.abs(K).max())
+    assert np.count_nonzero(K.reshape(len(b), 2, len(b), 2).sum(axis=(1, 3))
+                            - np.diag(np.diag(K.reshape(len(b), 2, len(b), 2)
+                                              .sum(axis=(1, 3))))) == 0
+    # the pair's forces on one line: no net torque
+    cross = [float(np.sum(lp[:, 0] * ld[:, 1] - lp[:, 1] * ld[:, 0]))
+             for lp, ld in ((a, la), (b, lb))]
+    assert abs(sum(cross)) < 1e-12 * np.abs(la).sum() * D
     assert model.nodal_stiffness([circle((-0.006, 0)), circle((0.006, 0))], [0, 1]) is None
     # the force is shared by the nodes near the touch, continuously: b turned through
     # a whole loop spacing, its loads change by a small step each time
@@ -299,10 +314,10 @@ def test_out_of_range_is_bit_identical(tmp_path: Path):
 def test_svk_circles_collide_in_shear(tmp_path: Path):
     """The two circles made svk (E = 2 kPa, strong coupling, motion split, dt 0.5 s):
     the contact, implicit in the coupling iterations and shared by the nodes near the
-    touch, keeps them apart (least gap 1.268 h; 1.267 h and 1.268 h at dt 0.25 and
-    0.125 s, benchmarks/svk_collision.py) and they part shifted (y +-1.740 mm). With
-    the force on the one closest point held from t_n the coupling diverged in the
-    collision (t = 32 s); with it on the one closest point at the iterate, at t = 22 s."""
+    touch, keeps them apart (least gap 1.267 h; benchmarks/svk_collision.py for
+    other dt) and they part shifted (y 1.744 and -1.747 mm). With the force on the
+    one closest point held from t_n the coupling diverged in the collision
+    (t = 32 s); with it on the one closest point at the iterate, at t = 22 s."""
     y0 = 0.001
     sets = [f"particles.{k}.{key}" for k in (0, 1)
             for key in ('model="svk"', "youngs_modulus=2000")]
@@ -312,10 +327,10 @@ def test_svk_circles_collide_in_shear(tmp_path: Path):
     t, x0, y0s, x1, y1, gap = r[:, :6].T
     print("min gap / h", gap.min() / H, "final y", y0s[-1], y1[-1])
     assert t[-1] == pytest.approx(60.0)  # did not stop
-    assert gap.min() / H == pytest.approx(1.268, abs=0.005)
+    assert gap.min() / H == pytest.approx(1.267, abs=0.005)
     assert x0[-1] > x1[-1]  # passed each other
-    assert y0s[-1] == pytest.approx(0.001740, abs=5e-6)
-    assert -y1[-1] == pytest.approx(0.001743, abs=5e-6)
+    assert y0s[-1] == pytest.approx(0.0017442, abs=2e-6)
+    assert -y1[-1] == pytest.approx(0.0017473, abs=2e-6)
 
 
 def test_case_keys(tmp_path: Path):

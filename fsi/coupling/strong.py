@@ -173,17 +173,38 @@ class StrongScheme(CouplingScheme):
         forces = step.forces
         fresh = [not p.initialized for p in self.solids]
         if step.index == 0 and all(fresh) and step.inertia_time < step.dt / 20.0:
-            for j, (k, p) in enumerate(zip(self.idx, self.solids, strict=True)):
-                if not p.at_rest():
-                    continue
-                bg, m = modes.background[j], modes.modes[j]
-                A = np.column_stack([wrench(mc, step.loops[k], p.center) for mc in m])
-                q = np.linalg.solve(A, -wrench(bg, step.loops[k], p.center))
-                p.set_rigid_velocity(q)
-                forces[k] = bg + np.tensordot(q, m, axes=1)
+            self._release_together(step, modes)
         for k, p in zip(self.idx, self.solids, strict=True):
             if not p.initialized:
                 self.initial(p, forces[k])
+
+    def _release_together(self, step: StepInput, modes: RigidModes) -> None:
+        """The particles at rest take their force-free rigid motion together: each
+        one's net wrench zero with every other one moving too (its modes' forces on
+        the others, :attr:`RigidModes.cross`). Released one at a time, each with the
+        others held still, a pair's first step starts from velocities off by their
+        interaction, a first-order error in the positions."""
+        free = [j for j, p in enumerate(self.solids) if p.at_rest()]
+        if not free:
+            return
+        n = len(free)
+        A = np.zeros((3 * n, 3 * n))
+        b = np.zeros(3 * n)
+        for a, j in enumerate(free):
+            k, p = self.idx[j], self.solids[j]
+            b[3 * a:3 * a + 3] = -wrench(modes.background[j], step.loops[k], p.center)
+            for c, i in enumerate(free):
+                m = _on(modes, j, i)
+                A[3 * a:3 * a + 3, 3 * c:3 * c + 3] = np.column_stack(
+                    [wrench(mc, step.loops[k], p.center) for mc in m])
+        q = np.linalg.solve(A, b)
+        for a, j in enumerate(free):
+            self.solids[j].set_rigid_velocity(q[3 * a:3 * a + 3])
+        for j in free:
+            f = modes.background[j]
+            for c, i in enumerate(free):
+                f = f + np.tensordot(q[3 * c:3 * c + 3], _on(modes, j, i), axes=1)
+            step.forces[self.idx[j]] = f
 
     def result(self, context: StepContext, v_now: list[np.ndarray],
                x: tuple[list[np.ndarray], list[np.ndarray]], new: Iterate,
@@ -224,6 +245,13 @@ class StrongScheme(CouplingScheme):
         self._prev = None if m is None else RigidModes(
             list(m["background"]), list(m["modes"]), [],
             [list(c) for c in m.get("cross", [])])
+
+
+def _on(modes: RigidModes, j: int, i: int) -> np.ndarray:
+    """The forces (3, 2n_j, 2) on deformable particle j of particle i's unit rigid modes."""
+    m = modes.modes[j] if i == j else modes.cross[j][i]
+    assert m is not None
+    return m
 
 
 def pack(halves: list[np.ndarray], fulls: list[np.ndarray]) -> np.ndarray:

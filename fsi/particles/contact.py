@@ -51,12 +51,13 @@ Defaults (:func:`defaults`), with h = mesh.size_near:
   stops the heaviest one from speed U within the range.
 
 Rigid particles take the force implicitly (stable at large dt). Deformable (svk)
-particles take it as nodal loads on the two loop nodes of each closest point
-(:class:`StepContact`): in the strong coupling at each substep's configuration (the
-deformables where the coupling iterate puts them at t + dt/2 and t + dt, the rigid
-bodies where their step put them), so it is implicit in the coupling iterations and
-converges with them; in the explicit scheme from the configuration at t_n, held over
-the step. A rigid body's wrench sees its deformable partners at t_n.
+particles take it as nodal loads shared by the loop nodes near the touch
+(:meth:`ContactModel.spread`, :class:`StepContact`): in the strong coupling at each
+substep's configuration (the deformables where the coupling iterate puts them at
+t + dt/2 and t + dt, the rigid bodies where their step put them), so it is implicit
+in the coupling iterations and converges with them; in the explicit scheme from the
+configuration at t_n, held over the step. A rigid body's wrench sees its deformable
+partners at t_n, at its own closest point.
 """
 
 from __future__ import annotations
@@ -312,18 +313,21 @@ class ContactModel:
         return wrench
 
     def spread(self, loops: Sequence[np.ndarray], c: Touch, which: Sequence[int]
-               ) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+               ) -> tuple[np.ndarray, list[tuple[int, np.ndarray, np.ndarray, float]]]:
         """How the force of touch ``c`` is shared among the loop nodes of each of its
-        particles in ``which``: (particle, node indices, weights summing to 1, sign of
-        the force along c.n). A node's weight is F at its own distance to the partner
-        (zero beyond the range), so the share moves continuously over the nodes as
-        the bodies roll or slide on each other, where the one closest point would
-        jump from node to node (a load that jumps with the configuration stalls the
-        coupling iterations that make the contact implicit)."""
-        out = []
-        for k, other, nodes, sign, sx in ((c.a, c.b, c.nodes_a, -1.0, c.shift),
-                                          (c.b, c.a, c.nodes_b, 1.0, -c.shift)):
-            if k not in which or nodes is None:
+        particles in ``which``: the direction n of the force on b, and per particle
+        (particle, node indices, weights summing to 1, sign of the force along n). A
+        node's weight is F at its own distance to the partner (zero beyond the
+        range), so the share moves continuously over the nodes as the bodies roll or
+        slide on each other, where the one closest point would jump from node to node
+        (a load that jumps with the configuration stalls the coupling iterations that
+        make the contact implicit). n joins the two shares' weighted centroids (for a
+        wall, the wall's normal), so the pair's forces are equal, opposite and on one
+        line: no net torque."""
+        shares = {}
+        for k, other, nodes, sx in ((c.a, c.b, c.nodes_a, c.shift),
+                                    (c.b, c.a, c.nodes_b, -c.shift)):
+            if k < 0 or nodes is None:
                 continue
             lp = loops[k]
             if other >= 0:
@@ -336,11 +340,20 @@ class ContactModel:
                 d = d[idx]
             w = self.law.forces(d)
             if w.sum() > 0.0:
-                out.append((k, idx, w / w.sum(), sign))
+                shares[k] = (idx, w / w.sum())
             else:  # every node out of range, the closest point (on an edge) within it
                 i, j, wi, wj = nodes
-                out.append((k, np.array([i, j]), np.array([wi, wj]), sign))
-        return out
+                shares[k] = (np.array([i, j]), np.array([wi, wj]))
+        n = c.n
+        if c.b >= 0:
+            ia, wa = shares[c.a]
+            ib, wb = shares[c.b]
+            d = wb @ loops[c.b][ib] + (c.shift, 0.0) - wa @ loops[c.a][ia]
+            if float(np.linalg.norm(d)) > 0.0:
+                n = d / float(np.linalg.norm(d))
+        out = [(k, *shares[k], sign) for k, sign in ((c.a, -1.0), (c.b, 1.0))
+               if k in which and k in shares]
+        return n, out
 
     def nodal_loads(self, loops: Sequence[np.ndarray], which: Sequence[int]
                     ) -> list[np.ndarray] | None:
@@ -354,8 +367,9 @@ class ContactModel:
             f, _ = self.law.force(c.g)
             if f == 0.0:
                 continue
-            for k, idx, w, sign in self.spread(loops, c, which):
-                np.add.at(out[k], idx, sign * f * w[:, None] * c.n[None])
+            n, shares = self.spread(loops, c, which)
+            for k, idx, w, sign in shares:
+                np.add.at(out[k], idx, sign * f * w[:, None] * n[None])
                 active = True
         return [out[k] for k in which] if active else None
 
@@ -363,23 +377,32 @@ class ContactModel:
                         ) -> list[np.ndarray] | None:
         """The contact loads' derivative with respect to each deformable particle's own
         loop positions (its partners held), (2n, 2n) per particle of ``which`` (x and y
-        per loop point): F'(g) (w w^T) (n n^T) on the nodes that share each touch,
-        negative semi-definite (a restoring stiffness); None when none of them
-        is in range. The shares (:meth:`spread`) are held: this is the stiffness of
-        the touch's total force, exact along the normal."""
+        per loop point), negative semi-definite (a restoring stiffness); None when
+        none of them
+        is in range. Lumped: each node's share w_i of the touch's F'(g) n n^T on its
+        own 2 x 2 block (the shares and n held), which gives the touch's total force
+        its exact change under a translation along n, stays negative semi-definite
+        and fits any matrix pattern that holds the nodes' own blocks."""
         found = self.touches(loops)
-        out = {k: np.zeros((len(loops[k]), 2, len(loops[k]), 2)) for k in which}
+        out = {k: np.zeros((len(loops[k]), 2, 2)) for k in which}
         active = False
         for c in found:
             _, df = self.law.force(c.g)
             if df == 0.0:
                 continue
-            nn = np.outer(c.n, c.n)
-            for k, idx, w, _ in self.spread(loops, c, which):
-                block = df * np.einsum("p,q,ab->paqb", w, w, nn)
-                out[k][np.ix_(idx, [0, 1], idx, [0, 1])] += block
+            n, shares = self.spread(loops, c, which)
+            for k, idx, w, _ in shares:
+                np.add.at(out[k], idx, df * w[:, None, None] * np.outer(n, n)[None])
                 active = True
-        return [out[k].reshape(2 * len(loops[k]), -1) for k in which] if active else None
+        if not active:
+            return None
+        blocks = []
+        for k in which:
+            m = len(loops[k])
+            K = np.zeros((m, 2, m, 2))
+            K[np.arange(m), :, np.arange(m), :] = out[k]
+            blocks.append(K.reshape(2 * m, 2 * m))
+        return blocks
 
 
 class StepContact:
