@@ -231,10 +231,11 @@ def test_slow_step_says_where_it_is(tmp_path: Path, capsys):
 def test_two_deformable_particles_feel_each_others_motion(tmp_path: Path):
     """Two nearly rigid svk disks (E = 2.55e5 Pa, load split) 1.5 diameters apart move
     as the same two rigid bodies: each one's geometric load change includes how the
-    forces the other's rigid modes put on it change with the configuration. Measured
-    at t = 1.5 s, dt = 0.5 s: particle 0's vx 1.8 % off the rigid bodies' (0.9 % at
-    dt = 0.25 s); without the cross terms 10.8 % (5.7 %), the first-order error of the
-    other's motion left out."""
+    forces the other's rigid modes put on it change with the configuration, and they
+    are released together (each force free with the other moving). Measured at
+    t = 1.5 s, dt = 0.5 s: particle 0's vx 0.095 % off the rigid bodies' (0.028 % at
+    dt = 0.25 s); released one at a time, each with the other held still, 1.8 %
+    (0.9 %), and without the cross terms as well 10.8 % (5.7 %)."""
     runs = {}
     for model in ("svk", "rigid"):
         case = case_mod.load(DEMOS / "suspension" / "soft.toml", [
@@ -249,4 +250,4 @@ def test_two_deformable_particles_feel_each_others_motion(tmp_path: Path):
         runs[model] = rows[-1]
     err = abs(runs["svk"] - runs["rigid"]) / abs(runs["rigid"])
     print("svk against rigid, vx at t = 1.5 s:", runs, err)
-    assert err < 0.03
+    assert 5e-4 < err < 1.5e-3
