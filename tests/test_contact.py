@@ -159,6 +159,53 @@ def test_step_contact_at_the_substeps_and_its_stiffness():
     assert shares[0] >= 3 and max(jumps) < 0.2, (shares, max(jumps))
 
 
+def test_strong_coupling_takes_the_contact_where_the_iterate_moves_the_loops():
+    """StrongScheme.contact_at: with every velocity constant in time (t_n, the half
+    step and the end all v) the Bathe substeps put the loops at x_n + v dt/2 and
+    x_n + v dt, and the loads are those of these configurations, the rigid body at its
+    substep poses."""
+    from types import SimpleNamespace
+
+    from fsi.coupling.strong import StrongScheme
+
+    model = contact.ContactModel(contact.RepulsiveLaw(3 * H, H, 2.0), 0.01)
+    g0, dt = 2.4 * H, 0.5
+    a = circle((-0.5 * (D + g0), 0.0))  # deformable 0
+    b = circle((0.5 * (D + g0), 0.0002), phase=0.37)  # deformable 1
+    r = circle((0.0, -0.5 * D - 0.5 * (D + g0) - 1e-4))  # rigid 2, below
+    q0 = np.array([0.0, -0.5 * D - 0.5 * (D + g0) - 1e-4, 0.0])
+    va, vb = np.tile([1e-4, 0.0], (len(a), 1)), np.tile([-1e-4, 0.0], (len(b), 1))
+    sc = contact.StepContact(model, [a, b, r], [0, 1], [2], q0)
+    qh, q1 = q0 + (0.0, 2e-5, 0.0), q0 + (0.0, 4e-5, 0.0)
+    sc.rigid_moved(qh, q1)
+    transfer = SimpleNamespace(v_now=[va, vb], from_mesh=lambda j, vh, v1: (vh, v1))
+    context = SimpleNamespace(step=SimpleNamespace(dt=dt, contact=sc), transfer=transfer)
+    fake = SimpleNamespace(idx=[0, 1], solids=[None, None])
+    ch, c1 = StrongScheme.contact_at(fake, context, [va, vb], [va, vb])  # type: ignore[arg-type]
+    for frac, got, q in ((0.5, ch, qh), (1.0, c1, q1)):
+        want = model.nodal_loads([a + frac * dt * va, b + frac * dt * vb,
+                                  contact._moved(r, q0, q)], [0, 1])
+        assert want is not None
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g, w, rtol=1e-9, atol=1e-12 * np.abs(w).max())
+    # the end configuration is closer than the half step's: larger loads
+    assert np.abs(c1[0]).sum() > np.abs(ch[0]).sum() > 0.0
+    # from rest to v at the half step and the end: x_h = x_n + dt v / 4 (trapezoid)
+    # and x_1 = x_n + 2 dt v / 3 (three-point backward)
+    transfer.v_now = [0.0 * va, 0.0 * vb]
+    ch, c1 = StrongScheme.contact_at(fake, context, [va, vb], [va, vb])  # type: ignore[arg-type]
+    for got, (frac, q) in ((ch, (0.25, qh)), (c1, (2.0 / 3.0, q1))):
+        want = model.nodal_loads([a + frac * dt * va, b + frac * dt * vb,
+                                  contact._moved(r, q0, q)], [0, 1])
+        assert want is not None
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g, w, rtol=1e-9, atol=1e-12 * np.abs(w).max())
+    # no contact model: nothing
+    none = SimpleNamespace(step=SimpleNamespace(dt=dt, contact=None), transfer=transfer)
+    assert StrongScheme.contact_at(fake, none, [va, vb], [va, vb]) == ([0.0, 0.0],  # type: ignore[arg-type]
+                                                                        [0.0, 0.0])
+
+
 COUETTE = textwrap.dedent(f"""
     [flow]
     kind = "double_couette"
