@@ -172,11 +172,12 @@ def test_strong_coupling_takes_the_contact_where_the_iterate_moves_the_loops():
     g0, dt = 2.4 * H, 0.5
     a = circle((-0.5 * (D + g0), 0.0))  # deformable 0
     b = circle((0.5 * (D + g0), 0.0002), phase=0.37)  # deformable 1
-    r = circle((0.0, -0.5 * D - 0.5 * (D + g0) - 1e-4))  # rigid 2, below
-    q0 = np.array([0.0, -0.5 * D - 0.5 * (D + g0) - 1e-4, 0.0])
+    r = circle((0.0, -0.5 * D - 0.5 * (D + g0) + 6e-4))  # rigid 2, below, in range
+    q0 = np.array([0.0, -0.5 * D - 0.5 * (D + g0) + 6e-4, 0.0])
     va, vb = np.tile([1e-4, 0.0], (len(a), 1)), np.tile([-1e-4, 0.0], (len(b), 1))
     sc = contact.StepContact(model, [a, b, r], [0, 1], [2], q0)
-    qh, q1 = q0 + (0.0, 2e-5, 0.0), q0 + (0.0, 4e-5, 0.0)
+    assert [(c.a, c.b) for c in model.touches([a, b, r])] == [(0, 1), (0, 2), (1, 2)]
+    qh, q1 = q0 + (0.0, -2e-5, 0.0), q0 + (0.0, -4e-5, 0.0)
     sc.rigid_moved(qh, q1)
     transfer = SimpleNamespace(v_now=[va, vb], from_mesh=lambda j, vh, v1: (vh, v1))
     context = SimpleNamespace(step=SimpleNamespace(dt=dt, contact=sc), transfer=transfer)
