@@ -9,7 +9,7 @@ smallest gap over the mesh size h, the final lateral positions, the point symmet
 next smaller dt. ``--stiffness`` scales contact.stiffness (a stiffness scan).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/svk_collision.py [--dts 0.5 0.25]
-        [--youngs 2000] [--stiffness 1 10] [--split motion]
+        [--youngs 2000] [--stiffness 1 10] [--split motion] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -33,14 +33,14 @@ from fsi.simulation.simulation import Simulation  # noqa: E402
 from conftest import load_case  # noqa: E402
 
 
-def collide(dt: float, youngs: float, stiffness: float | None, split: str
-            ) -> tuple[np.ndarray, str | None]:
+def collide(dt: float, youngs: float, stiffness: float | None, split: str,
+            extra: list[str] | None = None) -> tuple[np.ndarray, str | None]:
     """Rows (t, x0, y0, x1, y1, gap) per step, and the stop message (None: ran to the end)."""
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         sets = [f"particles.{k}.{key}" for k in (0, 1)
                 for key in ("model=\"svk\"", f"youngs_modulus={youngs}")]
-        sets += ["coupling.scheme=strong", f"coupling.split={split}"]
+        sets += ["coupling.scheme=strong", f"coupling.split={split}", *(extra or [])]
         case = load_case(tmp, couette(tmp, "repulsive", 0.004, 0.001, 60.0, dt=dt), sets)
         sim = Simulation(case, MPI.COMM_WORLD)
         if stiffness is not None and sim.contact is not None:
@@ -70,11 +70,13 @@ def main() -> None:
     ap.add_argument("--youngs", type=float, default=2000.0)
     ap.add_argument("--stiffness", type=float, nargs="+", default=[1.0])
     ap.add_argument("--split", default="motion", choices=["motion", "load", "auto"])
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a further case override (repeatable), e.g. channel.periodic=true")
     args = ap.parse_args()
     for k in args.stiffness:
         got = {}
         for dt in args.dts:
-            r, stopped = collide(dt, args.youngs, k, args.split)
+            r, stopped = collide(dt, args.youngs, k, args.split, args.set)
             got[dt] = r
             t, x0, y0, x1, y1, gap = r.T
             print(f"stiffness x {k:g}, dt {dt:g} s: t_end {t[-1]:g} s"
