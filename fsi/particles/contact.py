@@ -62,7 +62,7 @@ partners at t_n, at its own closest point.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -94,26 +94,20 @@ class RepulsiveLaw:
 
     def force(self, g: float) -> tuple[float, float]:
         """F(g) [N/m] (>= 0, repulsive) and dF/dg [N/m^2] (<= 0)."""
+        f, df = self.forces(np.asarray(g, dtype=float))
+        return float(f), float(df)
+
+    def forces(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`force` at every gap of ``g``: (F, dF/dg), elementwise."""
         width = self.range - self.min_gap
         s = (self.range - g) / width
-        if s <= 0.0:
-            return 0.0, 0.0
         k = self.stiffness
-        sc = min(s, S_LINEAR)
+        sc = np.clip(s, 0.0, S_LINEAR)
         f = k * sc * sc / (1.0 - sc)
         df_ds = k * sc * (2.0 - sc) / (1.0 - sc) ** 2
-        if s > S_LINEAR:
-            f += df_ds * (s - S_LINEAR)
-        return f, -df_ds / width
-
-    def forces(self, g: np.ndarray) -> np.ndarray:
-        """F at every gap of ``g`` (:meth:`force`'s first value, elementwise)."""
-        s = (self.range - np.asarray(g, dtype=float)) / (self.range - self.min_gap)
-        sc = np.clip(s, 0.0, S_LINEAR)
-        k = self.stiffness
-        f = k * sc * sc / (1.0 - sc)
-        return np.where(s > S_LINEAR, f + k * sc * (2.0 - sc) / (1.0 - sc) ** 2
-                        * (s - S_LINEAR), f)
+        f = np.where(s > S_LINEAR, f + df_ds * (s - S_LINEAR), f)
+        inside = s > 0.0
+        return np.where(inside, f, 0.0), np.where(inside, -df_ds / width, 0.0)
 
 
 @dataclass(frozen=True)
@@ -338,7 +332,7 @@ class ContactModel:
                 d = self.half_height - wall * lp[:, 1]
                 idx = np.nonzero(d < self.law.range)[0]
                 d = d[idx]
-            w = self.law.forces(d)
+            w = self.law.forces(d)[0]
             if w.sum() > 0.0:
                 shares[k] = (idx, w / w.sum())
             else:  # every node out of range, the closest point (on an edge) within it
@@ -355,19 +349,24 @@ class ContactModel:
                if k in which and k in shares]
         return n, out
 
+    def _shared(self, loops: Sequence[np.ndarray], which: Sequence[int]
+                ) -> Iterator[tuple[float, float, np.ndarray,
+                                    list[tuple[int, np.ndarray, np.ndarray, float]]]]:
+        """Every touch in range: F, F' at its gap and its :meth:`spread`."""
+        for c in self.touches(loops):
+            f, df = self.law.force(c.g)
+            if f == 0.0 and df == 0.0:
+                continue
+            yield (f, df, *self.spread(loops, c, which))
+
     def nodal_loads(self, loops: Sequence[np.ndarray], which: Sequence[int]
                     ) -> list[np.ndarray] | None:
         """Nodal contact forces (2n, 2) on the loops of particles ``which`` (the
         deformable ones) at these ``loops``, each touch's force shared among the
         nodes near it (:meth:`spread`); None when none of them is in range."""
-        found = self.touches(loops)
         out = {k: np.zeros_like(loops[k]) for k in which}
         active = False
-        for c in found:
-            f, _ = self.law.force(c.g)
-            if f == 0.0:
-                continue
-            n, shares = self.spread(loops, c, which)
+        for f, _, n, shares in self._shared(loops, which):
             for k, idx, w, sign in shares:
                 np.add.at(out[k], idx, sign * f * w[:, None] * n[None])
                 active = True
@@ -378,19 +377,14 @@ class ContactModel:
         """The contact loads' derivative with respect to each deformable particle's own
         loop positions (its partners held), (2n, 2n) per particle of ``which`` (x and y
         per loop point), negative semi-definite (a restoring stiffness); None when
-        none of them
-        is in range. Lumped: each node's share w_i of the touch's F'(g) n n^T on its
-        own 2 x 2 block (the shares and n held), which gives the touch's total force
-        its exact change under a translation along n, stays negative semi-definite
-        and fits any matrix pattern that holds the nodes' own blocks."""
-        found = self.touches(loops)
+        none of them is in range. Lumped: each node's share w_i of the touch's
+        F'(g) n n^T on its own 2 x 2 block (the shares and n held), which gives the
+        touch's total force its exact change under a translation along n, stays
+        negative semi-definite and fits any matrix pattern that holds the nodes' own
+        blocks."""
         out = {k: np.zeros((len(loops[k]), 2, 2)) for k in which}
         active = False
-        for c in found:
-            _, df = self.law.force(c.g)
-            if df == 0.0:
-                continue
-            n, shares = self.spread(loops, c, which)
+        for _, df, n, shares in self._shared(loops, which):
             for k, idx, w, _ in shares:
                 np.add.at(out[k], idx, df * w[:, None, None] * np.outer(n, n)[None])
                 active = True
